@@ -1,0 +1,106 @@
+"""rsl-rl agent configs (rsl-rl-lib 5.5.1 schema): the paper's network and algorithm tables.
+
+- Teacher: actor [1440, 768, 512, 256, 128, 64] on 15x47 proprio + 3x213 privileged,
+  critic [768, 256, 128] on 3x260 state; stock ``rsl_rl`` PPO.
+- Student (TMP): actor [1440, 768, 256] on 15x47 noisy proprio, same critic, aux head [1440*, 768]
+  -> 48, discriminator [256, 256, 128] on (10x260 state, 12 action); ``tmp_rsl`` TMPStudent.
+
+Algorithm table: batch = num_envs x 24 steps, mini-batch = num_envs x 4 steps (6 mini-batches),
+lambda_v 1.0, lambda_e 0.001, lr 1e-3 (adaptive teacher / fixed student), KL 0.01, clip 0.1,
+max grad norm 1.0, epochs 2 (teacher) / 4 (student), gamma 0.995, GAE lambda 0.95.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass, field
+
+
+@dataclass
+class PPOCfg:
+    class_name: str = "PPO"
+    num_learning_epochs: int = 2
+    num_mini_batches: int = 6  # 24 steps / 4 steps per mini-batch
+    clip_param: float = 0.1
+    gamma: float = 0.995
+    lam: float = 0.95
+    value_loss_coef: float = 1.0
+    entropy_coef: float = 0.001
+    learning_rate: float = 1e-3
+    max_grad_norm: float = 1.0
+    schedule: str = "adaptive"
+    desired_kl: float = 0.01
+    use_clipped_value_loss: bool = True
+
+
+@dataclass
+class TMPStudentCfg(PPOCfg):
+    class_name: str = "tmp_rsl.algorithms:TMPStudent"
+    num_learning_epochs: int = 4
+    schedule: str = "fixed"
+    aux_loss_coef: float = 0.1  # lambda_aux
+    disc_loss_coef: float = 0.05  # lambda_disc (adversarial term in the student loss)
+    disc_pred_coef: float = 0.5  # lambda_pred
+    disc_grad_penalty_coef: float = 0.05  # lambda_grad
+    disc_weight_decay_coef: float = 0.5  # lambda_weight (applied to the mean squared weight, see TMPStudent)
+    disc_reward_coef: float = 2e-4  # reward-table weight of r_disc
+    disc_learning_rate: float = 1e-3
+    disc_hidden_dims: list[int] = field(default_factory=lambda: [256, 256, 128])
+    aux_hidden_dims: list[int] = field(default_factory=lambda: [768])
+    aux_obs_group: str = "aux"
+    disc_obs_group: str = "disc_state"
+    adversarial_actor_loss: bool = True
+    """Student gets lambda_disc * softplus(-D(s, a_student)) through its deterministic action."""
+    disc_reward: bool = True
+    """Add disc_reward_coef * softplus(-D) ... see TMPStudent for the exact form."""
+
+
+def _actor(hidden: list[int]) -> dict:
+    return {
+        "class_name": "MLPModel",
+        "hidden_dims": hidden,
+        "activation": "elu",
+        "obs_normalization": True,
+        "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"},
+    }
+
+
+def _critic() -> dict:
+    return {"class_name": "MLPModel", "hidden_dims": [768, 256, 128], "activation": "elu", "obs_normalization": True}
+
+
+@dataclass
+class RunnerCfg:
+    """rsl-rl runner dict (``to_dict()`` is what ``OnPolicyRunner`` receives)."""
+
+    num_steps_per_env: int = 24
+    max_iterations: int = 3000
+    save_interval: int = 50
+    experiment_name: str = "casbot_teacher"
+    run_name: str = ""
+    logger: str = "tensorboard"
+    check_for_nan: bool = False  # the env resets diverged worlds itself; this check syncs every step
+    obs_groups: dict = field(default_factory=lambda: {"actor": ["policy", "privileged"], "critic": ["critic"]})
+    algorithm: PPOCfg = field(default_factory=PPOCfg)
+    actor: dict = field(default_factory=lambda: _actor([1440, 768, 512, 256, 128, 64]))
+    critic: dict = field(default_factory=_critic)
+    # student only
+    teacher: dict | None = None
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        return copy.deepcopy(d)
+
+
+def teacher_runner_cfg() -> RunnerCfg:
+    return RunnerCfg()
+
+
+def student_runner_cfg() -> RunnerCfg:
+    return RunnerCfg(
+        max_iterations=10000,
+        experiment_name="casbot_student",
+        obs_groups={"actor": ["policy"], "critic": ["critic"], "teacher": ["policy", "privileged"]},
+        algorithm=TMPStudentCfg(),
+        actor=_actor([1440, 768, 256]),
+    )

@@ -1,0 +1,231 @@
+"""CASBOT SE locomotion env config: each paper table reads 1:1 from one dataclass here.
+
+- ``ObservationsCfg``  <- "Summary of Observation Space" + frame counts of the environment table
+- ``RewardsCfg``       <- "Overview of Reward Function Composition"
+- ``RandomizationCfg`` <- "Overview of Domain Randomization"
+- ``TerrainCfg`` (envs/terrain.py) and ``EnvCfg`` <- "Algorithm Environment Parameters"
+The algorithm table lives in ``cfg/agents.py``.
+
+Where the paper is vague the choice is written next to the value.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from envs.mdp import rewards as R
+from envs.sim import SimCfg
+from envs.terrain import TerrainCfg
+
+
+# ----------------------------------------------------------------------------- observations
+@dataclass
+class NoiseCfg:
+    """Gaussian noise (std, physical units) on the actor's proprioceptive input only (paper II.A)."""
+
+    enabled: bool = True
+    level: float = 1.0
+    dof_pos: float = 0.01  # rad
+    dof_vel: float = 1.5  # rad/s
+    ang_vel: float = 0.2  # rad/s
+    euler: float = 0.05  # rad
+
+
+@dataclass
+class ObservationsCfg:
+    """Observation table. Single-frame sizes: proprio 47, privileged 213, auxiliary 48, state 260.
+
+    proprio (47):    clock 2 | command 3 | last actions 12 | joint pos 12 | joint vel 12 |
+                     base ang vel 3 | euler 3
+    privileged (213): action difference 12 | base lin vel 3 | friction 1 | contact phase I_d 2 |
+                     disturbance force xy 2 | disturbance torque 3 | gait phase I_p 2 |
+                     body weight 1 | height map 187 (17 x 11 points over 1.6 m x 1.0 m)
+    auxiliary (48):  joint pos 12 | joint vel 12 | base ang vel 3 | euler 3 | action difference 12 |
+                     base lin vel 3 | friction 1 | contact phase 2   (noise- and lag-free targets)
+    state (260):     noise-free proprio 47 | privileged 213
+    """
+
+    proprio_frames: int = 15
+    privileged_frames: int = 3
+    critic_frames: int = 3
+    disc_frames: int = 10
+    groups: tuple[str, ...] = ("policy", "privileged", "critic")
+    """Groups the env emits: subset of policy, privileged, critic, aux, disc_state (the student
+    task adds aux and disc_state; the teacher does not pay for storing them)."""
+    # scales applied before the network (legged_gym conventions)
+    lin_vel_scale: float = 2.0
+    ang_vel_scale: float = 0.25
+    dof_pos_scale: float = 1.0
+    dof_vel_scale: float = 0.05
+    command_scale: tuple[float, float, float] = (2.0, 2.0, 0.25)
+    force_scale: float = 0.01  # disturbance force [N] -> obs
+    torque_scale: float = 0.1  # disturbance torque [Nm] -> obs
+    height_map_x: tuple[float, float, int] = (-0.8, 0.8, 17)
+    height_map_y: tuple[float, float, int] = (-0.5, 0.5, 11)
+    height_map_offset: float = 1.1
+    """Height map value = clip(base_z - terrain_z - offset, -1, 1): the distance from the terrain
+    to the base, centred on the nominal base height."""
+    noise: NoiseCfg = field(default_factory=NoiseCfg)
+    clip: float = 100.0
+
+
+# ----------------------------------------------------------------------------- rewards
+@dataclass
+class RewardTerm:
+    func: Callable
+    weight: float
+    params: dict = field(default_factory=dict)
+
+
+def _term(func: Callable, weight: float, **params) -> RewardTerm:
+    return field(default_factory=lambda: RewardTerm(func, weight, dict(params)))
+
+
+@dataclass
+class RewardsCfg:
+    """Reward table (name: formula, weight). Total reward = dt * sum(weight * term).
+
+    The discriminator reward (weight 2e-4, student only) is added by ``tmp_rsl.TMPStudent``.
+    """
+
+    base_orientation: RewardTerm = _term(R.base_orientation, 0.5, w=5.0)
+    default_joint_pos: RewardTerm = _term(R.default_joint_pos, 0.8, w=2.0)
+    base_height: RewardTerm = _term(R.base_height, 0.2, target=1.1, w=100.0)
+    velocity_mismatch: RewardTerm = _term(R.velocity_mismatch, 0.5, w=5.0)
+    tracking_lin_vel: RewardTerm = _term(R.tracking_lin_vel, 1.4, w=5.0)
+    tracking_ang_vel: RewardTerm = _term(R.tracking_ang_vel, 1.1, w=5.0)
+    contact_forces: RewardTerm = _term(R.contact_forces, -0.05, threshold=400.0, max_excess=100.0)
+    contact_pattern: RewardTerm = _term(R.contact_pattern, 1.4, w=float("inf"))
+    feet_clearance: RewardTerm = _term(R.feet_clearance, 1.6, w=500.0)
+    collision: RewardTerm = _term(R.collision, -0.5, threshold=0.1)
+    action_smoothness: RewardTerm = _term(R.action_smoothness, -0.003)
+    joint_acceleration: RewardTerm = _term(R.joint_acceleration, -1e-9)
+    joint_torque: RewardTerm = _term(R.joint_torque, -1e-9)
+    # The table prints +2e-5 for joint power, a regularisation term; a penalty needs a negative weight.
+    joint_power: RewardTerm = _term(R.joint_power, -2e-5)
+    scale_by_dt: bool = True
+    """Multiply weights by the control dt (legged_gym convention)."""
+    only_positive: bool = True
+    """Clip the summed reward at zero (legged_gym/humanoid-gym); keeps early falls from paying."""
+
+    def terms(self) -> dict[str, RewardTerm]:
+        return {k: v for k, v in vars(self).items() if isinstance(v, RewardTerm)}
+
+
+# ----------------------------------------------------------------------------- randomization
+@dataclass
+class RandomizationCfg:
+    """Domain-randomization table: (range, operation). Resampled per world on every reset.
+
+    Interpretations (the table gives ranges, not the mapping onto a simulator):
+    - friction: contact friction coefficient mu = 1.0 x U[0.2, 1.3], set on terrain and robot geoms.
+    - restitution e = 0 + U[0, 0.4] -> MuJoCo contact damping ratio zeta = -ln e / sqrt(pi^2 + ln^2 e)
+      (zeta = 1 for e = 0), the bounce of a mass-spring-damper contact.
+    - push: every ``push_interval_s`` (table: [8, inf): 8 s, ``push_robots=False`` is inf) a
+      velocity change U[-0.4, 0.4] m/s (x, y) and U[-0.6, 0.6] rad/s (3 axes) is applied as a
+      base force/torque over ``push_duration_s``; that force/torque is the privileged
+      "disturbance" observation.
+    - stiffness/damping/torque multipliers scale kp, kd (and the torque limit for the torque one).
+    - joint friction / joint damping multiply the motor's Coulomb / viscous friction, which are
+      themselves sampled in [0.1, 0.9] Nm and [0.05, 0.1] Nm s/rad.
+    - joint armature: sampled directly in [0.008, 0.06] kg m^2 (a multiplier that small makes no sense).
+    - lags are in physics steps (dt = 5 ms): action 25-100 ms, motor obs 25-100 ms,
+      action obs 10-25 ms, IMU 5-50 ms.
+    """
+
+    enabled: bool = True
+    friction: tuple[float, float] = (0.2, 1.3)  # scaling of mu = 1
+    restitution: tuple[float, float] = (0.0, 0.4)  # additive
+    push_robots: bool = True
+    push_interval_s: float = 8.0
+    push_duration_s: float = 0.1
+    push_vel_xy: tuple[float, float] = (0.0, 0.4)  # additive, |dv| per axis
+    push_ang_vel: tuple[float, float] = (0.0, 0.6)  # additive, |dw| per axis
+    base_mass: tuple[float, float] = (-4.0, 4.0)  # additive [kg]
+    com_displacement: tuple[float, float] = (-0.06, 0.06)  # additive [m]
+    stiffness: tuple[float, float] = (0.8, 1.2)  # scaling
+    damping: tuple[float, float] = (0.8, 1.2)  # scaling
+    torque: tuple[float, float] = (0.8, 1.2)  # scaling
+    link_mass: tuple[float, float] = (0.8, 1.2)  # scaling
+    motor_offset: tuple[float, float] = (-0.035, 0.035)  # additive [rad]
+    joint_friction: tuple[float, float] = (0.01, 1.15)  # scaling of Coulomb friction
+    joint_damping: tuple[float, float] = (0.3, 1.5)  # scaling of viscous friction
+    joint_armature: tuple[float, float] = (0.008, 0.06)  # sampled value [kg m^2]
+    action_lag: tuple[int, int] = (5, 20)  # physics steps
+    obs_motor_lag: tuple[int, int] = (5, 20)
+    obs_action_lag: tuple[int, int] = (2, 5)
+    obs_imu_lag: tuple[int, int] = (1, 10)
+    coulomb_friction: tuple[float, float] = (0.1, 0.9)  # [Nm]
+    viscous_friction: tuple[float, float] = (0.05, 0.1)  # [Nm s/rad]
+
+
+# ----------------------------------------------------------------------------- commands, gait, control
+@dataclass
+class CommandsCfg:
+    """Velocity commands (vx, vy, yaw rate), uniform in ranges that widen with a curriculum."""
+
+    resample_time_s: float = 10.0
+    lin_vel_limit: float = 1.5
+    """Final |vx|, |vy| range [m/s] (paper: [-1.5, 1.5])."""
+    yaw_limit: float = 1.0
+    init_lin_vel: float = 0.5
+    init_yaw: float = 0.5
+    curriculum: bool = True
+    curriculum_step: float = 0.1
+    """Widen the ranges by this much when finished episodes track well."""
+    curriculum_threshold: float = 0.8
+    """Widen when mean lin-vel tracking of finished episodes > threshold x its maximum."""
+    zero_below: float = 0.1
+    """Commands with |v_xy| below this are zeroed (standing)."""
+
+
+@dataclass
+class GaitCfg:
+    cycle_time: float = 0.8
+    ds_fraction: float = 0.2
+    """Total double-support share of a cycle (two DS phases of 0.1 each)."""
+    swing_height: float = 0.1
+    """Apex of the quintic swing-foot reference [m]."""
+
+
+@dataclass
+class ControlCfg:
+    action_scale: float = 0.25
+    """q* = q0 + action_scale * a + motor offset [rad]."""
+    clip_actions: float = 18.0
+    contact_threshold: float = 5.0
+    """Foot touch force [N] above which a foot counts as in contact (I_d)."""
+
+
+@dataclass
+class TerminationCfg:
+    min_base_height: float = 0.5
+    """Fall: base height above terrain below this [m]."""
+    max_tilt: float = 1.0
+    """Fall: |roll| or |pitch| above this [rad]."""
+    base_contact_force: float = 1.0
+    """Base contact: pelvis touch force above this [N]."""
+    max_joint_vel: float = 100.0
+    """Fault: any |qvel| above this [rad/s, m/s] is treated as a diverged world."""
+
+
+@dataclass
+class EnvCfg:
+    """Everything one env instance needs. ``num_envs`` 10240 in the paper."""
+
+    num_envs: int = 4096
+    episode_length_s: float = 20.0
+    seed: int = 0
+    sim: SimCfg = field(default_factory=SimCfg)
+    terrain: TerrainCfg = field(default_factory=TerrainCfg)
+    observations: ObservationsCfg = field(default_factory=ObservationsCfg)
+    rewards: RewardsCfg = field(default_factory=RewardsCfg)
+    randomization: RandomizationCfg = field(default_factory=RandomizationCfg)
+    commands: CommandsCfg = field(default_factory=CommandsCfg)
+    gait: GaitCfg = field(default_factory=GaitCfg)
+    control: ControlCfg = field(default_factory=ControlCfg)
+    termination: TerminationCfg = field(default_factory=TerminationCfg)
+    static_friction: float = 0.6
+    spawn_xy_range: float = 0.5
+    """Spawn offset from the block centre, U[-r, r] per axis [m]."""

@@ -1,0 +1,523 @@
+"""CASBOT SE rough-terrain locomotion env on MuJoCo-Warp, serving rsl-rl's ``VecEnv`` contract.
+
+Hot path: one graph-captured physics call per control step, then batched torch on the same
+device. Resets, curriculum, randomization and fault recovery are masked tensor ops (no host syncs,
+no per-env Python loops). Observation groups (TensorDict, shapes for ``N`` envs):
+
+- ``policy``      ``(N, 15*47)``  noisy, lagged proprioception (actor input of teacher and student)
+- ``privileged``  ``(N, 3*213)``  privileged information (teacher actor)
+- ``critic``      ``(N, 3*260)``  noise-free state = proprio + privileged (critic)
+- ``aux``         ``(N, 48)``     auxiliary targets (student aux head)           [student task]
+- ``disc_state``  ``(N, 10*260)`` state history for the discriminator           [student task]
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from rsl_rl.env import VecEnv
+from tensordict import TensorDict
+
+from cfg.casbot import EnvCfg
+from envs.mdp import gait
+from envs.mdp import randomization as dr
+from envs.mdp.buffers import FrameStack, LagBuffer
+from envs.mdp.math import euler_xyz_from_quat, quat_from_yaw, quat_rotate_inverse, rotate_xy_by_yaw
+from envs.robots import casbot_se as robot
+from envs.sim import FAULT_OVERFLOWS, Simulation
+from envs.terrain import Terrain, TorchTerrain
+
+PROPRIO_DIM = 47
+PRIVILEGED_DIM = 213
+AUX_DIM = 48
+STATE_DIM = PROPRIO_DIM + PRIVILEGED_DIM
+
+# Offsets of each component inside one frame (observation table order).
+PROPRIO_LAYOUT = {
+    "clock": (0, 2),
+    "command": (2, 5),
+    "last_actions": (5, 17),
+    "dof_pos": (17, 29),
+    "dof_vel": (29, 41),
+    "base_ang_vel": (41, 44),
+    "euler": (44, 47),
+}
+PRIVILEGED_LAYOUT = {
+    "action_diff": (0, 12),
+    "base_lin_vel": (12, 15),
+    "friction": (15, 16),
+    "contact_phase": (16, 18),
+    "disturbance_force": (18, 20),
+    "disturbance_torque": (20, 23),
+    "gait_phase": (23, 25),
+    "body_weight": (25, 26),
+    "height_map": (26, 213),
+}
+AUX_LAYOUT = {
+    "dof_pos": (0, 12),
+    "dof_vel": (12, 24),
+    "base_ang_vel": (24, 27),
+    "euler": (27, 30),
+    "action_diff": (30, 42),
+    "base_lin_vel": (42, 45),
+    "friction": (45, 46),
+    "contact_phase": (46, 48),
+}
+
+
+class CasbotLocomotionEnv(VecEnv):
+    """Vectorized CASBOT SE env. See the module docstring for the observation groups."""
+
+    def __init__(self, cfg: EnvCfg, device: str = "cpu"):
+        self.cfg = cfg
+        self.device = torch.device(device)
+        self.num_envs = cfg.num_envs
+        self.num_actions = len(robot.LEG_JOINTS)
+        self.dt = cfg.sim.dt * cfg.sim.decimation
+        self.max_episode_length = int(math.ceil(cfg.episode_length_s / self.dt))
+        torch.manual_seed(cfg.seed)
+        n, dev = self.num_envs, self.device
+
+        # --- terrain and model
+        self.terrain = Terrain(cfg.terrain)
+        self.mjm = robot.build_model(self.terrain, cfg.static_friction)
+        self.sim = Simulation(self.mjm, n, cfg.sim, device)
+        self.tterrain = TorchTerrain(self.terrain, dev)
+        self._resolve_ids()
+
+        # --- state buffers
+        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self.commands = torch.zeros(n, 3, device=dev)
+        self.cmd_lin_range = torch.tensor(cfg.commands.init_lin_vel, device=dev)
+        self.cmd_yaw_range = torch.tensor(cfg.commands.init_yaw, device=dev)
+        self.actions = torch.zeros(n, self.num_actions, device=dev)
+        self.last_actions = torch.zeros_like(self.actions)
+        self.last_last_actions = torch.zeros_like(self.actions)
+        self.last_dof_vel = torch.zeros(n, self.num_actions, device=dev)
+        self.friction = torch.full((n,), cfg.static_friction, device=dev)
+        self.total_mass = torch.zeros(n, device=dev)
+        self.motor_offset = torch.zeros(n, self.num_actions, device=dev)
+        self.action_lag = torch.zeros(n, dtype=torch.long, device=dev)
+        self.obs_motor_lag = torch.zeros_like(self.action_lag)
+        self.obs_action_lag = torch.zeros_like(self.action_lag)
+        self.obs_imu_lag = torch.zeros_like(self.action_lag)
+        self.push_timer = torch.zeros(n, device=dev)
+        self.push_wrench = torch.zeros(n, 6, device=dev)
+        self.push_remaining = torch.zeros(n, device=dev)
+        self.fault_count = torch.zeros((), dtype=torch.long, device=dev)
+        self.overflow_count = torch.zeros((), dtype=torch.long, device=dev)
+
+        # terrain curriculum: level (row) and column of each env
+        t = cfg.terrain
+        self.terrain_levels = torch.randint(0, t.max_init_level + 1, (n,), device=dev)
+        self.terrain_cols = torch.arange(n, device=dev) % t.num_terrains
+        self.env_origins = self.tterrain.origins[self.terrain_levels, self.terrain_cols].clone()
+
+        # lags: histories at control rate (actions) and physics rate (motor, IMU snapshots)
+        r = cfg.randomization
+        dec = cfg.sim.decimation
+        self._dec = dec
+        self.action_hist = LagBuffer(math.ceil(r.action_lag[1] / dec) + 2, n, self.num_actions, dev)
+        self.obs_action_hist = LagBuffer(math.ceil(r.obs_action_lag[1] / dec) + 2, n, self.num_actions, dev)
+        snap_len = max(r.obs_motor_lag[1], r.obs_imu_lag[1]) + dec + 1
+        self.motor_hist = LagBuffer(snap_len, n, 2 * self.num_actions, dev)  # q, qd
+        self.imu_hist = LagBuffer(snap_len, n, 7, dev)  # quat, ang vel
+
+        # observation stacks
+        o = cfg.observations
+        self._groups = set(o.groups)
+        unknown = self._groups - {"policy", "privileged", "critic", "aux", "disc_state"}
+        if unknown:
+            raise ValueError(f"unknown observation groups {sorted(unknown)} in cfg.observations.groups")
+        self.stack_policy = FrameStack(o.proprio_frames, n, PROPRIO_DIM, dev)
+        self.stack_priv = FrameStack(o.privileged_frames, n, PRIVILEGED_DIM, dev)
+        self.stack_critic = FrameStack(o.critic_frames, n, STATE_DIM, dev)
+        self.stack_disc = FrameStack(o.disc_frames, n, STATE_DIM, dev) if "disc_state" in self._groups else None
+        gx = torch.linspace(*o.height_map_x[:2], o.height_map_x[2], device=dev)
+        gy = torch.linspace(*o.height_map_y[:2], o.height_map_y[2], device=dev)
+        mx, my = torch.meshgrid(gx, gy, indexing="ij")
+        self.height_points = torch.stack([mx.reshape(-1), my.reshape(-1)], dim=-1)  # (187, 2)
+        assert self.height_points.shape[0] == 187, "height map must have 187 points (17 x 11)"
+
+        # rewards
+        self.reward_terms = cfg.rewards.terms()
+        self.episode_sums = {k: torch.zeros(n, device=dev) for k in self.reward_terms}
+        self.last_episode_means = {k: torch.zeros(n, device=dev) for k in self.reward_terms}
+
+        # reset everything and build the first observation
+        self.extras: dict = {}
+        all_envs = torch.ones(n, dtype=torch.bool, device=dev)
+        self._reset(all_envs, curriculum=False)
+        self._compute_state()
+        self.obs = self._compute_observations(all_envs)
+
+    # ------------------------------------------------------------------ setup helpers
+    def _resolve_ids(self) -> None:
+        m = self.mjm
+        dev = self.device
+        qadr = [m.jnt_qposadr[m.joint(j).id] for j in robot.LEG_JOINTS]
+        vadr = [m.jnt_dofadr[m.joint(j).id] for j in robot.LEG_JOINTS]
+        self.leg_qpos_ids = torch.tensor(qadr, device=dev)
+        self.leg_dof_ids = torch.tensor(vadr, device=dev)
+        self.base_body_id = m.body(robot.BASE_BODY).id
+        self.foot_site_ids = torch.tensor([m.site(s).id for s in robot.FOOT_SITES], device=dev)
+        adr = lambda name: int(m.sensor_adr[m.sensor(name).id])  # noqa: E731
+        self.foot_touch_adr = torch.tensor([adr(s) for s in robot.FOOT_TOUCH], device=dev)
+        self.collision_touch_adr = torch.tensor([adr(s) for s in robot.COLLISION_TOUCH], device=dev)
+        self.termination_touch_adr = torch.tensor([adr(s) for s in robot.TERMINATION_TOUCH], device=dev)
+        col = [i for i in range(m.ngeom) if m.geom_contype[i] or m.geom_conaffinity[i]]
+        self.contact_geom_ids = torch.tensor(col, device=dev)
+        self.default_dof_pos = torch.as_tensor(robot.DEFAULT_JOINT_POS, device=dev)
+        key = m.key("stand").id
+        self.default_qpos = torch.as_tensor(m.key_qpos[key], dtype=torch.float32, device=dev)
+        self.base_inertia = torch.as_tensor(m.body_inertia[self.base_body_id], dtype=torch.float32, device=dev)
+
+    # ------------------------------------------------------------------ VecEnv API
+    def get_observations(self) -> TensorDict:
+        return self.obs
+
+    def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
+        """Apply ``actions (N, 12)`` for one control step; returns obs, rewards (N,), dones (N,), extras."""
+        c = self.cfg
+        clip = c.control.clip_actions
+        self.last_last_actions = self.last_actions
+        self.last_actions = self.actions
+        self.actions = actions.to(self.device).clamp(-clip, clip)
+        self.last_dof_vel = self.sim.qvel[:, self.leg_dof_ids].clone()
+
+        # action lag at physics resolution: substep k uses the action issued ceil((L - k) / dec) steps ago
+        self.action_hist.push(self.actions)
+        self.obs_action_hist.push(self.actions)
+        for k in range(self._dec):
+            delay = torch.div(self.action_lag - k + self._dec - 1, self._dec, rounding_mode="floor").clamp(min=0)
+            a = self.action_hist.get(delay)
+            self.sim.ctrl_sub[k] = self.default_dof_pos + c.control.action_scale * a + self.motor_offset
+
+        self._apply_pushes()
+        self.sim.step()
+
+        self.episode_length_buf += 1
+        self._compute_state()
+        self.motor_hist.push(
+            torch.cat([self.sim.snap_qpos[:, :, self.leg_qpos_ids], self.sim.snap_qvel[:, :, self.leg_dof_ids]], dim=-1)
+        )
+        self.imu_hist.push(torch.cat([self.sim.snap_qpos[:, :, 3:7], self.sim.snap_qvel[:, :, 3:6]], dim=-1))
+
+        rewards = self._compute_rewards()
+        terminated, time_outs, faults = self._check_termination()
+        rewards = torch.where(faults, torch.zeros_like(rewards), rewards)
+        dones = terminated | time_outs | faults
+        self._update_episode_logs(dones)
+        self._reset(dones, curriculum=c.terrain.curriculum)
+        self._compute_state(only=dones)
+        self._resample_commands_on_timer()
+        self.obs = self._compute_observations(dones)
+
+        self.extras = {
+            "time_outs": time_outs,
+            "log": self._log_dict(),
+        }
+        return self.obs, rewards, dones, self.extras
+
+    # ------------------------------------------------------------------ state
+    def _compute_state(self, only: torch.Tensor | None = None) -> None:
+        """Per-step quantities read by rewards, terminations and observations (all ``(N, ...)``).
+
+        ``only`` (after resets) refreshes the quantities derived from qpos/qvel; kinematic ones
+        (feet) keep the pre-reset values until the next physics step for the reset worlds.
+        """
+        s = self.sim
+        qpos, qvel = s.qpos, s.qvel
+        self.base_pos = qpos[:, 0:3]
+        self.base_quat = qpos[:, 3:7]
+        self.base_lin_vel = quat_rotate_inverse(self.base_quat, qvel[:, 0:3])
+        self.base_ang_vel = qvel[:, 3:6]  # free joint angular velocity is in the body frame
+        self.euler = euler_xyz_from_quat(self.base_quat)
+        self.dof_pos = qpos[:, self.leg_qpos_ids]
+        self.dof_vel = qvel[:, self.leg_dof_ids]
+        self.base_height = self.base_pos[:, 2] - self.tterrain.height_at(self.base_pos[:, :2])
+        g = self.cfg.gait
+        t = self.episode_length_buf.float() * self.dt
+        self.phase = gait.gait_phase(t, g.cycle_time)
+        self.stance_mask = gait.stance_mask(self.phase, g.ds_fraction)
+        self.swing_target = gait.swing_height_target(self.phase, g.ds_fraction, g.swing_height)
+        if only is not None:
+            return
+        self.dof_acc = (self.dof_vel - self.last_dof_vel) / self.dt
+        self.torques = s.actuator_force
+        sd = s.sensordata
+        self.foot_forces = sd[:, self.foot_touch_adr]
+        self.foot_contact = self.foot_forces > self.cfg.control.contact_threshold
+        self.collision_forces = sd[:, self.collision_touch_adr]
+        self.base_contact_force = sd[:, self.termination_touch_adr].sum(dim=-1)
+        foot_pos = s.site_xpos[:, self.foot_site_ids]  # (N, 2, 3)
+        self.foot_height = foot_pos[..., 2] - self.tterrain.height_at(foot_pos[..., :2])
+
+    # ------------------------------------------------------------------ rewards
+    def _compute_rewards(self) -> torch.Tensor:
+        rc = self.cfg.rewards
+        scale = self.dt if rc.scale_by_dt else 1.0
+        total = torch.zeros(self.num_envs, device=self.device)
+        for name, term in self.reward_terms.items():
+            if term.weight == 0.0:
+                continue
+            r = term.func(self, **term.params) * (term.weight * scale)
+            r = torch.nan_to_num(r, nan=0.0, posinf=0.0, neginf=0.0)
+            self.episode_sums[name] += r
+            total += r
+        if rc.only_positive:
+            total = total.clamp(min=0.0)
+        return total
+
+    def _update_episode_logs(self, dones: torch.Tensor) -> None:
+        secs = (self.episode_length_buf.float() * self.dt).clamp(min=self.dt)
+        for k, v in self.episode_sums.items():
+            self.last_episode_means[k] = torch.where(dones, v / secs, self.last_episode_means[k])
+            v.masked_fill_(dones, 0.0)
+
+    def _log_dict(self) -> dict[str, torch.Tensor]:
+        log = {f"/rew/{k}": v.mean() for k, v in self.last_episode_means.items()}
+        log["/terrain/level"] = self.terrain_levels.float().mean()
+        log["/commands/lin_vel_range"] = self.cmd_lin_range
+        log["/faults/count"] = self.fault_count.float()
+        log["/faults/overflow"] = self.overflow_count.float()
+        return log
+
+    # ------------------------------------------------------------------ terminations
+    def _check_termination(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        tc = self.cfg.termination
+        s = self.sim
+        finite = torch.isfinite(s.qpos).all(dim=1) & torch.isfinite(s.qvel).all(dim=1)
+        big = (s.qvel.abs() > tc.max_joint_vel).any(dim=1)
+        overflow = (s.overflow & FAULT_OVERFLOWS) != 0
+        faults = ~finite | big | overflow
+        self.fault_count += faults.sum()
+        self.overflow_count += overflow.sum()
+        fell = (self.base_height < tc.min_base_height) | (self.euler[:, :2].abs() > tc.max_tilt).any(dim=1)
+        base_contact = self.base_contact_force > tc.base_contact_force
+        terminated = (fell | base_contact) & ~faults
+        time_outs = (self.episode_length_buf >= self.max_episode_length) & ~terminated & ~faults
+        return terminated, time_outs, faults
+
+    # ------------------------------------------------------------------ resets
+    def _reset(self, mask: torch.Tensor, curriculum: bool) -> None:
+        """Reset the worlds in ``mask (N,)`` bool: curriculum, randomization, pose, buffers."""
+        n, dev = self.num_envs, self.device
+        if curriculum:
+            self._update_terrain_curriculum(mask)
+            self._update_command_curriculum(mask)
+        self.env_origins = torch.where(
+            mask[:, None], self.tterrain.origins[self.terrain_levels, self.terrain_cols], self.env_origins
+        )
+        dr.sample(self, mask)
+        self.sim.reset_worlds(mask)
+
+        # pose: block centre + random xy offset, random yaw, default joints
+        r = self.cfg.spawn_xy_range
+        qpos = self.default_qpos.expand(n, -1).clone()
+        qpos[:, 0:2] = self.env_origins[:, :2] + dr.uniform(-r, r, (n, 2), dev)
+        ground = self.tterrain.height_at(qpos[:, 0:2])
+        qpos[:, 2] = ground + self.default_qpos[2] + 0.02
+        qpos[:, 3:7] = quat_from_yaw(dr.uniform(-math.pi, math.pi, (n,), dev))
+        m1 = mask[:, None]
+        self.sim.qpos.copy_(torch.where(m1, qpos, self.sim.qpos))
+        self.sim.qvel.masked_fill_(m1, 0.0)
+        self.sim.qacc_warmstart.masked_fill_(m1, 0.0)
+        self.sim.xfrc_applied.masked_fill_(mask[:, None, None], 0.0)
+
+        # env buffers
+        self.episode_length_buf.masked_fill_(mask, 0)
+        for b in (self.actions, self.last_actions, self.last_last_actions, self.last_dof_vel):
+            b.masked_fill_(m1, 0.0)
+        self.push_timer.masked_fill_(mask, 0.0)
+        self.push_remaining.masked_fill_(mask, 0.0)
+        self.push_wrench.masked_fill_(m1, 0.0)
+        self._resample_commands(mask)
+        zeros_a = torch.zeros(n, self.num_actions, device=dev)
+        self.action_hist.fill(mask, zeros_a)
+        self.obs_action_hist.fill(mask, zeros_a)
+        q = self.sim.qpos
+        v = self.sim.qvel
+        self.motor_hist.fill(mask, torch.cat([q[:, self.leg_qpos_ids], v[:, self.leg_dof_ids]], dim=-1))
+        self.imu_hist.fill(mask, torch.cat([q[:, 3:7], v[:, 3:6]], dim=-1))
+
+    def _update_terrain_curriculum(self, mask: torch.Tensor) -> None:
+        """legged_gym's game-inspired curriculum on the envs in ``mask``."""
+        t = self.cfg.terrain
+        dist = torch.linalg.vector_norm(self.sim.qpos[:, :2] - self.env_origins[:, :2], dim=1)
+        up = dist > t.block_size / 2
+        commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * self.cfg.episode_length_s * 0.5
+        down = (dist < commanded) & ~up
+        level = self.terrain_levels + up.long() - down.long()
+        level = torch.where(level >= t.num_levels, torch.randint_like(level, 0, t.num_levels), level)
+        level = level.clamp(min=0)
+        self.terrain_levels = torch.where(mask, level, self.terrain_levels)
+
+    def _update_command_curriculum(self, mask: torch.Tensor) -> None:
+        cc = self.cfg.commands
+        if not cc.curriculum:
+            return
+        w = self.reward_terms["tracking_lin_vel"].weight * (self.dt if self.cfg.rewards.scale_by_dt else 1.0)
+        secs = (self.episode_length_buf.float() * self.dt).clamp(min=self.dt)
+        per_sec = self.episode_sums["tracking_lin_vel"] / secs  # weighted reward per second
+        full = (mask & (self.episode_length_buf >= self.max_episode_length)).float()
+        count = full.sum()
+        mean = (per_sec * full).sum() / count.clamp(min=1.0)
+        good = (count > 0) & (mean > cc.curriculum_threshold * w / self.dt)
+        self.cmd_lin_range = torch.where(
+            good, (self.cmd_lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.cmd_lin_range
+        )
+        self.cmd_yaw_range = torch.where(
+            good, (self.cmd_yaw_range + cc.curriculum_step).clamp(max=cc.yaw_limit), self.cmd_yaw_range
+        )
+
+    def _resample_commands(self, mask: torch.Tensor) -> None:
+        n, dev = self.num_envs, self.device
+        u = torch.rand(n, 3, device=dev) * 2.0 - 1.0
+        cmd = torch.stack(
+            [u[:, 0] * self.cmd_lin_range, u[:, 1] * self.cmd_lin_range, u[:, 2] * self.cmd_yaw_range], dim=-1
+        )
+        small = torch.linalg.vector_norm(cmd[:, :2], dim=1) < self.cfg.commands.zero_below
+        cmd[:, :2] = cmd[:, :2] * (~small)[:, None]
+        self.commands = torch.where(mask[:, None], cmd, self.commands)
+
+    def _resample_commands_on_timer(self) -> None:
+        every = max(1, int(round(self.cfg.commands.resample_time_s / self.dt)))
+        due = (self.episode_length_buf % every == 0) & (self.episode_length_buf > 0)
+        self._resample_commands(due)
+
+    def _apply_pushes(self) -> None:
+        """Pushes as a base wrench held for ``push_duration_s`` (velocity change / duration)."""
+        r = self.cfg.randomization
+        if not (r.enabled and r.push_robots):
+            return
+        n, dev = self.num_envs, self.device
+        self.push_timer += self.dt
+        start = self.push_timer >= r.push_interval_s
+        dur = r.push_duration_s
+        dv = dr.uniform(-r.push_vel_xy[1], r.push_vel_xy[1], (n, 2), dev)
+        dw = dr.uniform(-r.push_ang_vel[1], r.push_ang_vel[1], (n, 3), dev)
+        force = torch.cat([self.total_mass[:, None] * dv / dur, torch.zeros(n, 1, device=dev)], dim=-1)
+        torque = self.base_inertia * dw / dur
+        wrench = torch.cat([force, torque], dim=-1)
+        self.push_wrench = torch.where(start[:, None], wrench, self.push_wrench)
+        self.push_remaining = torch.where(start, torch.full_like(self.push_remaining, dur), self.push_remaining)
+        self.push_timer = torch.where(start, torch.zeros_like(self.push_timer), self.push_timer)
+        active = self.push_remaining > 0
+        self.push_wrench = self.push_wrench * active[:, None]
+        self.push_remaining = (self.push_remaining - self.dt).clamp(min=0.0)
+        # xfrc_applied is (force, torque) in the world frame at the body COM
+        self.sim.xfrc_applied[:, self.base_body_id] = self.push_wrench
+
+    # ------------------------------------------------------------------ observations
+    def _height_map(self) -> torch.Tensor:
+        yaw = self.euler[:, 2]
+        pts = rotate_xy_by_yaw(self.height_points.expand(self.num_envs, -1, -1), yaw) + self.base_pos[:, None, :2]
+        h = self.tterrain.height_at(pts)
+        o = self.cfg.observations
+        return (self.base_pos[:, 2:3] - h - o.height_map_offset).clamp(-1.0, 1.0)
+
+    def _compute_observations(self, reset: torch.Tensor) -> TensorDict:
+        """Build every observation group; ``reset (N,)`` envs get their frame stacks refilled."""
+        o = self.cfg.observations
+        nz = o.noise
+        n, dev = self.num_envs, self.device
+        clock = gait.clock(self.phase)
+        cmd = self.commands * torch.tensor(o.command_scale, device=dev)
+        q0 = self.default_dof_pos
+
+        # lagged proprioception (what the robot's sensors would report)
+        motor = self.motor_hist.get(self.obs_motor_lag)
+        imu = self.imu_hist.get(self.obs_imu_lag)
+        act_delay = (torch.div(self.obs_action_lag + self._dec - 1, self._dec, rounding_mode="floor") - 1).clamp(min=0)
+        last_act = self.obs_action_hist.get(act_delay)
+        q_lag, qd_lag = motor[:, :12], motor[:, 12:]
+        euler_lag = euler_xyz_from_quat(imu[:, :4])
+        w_lag = imu[:, 4:7]
+
+        def proprio(q, qd, w, eul, a):
+            return torch.cat(
+                [clock, cmd, a, (q - q0) * o.dof_pos_scale, qd * o.dof_vel_scale, w * o.ang_vel_scale, eul], dim=-1
+            )
+
+        if nz.enabled:
+            lvl = nz.level
+            q_n = q_lag + torch.randn_like(q_lag) * nz.dof_pos * lvl
+            qd_n = qd_lag + torch.randn_like(qd_lag) * nz.dof_vel * lvl
+            w_n = w_lag + torch.randn_like(w_lag) * nz.ang_vel * lvl
+            e_n = euler_lag + torch.randn_like(euler_lag) * nz.euler * lvl
+        else:
+            q_n, qd_n, w_n, e_n = q_lag, qd_lag, w_lag, euler_lag
+        obs_policy = proprio(q_n, qd_n, w_n, e_n, last_act)
+        obs_clean = proprio(self.dof_pos, self.dof_vel, self.base_ang_vel, self.euler, self.actions)
+
+        action_diff = self.actions - self.last_actions
+        lin = self.base_lin_vel * o.lin_vel_scale
+        contact = self.foot_contact.float() * (~reset)[:, None]
+        force = self.push_wrench[:, 0:2] * o.force_scale
+        torque = self.push_wrench[:, 3:6] * o.torque_scale
+        weight = (self.total_mass / 46.0)[:, None]
+        priv = torch.cat(
+            [
+                action_diff,
+                lin,
+                self.friction[:, None],
+                contact,
+                force,
+                torque,
+                self.stance_mask,
+                weight,
+                self._height_map(),
+            ],
+            dim=-1,
+        )
+        state = torch.cat([obs_clean, priv], dim=-1)
+
+        groups: dict[str, torch.Tensor] = {}
+        clip = o.clip
+        groups["policy"] = self.stack_policy.push(obs_policy.clamp(-clip, clip), reset)
+        groups["privileged"] = self.stack_priv.push(priv.clamp(-clip, clip), reset)
+        groups["critic"] = self.stack_critic.push(state.clamp(-clip, clip), reset)
+        if "aux" in self._groups:
+            groups["aux"] = torch.cat(
+                [
+                    (self.dof_pos - q0) * o.dof_pos_scale,
+                    self.dof_vel * o.dof_vel_scale,
+                    self.base_ang_vel * o.ang_vel_scale,
+                    self.euler,
+                    action_diff,
+                    lin,
+                    self.friction[:, None],
+                    contact,
+                ],
+                dim=-1,
+            ).clamp(-clip, clip)
+        if self.stack_disc is not None:
+            groups["disc_state"] = self.stack_disc.push(state.clamp(-clip, clip), reset)
+        groups = {
+            k: torch.nan_to_num(v, nan=0.0, posinf=clip, neginf=-clip) for k, v in groups.items() if k in self._groups
+        }
+        return TensorDict(groups, batch_size=[n], device=dev)
+
+    # ------------------------------------------------------------------ misc
+    def place_envs(self, levels: torch.Tensor, cols: torch.Tensor) -> None:
+        """Pin envs to terrain blocks (evaluation) and reset them there."""
+        self.terrain_levels = levels.to(self.device).long().clone()
+        self.terrain_cols = cols.to(self.device).long().clone()
+        all_envs = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        self._reset(all_envs, curriculum=False)
+        self._compute_state()
+        self.obs = self._compute_observations(all_envs)
+
+    def terrain_type_of_envs(self) -> torch.Tensor:
+        """Terrain type (``envs.terrain.TerrainType``) of each env ``(N,)``."""
+        return self.tterrain.types[self.terrain_cols]
+
+    def close(self) -> None:
+        pass
+
+
+def default_joint_pos() -> np.ndarray:
+    return robot.DEFAULT_JOINT_POS.copy()

@@ -1,0 +1,66 @@
+"""Gait clock, contact-phase mask I_p(t) and quintic swing-foot height reference (paper II.D).
+
+Phase ``p in [0, 1)`` runs at ``1 / cycle_time``. One cycle holds two double-support (DS) phases,
+each ``ds_fraction / 2`` of the cycle and centred on ``p = 0`` and ``p = 0.5``, and two
+single-support (SS) phases: the left foot stands (right foot swings) for ``p in [0, 0.5)``, the
+right foot stands for ``p in [0.5, 1)``. Mask order is ``[left, right]``; DS is ``[1, 1]``, SS is
+``[1, 0]`` or ``[0, 1]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+
+
+def gait_phase(time_s: torch.Tensor, cycle_time: float) -> torch.Tensor:
+    """Phase ``(N,)`` in [0, 1) at time ``time_s (N,)``."""
+    return torch.remainder(time_s / cycle_time, 1.0)
+
+
+def clock(phase: torch.Tensor) -> torch.Tensor:
+    """Clock input ``(N, 2)``: ``(sin 2 pi p, cos 2 pi p)``."""
+    a = 2.0 * math.pi * phase
+    return torch.stack([torch.sin(a), torch.cos(a)], dim=-1)
+
+
+def _ds_half(ds_fraction: float) -> float:
+    return ds_fraction / 4.0
+
+
+def stance_mask(phase: torch.Tensor, ds_fraction: float) -> torch.Tensor:
+    """Desired contact mask ``I_p(t)`` ``(N, 2)`` float (1 = stance) for ``[left, right]``."""
+    h = _ds_half(ds_fraction)
+    near_zero = (phase < h) | (phase >= 1.0 - h)
+    near_half = (phase - 0.5).abs() < h
+    ds = near_zero | near_half
+    left = (phase < 0.5) | ds
+    right = (phase >= 0.5) | ds
+    return torch.stack([left, right], dim=-1).float()
+
+
+def quintic_rise(tau: torch.Tensor) -> torch.Tensor:
+    """Quintic ``10 t^3 - 15 t^4 + 6 t^5`` on [0, 1]: 0 -> 1 with zero velocity and acceleration at both ends."""
+    t = tau.clamp(0.0, 1.0)
+    return t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
+
+
+def swing_height_target(phase: torch.Tensor, ds_fraction: float, swing_height: float) -> torch.Tensor:
+    """Reference foot height above terrain ``(N, 2)`` [m]; 0 in stance.
+
+    During a foot's swing window (length ``0.5 - ds_fraction / 2`` of the cycle) normalised time
+    ``u in [0, 1]`` maps to a quintic rise to ``swing_height`` at ``u = 0.5`` and a mirrored fall.
+    """
+    h = _ds_half(ds_fraction)
+    length = 0.5 - 2.0 * h
+
+    def one(start: float) -> torch.Tensor:
+        u = (phase - start) / length
+        inside = (u >= 0.0) & (u <= 1.0)
+        tau = torch.where(u < 0.5, 2.0 * u, 2.0 * (1.0 - u))
+        return torch.where(inside, swing_height * quintic_rise(tau), torch.zeros_like(phase))
+
+    right_swing = one(h)  # right foot swings while the left stands: p in [h, 0.5 - h]
+    left_swing = one(0.5 + h)
+    return torch.stack([left_swing, right_swing], dim=-1)

@@ -1,0 +1,103 @@
+"""Reward terms of the paper's reward table, each ``fn(env, **params) -> Tensor (N,)``.
+
+Terms read the per-step quantities the env computes once (all ``(N, ...)`` tensors):
+``base_lin_vel``/``base_ang_vel`` (base frame), ``euler`` (roll, pitch, yaw), ``base_height``
+(above the terrain below the base), ``commands`` (vx, vy, yaw rate), ``dof_pos``, ``default_dof_pos``,
+``dof_vel``, ``dof_acc``, ``torques``, ``actions``, ``last_actions``, ``last_last_actions``,
+``foot_forces (N,2)``, ``foot_contact (N,2)``, ``stance_mask (N,2)``, ``foot_height (N,2)``,
+``swing_target (N,2)``, ``collision_forces (N,K)``. The weights live in ``cfg.casbot.RewardsCfg``.
+
+``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel.
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def phi(e: torch.Tensor, w: float) -> torch.Tensor:
+    """Paper kernel ``exp(-w * ||e||^2)`` over the last dim; ``w = inf`` gives ``1[e == 0]``."""
+    sq = e.square().sum(dim=-1)
+    if w == float("inf"):
+        return (sq == 0).float()
+    return torch.exp(-w * sq)
+
+
+def base_orientation(env, w: float = 5.0) -> torch.Tensor:
+    """phi(P^b_{alpha beta}, w): roll and pitch of the base towards zero."""
+    return phi(env.euler[:, :2], w)
+
+
+def default_joint_pos(env, w: float = 2.0) -> torch.Tensor:
+    """phi(theta_t - theta_0, w) over the 12 leg joints."""
+    return phi(env.dof_pos - env.default_dof_pos, w)
+
+
+def base_height(env, target: float = 1.1, w: float = 100.0) -> torch.Tensor:
+    """phi(P^b_z - target, w) with the base height measured above the terrain below it."""
+    return phi((env.base_height - target).unsqueeze(-1), w)
+
+
+def velocity_mismatch(env, w: float = 5.0) -> torch.Tensor:
+    """phi of the uncommanded base velocities (v_z, roll rate, pitch rate), all commanded zero."""
+    e = torch.stack([env.base_lin_vel[:, 2], env.base_ang_vel[:, 0], env.base_ang_vel[:, 1]], dim=-1)
+    return phi(e, w)
+
+
+def tracking_lin_vel(env, w: float = 5.0) -> torch.Tensor:
+    """phi(v^b_xyz - CMD_xyz, w) with CMD_z = 0."""
+    cmd = torch.cat([env.commands[:, :2], torch.zeros_like(env.commands[:, :1])], dim=-1)
+    return phi(env.base_lin_vel - cmd, w)
+
+
+def tracking_ang_vel(env, w: float = 5.0) -> torch.Tensor:
+    """phi(omega^b - CMD_{alpha beta gamma}, w) with CMD roll/pitch rates = 0."""
+    cmd = torch.cat([torch.zeros_like(env.commands[:, :2]), env.commands[:, 2:3]], dim=-1)
+    return phi(env.base_ang_vel - cmd, w)
+
+
+def contact_forces(env, threshold: float = 400.0, max_excess: float = 100.0) -> torch.Tensor:
+    """sum over feet of clip(F - threshold, 0, max_excess) [N] (penalised: negative weight)."""
+    return (env.foot_forces - threshold).clamp(0.0, max_excess).sum(dim=-1)
+
+
+def contact_pattern(env, w: float = float("inf")) -> torch.Tensor:
+    """phi(I_p(t) - I_d(t), w): with w = inf, 1 when both feet match the gait's contact mask."""
+    return phi(env.stance_mask - env.foot_contact.float(), w)
+
+
+def feet_clearance(env, w: float = 500.0) -> torch.Tensor:
+    """r_fc over swing feet: sum_swing phi(h_feet - h_target, w).
+
+    The table writes ``sum_swing |h_feet - h_target|`` with a positive weight (1.6); rewarding the
+    error would push feet away from the reference, so the error enters through the paper's own
+    kernel phi and the reward grows as the swing foot tracks the quintic reference.
+    """
+    swing = 1.0 - env.stance_mask
+    err = (env.foot_height - env.swing_target).unsqueeze(-1)
+    return (swing * phi(err, w)).sum(dim=-1)
+
+
+def collision(env, threshold: float = 0.1) -> torch.Tensor:
+    """n_collision = sum_i 1(F_i > threshold) over non-foot collision bodies (penalised)."""
+    return (env.collision_forces > threshold).float().sum(dim=-1)
+
+
+def action_smoothness(env) -> torch.Tensor:
+    """||a_t - 2 a_{t-1} + a_{t-2}||_2 (penalised)."""
+    return torch.linalg.vector_norm(env.actions - 2.0 * env.last_actions + env.last_last_actions, dim=-1)
+
+
+def joint_acceleration(env) -> torch.Tensor:
+    """||theta_ddot||^2 (penalised)."""
+    return env.dof_acc.square().sum(dim=-1)
+
+
+def joint_torque(env) -> torch.Tensor:
+    """||tau||^2 (penalised)."""
+    return env.torques.square().sum(dim=-1)
+
+
+def joint_power(env) -> torch.Tensor:
+    """sum_i |tau_i * theta_dot_i| [W] (penalised)."""
+    return (env.torques * env.dof_vel).abs().sum(dim=-1)

@@ -1,0 +1,42 @@
+"""Shared fixtures: small CPU envs on real MuJoCo-Warp physics (few worlds, 2 terrain levels)."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("CUDA_VISIBLE_DEVICES", "")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import pytest  # noqa: E402
+
+from cfg import student_env_cfg, teacher_env_cfg  # noqa: E402
+from cfg.casbot import EnvCfg  # noqa: E402
+
+
+def small(cfg: EnvCfg, num_envs: int = 4, levels: int = 2) -> EnvCfg:
+    cfg.num_envs = num_envs
+    cfg.terrain.num_levels = levels
+    return cfg
+
+
+def quiet(cfg: EnvCfg) -> EnvCfg:
+    """No randomization, noise or pushes: deterministic nominal robot."""
+    cfg.randomization.enabled = False
+    cfg.observations.noise.enabled = False
+    return cfg
+
+
+@pytest.fixture(scope="session")
+def teacher_env():
+    from envs.locomotion_env import CasbotLocomotionEnv
+
+    return CasbotLocomotionEnv(small(teacher_env_cfg()), "cpu")
+
+
+@pytest.fixture(scope="session")
+def student_env():
+    from envs.locomotion_env import CasbotLocomotionEnv
+
+    return CasbotLocomotionEnv(small(student_env_cfg()), "cpu")

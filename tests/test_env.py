@@ -1,0 +1,251 @@
+"""Env behaviour on real MuJoCo-Warp physics (CPU, few worlds)."""
+
+import math
+
+import numpy as np
+import torch
+
+from cfg import teacher_env_cfg
+from cfg.casbot import EnvCfg
+from envs.locomotion_env import (
+    AUX_LAYOUT,
+    PRIVILEGED_LAYOUT,
+    PROPRIO_LAYOUT,
+    CasbotLocomotionEnv,
+)
+from tests.conftest import quiet, small
+
+
+def _span(layout):
+    spans = sorted(layout.values())
+    assert spans[0][0] == 0
+    for (_, a1), (b0, _) in zip(spans, spans[1:], strict=False):
+        assert a1 == b0
+    return spans[-1][1]
+
+
+def test_observation_layout_matches_paper_table():
+    assert _span(PROPRIO_LAYOUT) == 47
+    assert _span(PRIVILEGED_LAYOUT) == 213
+    assert _span(AUX_LAYOUT) == 48
+    assert PRIVILEGED_LAYOUT["height_map"] == (26, 213)  # 187 points
+
+
+def test_observation_group_shapes(student_env):
+    obs = student_env.get_observations()
+    n = student_env.num_envs
+    assert obs["policy"].shape == (n, 15 * 47)
+    assert obs["privileged"].shape == (n, 3 * 213)
+    assert obs["critic"].shape == (n, 3 * 260)
+    assert obs["aux"].shape == (n, 48)
+    assert obs["disc_state"].shape == (n, 10 * 260)
+
+
+def test_teacher_env_does_not_emit_student_groups(teacher_env):
+    assert set(teacher_env.get_observations().keys()) == {"policy", "privileged", "critic"}
+
+
+def test_clean_policy_frame_equals_critic_proprio_without_noise_or_lag():
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    for _ in range(3):
+        obs, *_ = env.step(torch.zeros(2, 12))
+    last_policy = obs["policy"][:, -47:]
+    last_state = obs["critic"][:, -260:]
+    assert torch.allclose(last_policy, last_state[:, :47], atol=1e-5)
+    # height map of a robot standing on its flat spawn platform: base ~1.1 m above -> ~0 after offset
+    hm = last_state[:, 47 + 26 :]
+    assert hm.abs().max() < 0.1
+    # aux targets carry the base linear velocity at the table's offset
+    a, b = PRIVILEGED_LAYOUT["base_lin_vel"]
+    assert torch.allclose(last_state[:, 47 + a : 47 + b], env.base_lin_vel * 2.0, atol=1e-5)
+
+
+def test_standing_under_pd_keeps_base_height():
+    """Robot sanity: at the default pose under PD, 2 s of standing keeps the base within 5 cm."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2))
+    cfg.terrain.kind = "flat"
+    cfg.terrain.curriculum = False
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.step(torch.zeros(2, 12))
+    h0 = env.base_height.clone()
+    for _ in range(int(2.0 / env.dt)):
+        _, _, dones, _ = env.step(torch.zeros(2, 12))
+        assert not dones.any()
+    assert (env.base_height - h0).abs().max() < 0.05
+    assert (env.base_height - 1.1).abs().max() < 0.05
+    assert env.foot_contact.all()
+
+
+def test_no_nan_over_a_few_hundred_steps_with_random_actions(teacher_env):
+    env = teacher_env
+    for _ in range(150):
+        obs, rew, dones, extras = env.step(torch.randn(env.num_envs, 12) * 0.5)
+        for v in obs.values():
+            assert torch.isfinite(v).all()
+        assert torch.isfinite(rew).all()
+    assert "time_outs" in extras and extras["time_outs"].dtype == torch.bool
+    assert "/terrain/level" in extras["log"]
+
+
+def test_action_lag_and_motor_obs_lag_delay_by_sampled_steps():
+    cfg = quiet(small(teacher_env_cfg(), num_envs=3))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.action_lag[:] = torch.tensor([0, 5, 8])
+    acts = [torch.full((3, 12), 0.1 * (i + 1)) for i in range(4)]
+    for a in acts:
+        env.step(a)
+    # ctrl of the last step's substep k: action issued ceil((L - k) / 4) control steps ago
+    scale = cfg.control.action_scale
+    q0 = env.default_dof_pos
+    for k in range(4):
+        for e, lag in enumerate([0, 5, 8]):
+            delay = max(0, math.ceil((lag - k) / 4))
+            expect = q0 + scale * acts[3 - delay][e]
+            assert torch.allclose(env.sim.ctrl_sub[k, e], expect, atol=1e-6), (k, e)
+    # motor observation lag: joint positions delayed by L physics steps
+    snaps = []
+    env.obs_motor_lag[:] = torch.tensor([0, 3, 9])
+    for _ in range(4):
+        env.step(torch.zeros(3, 12))
+        snaps.extend(env.sim.snap_qpos[:, :, env.leg_qpos_ids].clone().unbind(0))
+    got = env.motor_hist.get(env.obs_motor_lag)[:, :12]
+    for e, lag in enumerate([0, 3, 9]):
+        assert torch.allclose(got[e], snaps[-1 - lag][e], atol=1e-6)
+
+
+def test_reset_restores_spawn_state():
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    for _ in range(10):
+        env.step(torch.randn(2, 12))
+    mask = torch.tensor([True, False])
+    before_other = env.sim.qpos[1].clone()
+    env._reset(mask, curriculum=False)
+    assert env.episode_length_buf[0] == 0
+    assert torch.allclose(env.sim.qpos[0, 7:19], env.default_dof_pos)
+    assert env.sim.qvel[0].abs().max() == 0
+    assert (env.sim.qpos[0, :2] - env.env_origins[0, :2]).abs().max() <= cfg.spawn_xy_range + 1e-6
+    assert torch.equal(env.sim.qpos[1], before_other)
+    assert env.actions[0].abs().max() == 0
+
+
+def test_nan_in_one_world_is_reset_and_others_untouched():
+    cfg = quiet(small(teacher_env_cfg(), num_envs=3))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.step(torch.zeros(3, 12))
+    ref = CasbotLocomotionEnv(cfg, "cpu")  # same seed, same states
+    ref.step(torch.zeros(3, 12))
+    env.sim.qvel[1, 8] = float("nan")
+    obs, rew, dones, _ = env.step(torch.zeros(3, 12))
+    ref_obs, ref_rew, ref_dones, _ = ref.step(torch.zeros(3, 12))
+    assert dones[1] and not dones[0] and not dones[2]
+    assert int(env.fault_count) == 1
+    for k in obs.keys():
+        assert torch.isfinite(obs[k]).all()
+    assert torch.allclose(env.sim.qpos[[0, 2]], ref.sim.qpos[[0, 2]], atol=1e-6)
+    assert torch.isfinite(env.sim.qpos[1]).all() and env.episode_length_buf[1] == 0
+
+
+def test_terrain_curriculum_promotes_and_demotes():
+    cfg = quiet(small(teacher_env_cfg(), num_envs=3, levels=3))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.terrain_levels[:] = 1
+    env.env_origins = env.tterrain.origins[env.terrain_levels, env.terrain_cols].clone()
+    env.commands[:] = torch.tensor([1.0, 0.0, 0.0])
+    # env 0 walked 5 m (> half a block): promote; env 1 stood still with a 1 m/s command: demote;
+    # env 2 walked 3 m (between the thresholds: 20 s * 1 m/s * 0.5 = 10 m > 3 m): demote too
+    env.sim.qpos[:, 0] = env.env_origins[:, 0] + torch.tensor([5.0, 0.0, 3.0])
+    env.commands[2] = torch.tensor([0.2, 0.0, 0.0])  # commanded 2 m -> 3 m walked is enough: stay
+    env._update_terrain_curriculum(torch.tensor([True, True, True]))
+    assert env.terrain_levels.tolist() == [2, 0, 1]
+    # past the top level: a random level
+    env.terrain_levels[:] = 2
+    env.env_origins = env.tterrain.origins[env.terrain_levels, env.terrain_cols].clone()
+    env.sim.qpos[:, 0] = env.env_origins[:, 0] + 5.0
+    env._update_terrain_curriculum(torch.tensor([True, False, False]))
+    assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]
+
+
+def test_domain_randomization_ranges_and_spread():
+    cfg = small(teacher_env_cfg(), num_envs=16)
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    r = cfg.randomization
+    f = env.sim.model_fields
+    f0 = env.sim.default_model_fields
+
+    def check(x, lo, hi):
+        assert x.min() >= lo - 1e-5 and x.max() <= hi + 1e-5, (x.min(), x.max(), lo, hi)
+        assert x.std() > 0, "values must differ across worlds"
+
+    check(env.friction, *r.friction)
+    check(f["geom_friction"][:, env.contact_geom_ids[0], 0], *r.friction)
+    b = env.base_body_id
+    check(f["body_mass"][:, b] - f0["body_mass"][:, b], *r.base_mass)
+    check(f["body_ipos"][:, b] - f0["body_ipos"][:, b], *r.com_displacement)
+    link = f["body_mass"][:, b + 1] / f0["body_mass"][:, b + 1]
+    check(link, *r.link_mass)
+    kp = f["actuator_gainprm"][..., 0] / f0["actuator_gainprm"][..., 0]
+    check(kp, r.stiffness[0] * r.torque[0], r.stiffness[1] * r.torque[1])
+    assert torch.allclose(f["actuator_biasprm"][..., 1], -f["actuator_gainprm"][..., 0])
+    check(f["dof_armature"][:, env.leg_dof_ids], *r.joint_armature)
+    check(
+        f["dof_frictionloss"][:, env.leg_dof_ids],
+        r.coulomb_friction[0] * r.joint_friction[0],
+        r.coulomb_friction[1] * r.joint_friction[1],
+    )
+    check(env.motor_offset, *r.motor_offset)
+    for lag, rng in (
+        (env.action_lag, r.action_lag),
+        (env.obs_motor_lag, r.obs_motor_lag),
+        (env.obs_action_lag, r.obs_action_lag),
+        (env.obs_imu_lag, r.obs_imu_lag),
+    ):
+        check(lag.float(), *rng)
+    zeta = f["geom_solref"][:, env.contact_geom_ids[0], 1]
+    check(zeta, 0.28, 1.0)  # restitution 0.4 -> damping ratio 0.28, restitution 0 -> 1
+    # resampled on reset: only the reset world changes
+    before = env.friction.clone()
+    from envs.mdp import randomization as dr
+
+    mask = torch.zeros(16, dtype=torch.bool)
+    mask[3] = True
+    dr.sample(env, mask)
+    changed = (env.friction != before).nonzero().flatten().tolist()
+    assert changed in ([3], [])
+
+
+def test_pushes_apply_a_base_wrench():
+    cfg = small(teacher_env_cfg(), num_envs=4)
+    cfg.randomization.push_interval_s = 0.04  # every 2 control steps
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.step(torch.zeros(4, 12))
+    env.step(torch.zeros(4, 12))
+    w = env.sim.xfrc_applied[:, env.base_body_id]
+    assert w.abs().sum() > 0
+    assert (w[:, 2] == 0).all()  # horizontal push force only
+    f_max = env.total_mass * cfg.randomization.push_vel_xy[1] / cfg.randomization.push_duration_s
+    assert (w[:, :2].abs() <= f_max[:, None] + 1e-3).all()
+    priv = env.get_observations()["privileged"][:, -213:]
+    a, b = PRIVILEGED_LAYOUT["disturbance_force"]
+    assert torch.allclose(priv[:, a:b], w[:, :2] * cfg.observations.force_scale, atol=1e-5)
+
+
+def test_each_env_knows_terrain_type_and_level(teacher_env):
+    types = teacher_env.terrain_type_of_envs()
+    assert types.shape == (teacher_env.num_envs,)
+    assert teacher_env.terrain_levels.shape == (teacher_env.num_envs,)
+    assert np.isin(types.numpy(), np.arange(7)).all()
+
+
+def test_bad_config_values_fail_clearly():
+    import pytest
+
+    cfg = small(teacher_env_cfg())
+    cfg.observations.groups = ("policy", "nope")
+    with pytest.raises(ValueError, match="nope"):
+        CasbotLocomotionEnv(cfg, "cpu")
+    cfg = EnvCfg()
+    cfg.terrain.kind = "lava"
+    with pytest.raises(ValueError, match="lava"):
+        CasbotLocomotionEnv(cfg, "cpu")

@@ -1,0 +1,128 @@
+"""Reward terms against hand-computed values on constructed states."""
+
+import math
+from types import SimpleNamespace
+
+import torch
+
+from envs.mdp import rewards as R
+
+
+def state(**kw):
+    n = 2
+    base = dict(
+        num_envs=n,
+        device="cpu",
+        base_lin_vel=torch.zeros(n, 3),
+        base_ang_vel=torch.zeros(n, 3),
+        euler=torch.zeros(n, 3),
+        base_height=torch.full((n,), 1.1),
+        commands=torch.zeros(n, 3),
+        dof_pos=torch.zeros(n, 12),
+        default_dof_pos=torch.zeros(12),
+        dof_vel=torch.zeros(n, 12),
+        dof_acc=torch.zeros(n, 12),
+        torques=torch.zeros(n, 12),
+        actions=torch.zeros(n, 12),
+        last_actions=torch.zeros(n, 12),
+        last_last_actions=torch.zeros(n, 12),
+        foot_forces=torch.zeros(n, 2),
+        foot_contact=torch.zeros(n, 2, dtype=torch.bool),
+        stance_mask=torch.ones(n, 2),
+        foot_height=torch.zeros(n, 2),
+        swing_target=torch.zeros(n, 2),
+        collision_forces=torch.zeros(n, 5),
+    )
+    base.update(kw)
+    return SimpleNamespace(**base)
+
+
+def test_tracking_lin_vel():
+    s = state(
+        base_lin_vel=torch.tensor([[1.0, 0.0, 0.0], [0.5, 0.2, 0.1]]), commands=torch.tensor([[1.0, 0, 0], [1.0, 0, 0]])
+    )
+    r = R.tracking_lin_vel(s, w=5.0)
+    assert torch.allclose(r, torch.tensor([1.0, math.exp(-5 * (0.25 + 0.04 + 0.01))]))
+
+
+def test_tracking_ang_vel_and_mismatch():
+    s = state(
+        base_ang_vel=torch.tensor([[0.1, 0.2, 0.5], [0, 0, 0]]), commands=torch.tensor([[0, 0, 0.5], [0, 0, 1.0]])
+    )
+    assert torch.allclose(R.tracking_ang_vel(s, w=5.0), torch.tensor([math.exp(-5 * 0.05), math.exp(-5.0)]))
+    s.base_lin_vel = torch.tensor([[0.0, 0.0, 0.3], [0, 0, 0]])
+    assert torch.allclose(R.velocity_mismatch(s, w=5.0), torch.tensor([math.exp(-5 * (0.09 + 0.01 + 0.04)), 1.0]))
+
+
+def test_orientation_height_default_pose():
+    s = state(euler=torch.tensor([[0.1, -0.2, 3.0], [0, 0, 0]]), base_height=torch.tensor([1.0, 1.1]))
+    assert torch.allclose(R.base_orientation(s, w=5.0), torch.tensor([math.exp(-5 * 0.05), 1.0]))
+    assert torch.allclose(R.base_height(s, target=1.1, w=100.0), torch.tensor([math.exp(-100 * 0.01), 1.0]))
+    s.dof_pos = torch.zeros(2, 12)
+    s.dof_pos[0, 3] = 0.5
+    assert torch.allclose(R.default_joint_pos(s, w=2.0), torch.tensor([math.exp(-0.5), 1.0]))
+
+
+def test_contact_pattern_is_exact_match():
+    s = state(
+        stance_mask=torch.tensor([[1.0, 0.0], [1.0, 1.0]]),
+        foot_contact=torch.tensor([[True, False], [True, False]]),
+    )
+    assert R.contact_pattern(s).tolist() == [1.0, 0.0]
+
+
+def test_feet_clearance_counts_swing_feet_only():
+    s = state(
+        stance_mask=torch.tensor([[1.0, 0.0], [1.0, 1.0]]),
+        foot_height=torch.tensor([[0.0, 0.08], [0.3, 0.3]]),
+        swing_target=torch.tensor([[0.0, 0.1], [0.0, 0.0]]),
+    )
+    r = R.feet_clearance(s, w=500.0)
+    assert torch.allclose(r, torch.tensor([math.exp(-500 * 0.0004), 0.0]))
+    # tracking better pays more (positive weight in the table)
+    s.foot_height[0, 1] = 0.1
+    assert R.feet_clearance(s, w=500.0)[0] > r[0]
+
+
+def test_contact_forces_and_collision():
+    s = state(
+        foot_forces=torch.tensor([[450.0, 300.0], [700.0, 0.0]]),
+        collision_forces=torch.tensor([[0.0, 0.05, 0.2, 0, 0], [1.0, 1.0, 0, 0, 5.0]]),
+    )
+    assert R.contact_forces(s, threshold=400.0, max_excess=100.0).tolist() == [50.0, 100.0]
+    assert R.collision(s, threshold=0.1).tolist() == [1.0, 3.0]
+
+
+def test_smoothness_acc_torque_power():
+    a = torch.zeros(2, 12)
+    a[0, 0] = 1.0
+    s = state(actions=a, last_actions=torch.zeros(2, 12), last_last_actions=-a)
+    # a - 2 a1 + a2 = 1 - 0 - 1 = 0 for env 0
+    assert torch.allclose(R.action_smoothness(s), torch.tensor([0.0, 0.0]))
+    s.last_actions = a.clone()
+    assert torch.allclose(R.action_smoothness(s), torch.tensor([2.0, 0.0]))
+    tau = torch.zeros(2, 12)
+    tau[0, :2] = torch.tensor([3.0, -4.0])
+    qd = torch.zeros(2, 12)
+    qd[0, :2] = torch.tensor([2.0, 1.0])
+    s.torques, s.dof_vel, s.dof_acc = tau, qd, qd * 10
+    assert R.joint_torque(s).tolist() == [25.0, 0.0]
+    assert R.joint_power(s).tolist() == [10.0, 0.0]
+    assert R.joint_acceleration(s).tolist() == [500.0, 0.0]
+
+
+def test_reward_signs_in_config():
+    from cfg.casbot import RewardsCfg
+
+    terms = RewardsCfg().terms()
+    penalties = {
+        "contact_forces",
+        "collision",
+        "action_smoothness",
+        "joint_acceleration",
+        "joint_torque",
+        "joint_power",
+    }
+    for name, t in terms.items():
+        assert (t.weight < 0) == (name in penalties), name
+    assert terms["tracking_lin_vel"].weight == 1.4 and terms["feet_clearance"].weight == 1.6

@@ -1,0 +1,68 @@
+import math
+
+import mujoco
+import numpy as np
+import torch
+
+from envs.robots.casbot_se import build_model
+from envs.terrain import Terrain, TerrainCfg, TerrainType, TorchTerrain, column_types
+
+
+def test_column_proportions_per_level():
+    t = column_types(TerrainCfg())
+    counts = {tt: int((t == tt).sum()) for tt in TerrainType if tt != TerrainType.FLAT}
+    assert counts == {
+        TerrainType.ROUGH: 4,
+        TerrainType.DISCRETE: 4,
+        TerrainType.SLOPE_UP: 3,
+        TerrainType.SLOPE_DOWN: 3,
+        TerrainType.STAIRS_UP: 3,
+        TerrainType.STAIRS_DOWN: 3,
+    }
+
+
+def _block(ter, i, j):
+    cfg = ter.cfg
+    nb = int(round(cfg.block_size / cfg.horizontal_scale))
+    n0 = int(round(cfg.border / cfg.horizontal_scale))
+    return ter.heights[n0 + j * nb : n0 + (j + 1) * nb, n0 + i * nb : n0 + (i + 1) * nb]
+
+
+def test_difficulty_grows_with_level_and_hits_paper_ranges():
+    cfg = TerrainCfg(num_levels=20)
+    ter = Terrain(cfg)
+    cols = {TerrainType(int(v)): j for j, v in enumerate(ter.types)}
+    # slope: 0 deg at level 0, 22.92 deg (0.4 rad) at the top
+    s_top = _block(ter, 19, cols[TerrainType.SLOPE_UP])
+    grad = np.abs(np.diff(s_top[40])).max() / cfg.horizontal_scale
+    assert abs(math.atan(grad) - 0.4) < 1e-3
+    assert np.abs(_block(ter, 0, cols[TerrainType.SLOPE_UP])).max() < 1e-6
+    # stairs: 5 cm steps at level 0, 24.95 cm at the top
+    for lvl, step in ((0, 0.05), (19, 0.2495)):
+        st = _block(ter, lvl, cols[TerrainType.STAIRS_DOWN])
+        assert abs(np.abs(np.diff(st[40])).max() - step) < 1e-5
+    # obstacles: 5 cm at level 0, 24 cm at the top
+    for lvl, h in ((0, 0.05), (19, 0.24)):
+        assert abs(np.abs(_block(ter, lvl, cols[TerrainType.DISCRETE])).max() - h) < 1e-5
+    # rough: slope plus noise within +-5 cm
+    r0 = _block(ter, 0, cols[TerrainType.ROUGH])
+    assert 0.03 < np.abs(r0).max() <= 0.05 + 1e-6
+    # flat spawn platform at every block centre
+    assert all(abs(o[2]) < 1e-6 for o in ter.origins.reshape(-1, 3))
+
+
+def test_heightfield_in_mujoco_matches_torch_lookup():
+    ter = Terrain(TerrainCfg(num_levels=3))
+    m = build_model(ter)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    tt = TorchTerrain(ter, "cpu")
+    rng = np.random.default_rng(1)
+    pts = rng.uniform([4, 4], [ter.size_x - 4, ter.size_y - 4], size=(100, 2))
+    geomid = np.zeros(1, np.int32)
+    ray = np.array(
+        [10 - mujoco.mj_ray(m, d, np.array([x, y, 10.0]), np.array([0, 0, -1.0]), None, 1, -1, geomid) for x, y in pts]
+    )
+    lookup = tt.height_at(torch.as_tensor(pts, dtype=torch.float32)).numpy()
+    err = np.abs(ray - lookup)
+    assert np.median(err) < 1e-4 and np.percentile(err, 95) < 0.03

@@ -1,0 +1,239 @@
+"""Training end to end on CPU: stock rsl-rl PPO, train.py, TMPStudent, teacher errors, export."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+import torch.nn.functional as F
+
+import train
+from cfg import teacher_env_cfg
+from cfg.agents import teacher_runner_cfg
+from envs.locomotion_env import CasbotLocomotionEnv
+from tests.conftest import small
+from tmp_rsl.modules import AuxHead, Discriminator
+
+ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2"]
+
+
+def test_stock_on_policy_runner_trains_unchanged(tmp_path):
+    from rsl_rl.runners import OnPolicyRunner
+
+    env = CasbotLocomotionEnv(small(teacher_env_cfg()), "cpu")
+    cfg = teacher_runner_cfg().to_dict()
+    cfg["num_steps_per_env"] = 4
+    runner = OnPolicyRunner(env, cfg, log_dir=str(tmp_path), device="cpu")
+    before = [p.clone() for p in runner.alg.actor.parameters()]
+    runner.learn(1)
+    assert any(not torch.equal(a, b) for a, b in zip(before, runner.alg.actor.parameters(), strict=True))
+
+
+@pytest.fixture(scope="module")
+def teacher_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("logs")
+    rc = train.main(
+        ["--task", "casbot_teacher", "--max_iterations", "2", "--run_name", "t", "--log_root", str(root)] + ARGS
+    )
+    assert rc == 0
+    return root, root / "casbot_teacher" / "t"
+
+
+def test_teacher_training_writes_run_and_resumes(teacher_run):
+    root, run = teacher_run
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["obs_dims"] == {"policy": 705, "privileged": 639, "critic": 780}
+    assert cfg["agent"]["actor"]["hidden_dims"] == [1440, 768, 512, 256, 128, 64]
+    ckpts = sorted(run.glob("model_*.pt"))
+    assert [c.name for c in ckpts] == ["model_0.pt", "model_1.pt"]
+    assert list(run.glob("events.out.tfevents*"))
+    a0 = torch.load(ckpts[0], weights_only=False)["actor_state_dict"]
+    a1 = torch.load(ckpts[1], weights_only=False)["actor_state_dict"]
+    assert any(not torch.equal(a0[k], a1[k]) for k in a0)  # parameters changed
+    # resume continues the iteration count in the same run
+    rc = train.main(
+        ["--task", "casbot_teacher", "--resume", "--load_run", "t", "--max_iterations", "1", "--log_root", str(root)]
+        + ARGS
+    )
+    assert rc == 0
+    assert (run / "model_2.pt").is_file()
+    assert torch.load(run / "model_2.pt", weights_only=False)["iter"] == 2
+
+
+def test_unknown_task_and_bad_values_fail_clearly(capsys, tmp_path):
+    assert train.main(["--task", "nope", "--log_root", str(tmp_path)]) == 2
+    assert "unknown task 'nope'" in capsys.readouterr().err
+    assert (
+        train.main(["--task", "casbot_teacher", "--num_envs", "0", "--log_root", str(tmp_path), "--device", "cpu"]) == 2
+    )
+    assert "--num_envs" in capsys.readouterr().err
+
+
+def test_bad_teacher_inputs_fail_clearly(capsys, teacher_run, tmp_path):
+    root, run = teacher_run
+    base = ["--task", "casbot_student", "--log_root", str(root), "--max_iterations", "1"] + ARGS
+    assert train.main(base) == 2
+    assert "needs --teacher" in capsys.readouterr().err
+    assert train.main(base + ["--teacher", "missing_run"]) == 2
+    assert "not found" in capsys.readouterr().err
+    assert train.main(base + ["--teacher", "t", "--teacher_checkpoint", "model_99.pt"]) == 2
+    assert "model_99.pt" in capsys.readouterr().err
+    bad = tmp_path / "corrupt"
+    bad.mkdir()
+    (bad / "config.json").write_text((run / "config.json").read_text())
+    (bad / "model_0.pt").write_bytes(b"not a checkpoint")
+    assert train.main(base + ["--teacher", str(bad)]) == 2
+    assert "cannot be read" in capsys.readouterr().err
+    mism = tmp_path / "mismatch"
+    mism.mkdir()
+    cfg = json.loads((run / "config.json").read_text())
+    cfg["obs_dims"]["privileged"] = 100
+    (mism / "config.json").write_text(json.dumps(cfg))
+    (mism / "model_0.pt").write_bytes((run / "model_0.pt").read_bytes())
+    assert train.main(base + ["--teacher", str(mism)]) == 2
+    assert "privileged" in capsys.readouterr().err
+
+
+def test_student_end_to_end_and_export(teacher_run, capsys):
+    import play
+
+    root, t_run = teacher_run
+    rc = train.main(
+        [
+            "--task",
+            "casbot_student",
+            "--teacher",
+            "t",
+            "--max_iterations",
+            "2",
+            "--run_name",
+            "s",
+            "--log_root",
+            str(root),
+        ]
+        + ARGS
+    )
+    assert rc == 0
+    run = root / "casbot_student" / "s"
+    c0 = torch.load(run / "model_0.pt", weights_only=False)
+    c1 = torch.load(run / "model_1.pt", weights_only=False)
+    for key in ("actor_state_dict", "discriminator_state_dict", "aux_head_state_dict"):
+        assert any(not torch.equal(c0[key][k], c1[key][k]) for k in c0[key] if c0[key][k].is_floating_point()), key
+    assert c1["infos"]["teacher_checkpoint"].endswith("model_2.pt") or "model_" in c1["infos"]["teacher_checkpoint"]
+    # export round trip
+    assert (
+        play.main(
+            ["--task", "casbot_student", "--load_run", "s", "--export", "--log_root", str(root), "--device", "cpu"]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out
+    diffs = json.loads(out.strip().splitlines()[-1])
+    assert diffs["torchscript_max_abs_diff"] < 1e-5 and diffs["onnx_max_abs_diff"] < 1e-4
+    assert (run / "policy.pt").is_file() and (run / "policy.onnx").is_file()
+    # rollout on a chosen terrain with a fixed command
+    assert (
+        play.main(
+            [
+                "--task",
+                "casbot_student",
+                "--load_run",
+                "s",
+                "--log_root",
+                str(root),
+                "--device",
+                "cpu",
+                "--steps",
+                "5",
+                "--terrain",
+                "stairs_up",
+                "--level",
+                "1",
+                "--command",
+                "0.5",
+                "0",
+                "0",
+            ]
+        )
+        == 0
+    )
+    stats = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert stats["episodes"] >= 4 and stats["mean_tracking_error"] >= 0
+
+
+def test_stored_teacher_actions_equal_teacher_output(teacher_run, student_env):
+    from cfg.agents import student_runner_cfg
+    from tmp_rsl.runners import TMPRunner
+    from tmp_rsl.teacher import load_teacher_spec
+
+    _, run = teacher_run
+    dims = {k: v.shape[-1] for k, v in student_env.get_observations().items()}
+    spec = load_teacher_spec(run, run / "model_1.pt", dims, 12)
+    cfg = student_runner_cfg().to_dict()
+    cfg["teacher"] = spec
+    cfg["num_steps_per_env"] = 3
+    r = TMPRunner(student_env, cfg, log_dir=None, device="cpu")
+    alg = r.alg
+    obs = student_env.get_observations()
+    with torch.inference_mode():
+        for _ in range(3):
+            a = alg.act(obs)
+            obs, rew, d, ex = student_env.step(a)
+            alg.process_env_step(obs, rew, d, ex)
+    st = alg.storage
+    with torch.no_grad():
+        for t in range(3):
+            expect = alg.teacher(st.observations[t])
+            assert torch.allclose(st.teacher_actions[t], expect, atol=1e-6)
+    # the teacher is frozen and deterministic
+    assert not any(p.requires_grad for p in alg.teacher.parameters())
+    assert not alg.teacher.training
+
+
+def test_aux_head_shares_the_actors_first_layer(student_env):
+    from rsl_rl.models import MLPModel
+
+    obs = student_env.get_observations().clone()  # plain tensors (rollouts run in inference mode)
+    actor = MLPModel(obs, {"actor": ["policy"]}, "actor", 12, [1440, 768, 256])
+    aux = AuxHead(actor, 48, [768])
+    assert aux.shared_features(obs).shape == (student_env.num_envs, 1440)
+    own = {id(p) for p in aux.parameters()}
+    assert id(actor.mlp[0].weight) not in own  # shared, not copied into the head
+    loss = F.mse_loss(aux(obs), obs["aux"])
+    loss.backward()
+    assert actor.mlp[0].weight.grad is not None and actor.mlp[0].weight.grad.abs().sum() > 0
+    assert actor.mlp[2].weight.grad is None  # deeper actor layers are not on the aux path
+
+
+def test_discriminator_loss_against_hand_computation():
+    """Tiny linear discriminator: logit = w . [s_norm, a] + b; every term by hand."""
+    from tmp_rsl.algorithms.tmp_student import TMPStudent
+
+    d = Discriminator(2, 1, [4])
+    lin = torch.nn.Linear(3, 1)
+    d.mlp = torch.nn.Sequential(lin)  # linear D: gradients and penalties have closed forms
+    with torch.no_grad():
+        lin.weight[:] = torch.tensor([[0.5, -1.0, 2.0]])
+        lin.bias[:] = torch.tensor([0.1])
+    alg = TMPStudent.__new__(TMPStudent)
+    alg.discriminator = d
+    alg.disc_pred_coef, alg.disc_grad_penalty_coef, alg.disc_weight_decay_coef = 0.5, 0.05, 0.5
+    s = torch.tensor([[1.0, 2.0], [0.0, -1.0]])
+    a_t = torch.tensor([[1.0], [0.0]])
+    a_s = torch.tensor([[-1.0], [0.5]])
+    loss, info = alg.discriminator_loss(s, a_t, a_s)
+    # normaliser starts at mean 0, std 1 (eps 1e-2): s_norm = s / (1 + 1e-2)
+    sn = s / (1.0 + 1e-2)
+    w = torch.tensor([0.5, -1.0, 2.0])
+    l_t = torch.cat([sn, a_t], 1) @ w + 0.1
+    l_s = torch.cat([sn, a_s], 1) @ w + 0.1
+    bce = (-F.logsigmoid(l_t)).mean() + (-F.logsigmoid(-l_s)).mean()
+    grad_pen = w.square().sum()  # d logit / d input = w for every sample
+    weight = w.square().mean()
+    expect = 0.5 * bce + 0.05 * grad_pen + 0.5 * weight
+    assert torch.allclose(info["disc_pred"], bce, atol=1e-5)
+    assert torch.allclose(info["disc_grad_pen"], grad_pen, atol=1e-5)
+    assert torch.allclose(info["disc_weight"], weight, atol=1e-6)
+    assert torch.allclose(loss, expect, atol=1e-5)
+    assert info["disc_acc_teacher"] == ((l_t > 0).float().mean())

@@ -1,0 +1,349 @@
+"""TMPStudent: PPO + a discriminator on teacher-vs-student actions + an auxiliary head (paper II.C).
+
+Notation: ``s`` = the last S=10 state frames (obs group ``disc_state``), ``a^t = pi^t(o, o^p)`` the
+frozen teacher's deterministic action and ``a^s = mu_theta(o)`` the student's deterministic action
+at the same (student-visited) state. The discriminator outputs a logit ``l(s, a)`` and
+``D = sigmoid(l)`` = P(the action is the teacher's).
+
+Discriminator (its own optimiser, updated on every mini-batch right after the student, Alg. 2)::
+
+    L_disc = lambda_pred * [ BCE(l(s, a^t), 1) + BCE(l(s, a^s), 0) ]
+           + lambda_grad * E_{x in teacher u student} ||d l / d x||^2
+           + lambda_weight * sum_layers mean(W^2)
+
+The paper writes ``lambda_weight ||theta_D||^2``; with lambda_weight = 0.5 the raw sum of squares of
+~0.7M weights (hundreds) would swamp the BCE term (~0.7), so the L2 term uses each layer's mean
+squared weight (O(1e-3..1e-2) at init): the same penalty shape at a scale where 0.5 is sane.
+
+Student (one optimiser over actor, critic and aux head)::
+
+    L_student = L_clip + lambda_v L_v - lambda_e L_e + lambda_aux L_aux + lambda_disc L_adv
+    L_aux = MSE(aux_head(o), o^aux)
+    L_adv = E[ softplus(-l(s, a^s)) ] = E[ -log D(s, a^s) ]
+
+The paper lists ``L_disc`` inside ``L_student``; ``L_disc``'s student-dependent part is its
+second BCE term, whose gradient with respect to the student pushes *away* from the teacher. The
+consistent choice is the generator loss ``-log D(s, a^s)``: the student receives a real gradient
+that makes its action look like the teacher's (switch: ``adversarial_actor_loss``).
+
+Reward: ``r = r_task + disc_reward_coef * r_disc`` with ``r_disc = -log(1 - D(s, a^s)) =
+softplus(l(s, a^s))``, which grows as the student looks teacher-like (the paper's
+``softplus(-D(s))`` with D read as the *student* logit; switch: ``disc_reward``).
+"""
+
+from __future__ import annotations
+
+from itertools import chain
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+from rsl_rl.algorithms import PPO
+from rsl_rl.models import MLPModel
+from rsl_rl.storage import RolloutStorage
+from rsl_rl.utils import resolve_class, resolve_obs_groups
+from tensordict import TensorDict
+
+from tmp_rsl.modules import AuxHead, Discriminator
+
+
+class TMPStorage(RolloutStorage):
+    """Rollout storage with the teacher's action at every stored step: ``teacher_actions (T, N, A)``."""
+
+    def __init__(self, num_envs, num_transitions_per_env, obs, actions_shape, device="cpu"):
+        super().__init__("rl", num_envs, num_transitions_per_env, obs, actions_shape, device)
+        self.teacher_actions = torch.zeros(num_transitions_per_env, num_envs, *actions_shape, device=device)
+
+    def add_transition(self, transition) -> None:
+        self.teacher_actions[self.step].copy_(transition.teacher_actions)
+        super().add_transition(transition)
+
+    def mini_batch_generator(self, num_mini_batches: int, num_epochs: int = 8):
+        """rsl-rl's flat mini-batches plus ``batch.teacher_actions``."""
+        batch_size = self.num_envs * self.num_transitions_per_env
+        mini = batch_size // num_mini_batches
+        indices = torch.randperm(num_mini_batches * mini, device=self.device)
+        obs = self.observations.flatten(0, 1)
+        flat = {
+            "actions": self.actions.flatten(0, 1),
+            "values": self.values.flatten(0, 1),
+            "returns": self.returns.flatten(0, 1),
+            "old_actions_log_prob": self.actions_log_prob.flatten(0, 1),
+            "advantages": self.advantages.flatten(0, 1),
+        }
+        teacher = self.teacher_actions.flatten(0, 1)
+        old_params = tuple(p.flatten(0, 1) for p in self.distribution_params)
+        for _ in range(num_epochs):
+            for i in range(num_mini_batches):
+                idx = indices[i * mini : (i + 1) * mini]
+                batch = RolloutStorage.Batch(
+                    observations=obs[idx],
+                    old_distribution_params=tuple(p[idx] for p in old_params),
+                    **{k: v[idx] for k, v in flat.items()},
+                )
+                batch.teacher_actions = teacher[idx]
+                yield batch
+
+
+class TMPStudent(PPO):
+    """Teacher Motion Priors student algorithm (see the module docstring for the losses)."""
+
+    def __init__(
+        self,
+        actor: MLPModel,
+        critic: MLPModel,
+        storage: TMPStorage,
+        teacher: MLPModel,
+        discriminator: Discriminator,
+        aux_head: AuxHead,
+        aux_obs_group: str = "aux",
+        disc_obs_group: str = "disc_state",
+        aux_loss_coef: float = 0.1,
+        disc_loss_coef: float = 0.05,
+        disc_pred_coef: float = 0.5,
+        disc_grad_penalty_coef: float = 0.05,
+        disc_weight_decay_coef: float = 0.5,
+        disc_reward_coef: float = 2e-4,
+        disc_learning_rate: float = 1e-3,
+        adversarial_actor_loss: bool = True,
+        disc_reward: bool = True,
+        **ppo_kwargs,
+    ) -> None:
+        super().__init__(actor, critic, storage, **ppo_kwargs)
+        self.teacher = teacher.to(self.device).eval()
+        for p in self.teacher.parameters():
+            p.requires_grad_(False)
+        self.discriminator = discriminator.to(self.device)
+        self.aux_head = aux_head.to(self.device)
+        self.aux_obs_group = aux_obs_group
+        self.disc_obs_group = disc_obs_group
+        self.aux_loss_coef = aux_loss_coef
+        self.disc_loss_coef = disc_loss_coef
+        self.disc_pred_coef = disc_pred_coef
+        self.disc_grad_penalty_coef = disc_grad_penalty_coef
+        self.disc_weight_decay_coef = disc_weight_decay_coef
+        self.disc_reward_coef = disc_reward_coef
+        self.adversarial_actor_loss = adversarial_actor_loss
+        self.use_disc_reward = disc_reward
+        # one optimiser for the student (actor + critic + aux head), one for the discriminator
+        self.optimizer = torch.optim.Adam(
+            chain(self.actor.parameters(), self.critic.parameters(), self.aux_head.head.parameters()),
+            lr=self.learning_rate,
+        )
+        self.disc_optimizer = torch.optim.Adam(self.discriminator.mlp.parameters(), lr=disc_learning_rate)
+        self.last_disc_reward = torch.zeros((), device=self.device)
+
+    # ------------------------------------------------------------------ rollout
+    def act(self, obs: TensorDict) -> torch.Tensor:
+        actions = super().act(obs)
+        with torch.no_grad():
+            self.transition.teacher_actions = self.teacher(obs)
+            if self.use_disc_reward:
+                logit = self.discriminator(obs[self.disc_obs_group], self.actor.output_mean)
+                self.transition.disc_reward = F.softplus(logit)
+        return actions
+
+    def process_env_step(self, obs, rewards, dones, extras) -> None:
+        if self.use_disc_reward:
+            r = self.transition.disc_reward
+            self.last_disc_reward = r.mean()
+            rewards = rewards + self.disc_reward_coef * r
+        super().process_env_step(obs, rewards, dones, extras)
+
+    # ------------------------------------------------------------------ losses
+    def discriminator_loss(
+        self, state: torch.Tensor, teacher_actions: torch.Tensor, student_actions: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """``L_disc`` on one batch (inputs are detached data). Returns the loss and diagnostics."""
+        d = self.discriminator
+        x_t = d.normalized_input(state, teacher_actions).detach().requires_grad_(True)
+        x_s = d.normalized_input(state, student_actions).detach().requires_grad_(True)
+        l_t = d.logits_from_input(x_t)
+        l_s = d.logits_from_input(x_s)
+        pred = F.binary_cross_entropy_with_logits(l_t, torch.ones_like(l_t)) + F.binary_cross_entropy_with_logits(
+            l_s, torch.zeros_like(l_s)
+        )
+        grads = torch.autograd.grad(l_t.sum() + l_s.sum(), [x_t, x_s], create_graph=True)
+        grad_pen = torch.cat([g.square().sum(dim=-1) for g in grads]).mean()
+        weight = d.weight_sq_mean()
+        loss = (
+            self.disc_pred_coef * pred + self.disc_grad_penalty_coef * grad_pen + self.disc_weight_decay_coef * weight
+        )
+        info = {
+            "disc_pred": pred.detach(),
+            "disc_grad_pen": grad_pen.detach(),
+            "disc_weight": weight.detach(),
+            "disc_acc_teacher": (l_t > 0).float().mean().detach(),
+            "disc_acc_student": (l_s < 0).float().mean().detach(),
+            "disc_D_teacher": torch.sigmoid(l_t).mean().detach(),
+            "disc_D_student": torch.sigmoid(l_s).mean().detach(),
+        }
+        return loss, info
+
+    def update(self) -> dict[str, float]:
+        sums: dict[str, torch.Tensor] = {}
+
+        def add(k: str, v: torch.Tensor) -> None:
+            sums[k] = sums.get(k, 0.0) + v.detach()
+
+        for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
+            obs = batch.observations
+            self.actor(obs, stochastic_output=True)
+            mean_actions = self.actor.output_mean
+            log_prob = self.actor.get_output_log_prob(batch.actions)
+            values = self.critic(obs)
+            entropy = self.actor.output_entropy
+            params = self.actor.output_distribution_params
+
+            if self.desired_kl is not None and self.schedule == "adaptive":
+                with torch.no_grad():
+                    kl = self.actor.get_kl_divergence(batch.old_distribution_params, params).mean()
+                    if kl > self.desired_kl * 2.0:
+                        self.learning_rate = max(1e-5, self.learning_rate / 1.5)
+                    elif 0.0 < kl < self.desired_kl / 2.0:
+                        self.learning_rate = min(1e-2, self.learning_rate * 1.5)
+                    for g in self.optimizer.param_groups:
+                        g["lr"] = self.learning_rate
+
+            adv = batch.advantages.squeeze(-1)
+            ratio = torch.exp(log_prob - batch.old_actions_log_prob.squeeze(-1))
+            surrogate = torch.max(-adv * ratio, -adv * ratio.clamp(1.0 - self.clip_param, 1.0 + self.clip_param)).mean()
+            if self.use_clipped_value_loss:
+                v_clip = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
+                value_loss = torch.max((values - batch.returns).pow(2), (v_clip - batch.returns).pow(2)).mean()
+            else:
+                value_loss = (batch.returns - values).pow(2).mean()
+
+            aux_pred = self.aux_head(obs)
+            aux_loss = F.mse_loss(aux_pred, obs[self.aux_obs_group])
+            state = obs[self.disc_obs_group]
+            if self.adversarial_actor_loss:
+                adv_loss = F.softplus(-self.discriminator(state, mean_actions)).mean()
+            else:
+                adv_loss = torch.zeros((), device=self.device)
+
+            loss = (
+                surrogate
+                + self.value_loss_coef * value_loss
+                - self.entropy_coef * entropy.mean()
+                + self.aux_loss_coef * aux_loss
+                + self.disc_loss_coef * adv_loss
+            )
+            self.optimizer.zero_grad()
+            loss.backward()
+            if self.is_multi_gpu:
+                self.reduce_parameters()
+            nn.utils.clip_grad_norm_(
+                chain(self.actor.parameters(), self.aux_head.head.parameters()), self.max_grad_norm
+            )
+            nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+            self.optimizer.step()
+
+            # discriminator step on the same mini-batch (Algorithm 2)
+            d_loss, info = self.discriminator_loss(state, batch.teacher_actions, mean_actions.detach())
+            self.disc_optimizer.zero_grad()
+            d_loss.backward()
+            nn.utils.clip_grad_norm_(self.discriminator.mlp.parameters(), self.max_grad_norm)
+            self.disc_optimizer.step()
+
+            add("value", value_loss)
+            add("surrogate", surrogate)
+            add("entropy", entropy.mean())
+            add("aux", aux_loss)
+            add("adversarial", adv_loss)
+            add("disc", d_loss)
+            add("action_gap", torch.linalg.vector_norm(mean_actions - batch.teacher_actions, dim=-1).mean())
+            for k, v in info.items():
+                add(k, v)
+
+        flat_obs = self.storage.observations.flatten(0, 1)
+        self.actor.update_normalization(flat_obs)
+        self.critic.update_normalization(flat_obs)
+        self.discriminator.state_normalizer.update(flat_obs[self.disc_obs_group])
+        n = self.num_learning_epochs * self.num_mini_batches
+        out = {k: float(v / n) for k, v in sums.items()}
+        out["disc_reward"] = float(self.last_disc_reward)
+        self.storage.clear()
+        return out
+
+    # ------------------------------------------------------------------ state
+    def train_mode(self) -> None:
+        super().train_mode()
+        self.aux_head.train()
+        self.discriminator.train()
+        self.teacher.eval()
+
+    def eval_mode(self) -> None:
+        super().eval_mode()
+        self.aux_head.eval()
+        self.discriminator.eval()
+
+    def save(self) -> dict:
+        d = super().save()
+        d["aux_head_state_dict"] = self.aux_head.head.state_dict()
+        d["discriminator_state_dict"] = self.discriminator.state_dict()
+        d["disc_optimizer_state_dict"] = self.disc_optimizer.state_dict()
+        return d
+
+    def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        it = super().load(loaded_dict, load_cfg, strict)
+        if "aux_head_state_dict" in loaded_dict and (load_cfg is None or load_cfg.get("aux", True)):
+            self.aux_head.head.load_state_dict(loaded_dict["aux_head_state_dict"], strict=strict)
+        if "discriminator_state_dict" in loaded_dict and (load_cfg is None or load_cfg.get("discriminator", True)):
+            self.discriminator.load_state_dict(loaded_dict["discriminator_state_dict"], strict=strict)
+            if "disc_optimizer_state_dict" in loaded_dict:
+                self.disc_optimizer.load_state_dict(loaded_dict["disc_optimizer_state_dict"])
+        return it
+
+    def broadcast_parameters(self) -> None:
+        super().broadcast_parameters()
+        for model in (self.aux_head.head, self.discriminator):
+            for t in model.state_dict().values():
+                torch.distributed.broadcast(t, src=0)
+
+    def reduce_parameters(self) -> None:
+        """All-reduce student gradients, including the aux head (ours, not rsl-rl's)."""
+        from rsl_rl.utils import reduce_gradients_in_buckets
+
+        params = chain(self.actor.parameters(), self.critic.parameters(), self.aux_head.head.parameters())
+        reduce_gradients_in_buckets(params, self.gpu_world_size, self.grad_reduce_bucket_mb)
+
+    # ------------------------------------------------------------------ construction (rsl-rl hook)
+    @staticmethod
+    def construct_algorithm(obs: TensorDict, env, cfg: dict, device: str) -> TMPStudent:
+        """Build student actor/critic, frozen teacher, discriminator, aux head and storage.
+
+        ``cfg["teacher"]`` = ``{"actor": <teacher actor cfg>, "obs_groups": [...], "state_dict": {...}}``
+        (``tmp_rsl.teacher.load_teacher_spec`` fills it from a teacher run).
+        """
+        alg_class, alg_cfg = resolve_class(cfg["algorithm"])
+        actor_class, actor_cfg = resolve_class(cfg["actor"])
+        critic_class, critic_cfg = resolve_class(cfg["critic"])
+        tcfg = cfg.get("teacher")
+        if not tcfg:
+            raise ValueError("TMPStudent needs cfg['teacher'] (a teacher run); see tmp_rsl.teacher.load_teacher_spec")
+        cfg["obs_groups"]["teacher"] = list(tcfg["obs_groups"])
+        cfg["obs_groups"] = resolve_obs_groups(obs, cfg["obs_groups"], ["actor", "critic", "teacher"])
+        for g in (alg_cfg.get("aux_obs_group", "aux"), alg_cfg.get("disc_obs_group", "disc_state")):
+            if g not in obs:
+                raise ValueError(f"TMPStudent needs the observation group {g!r}; the env provides {list(obs.keys())}")
+
+        actor = actor_class(obs, cfg["obs_groups"], "actor", env.num_actions, **actor_cfg).to(device)
+        critic = critic_class(obs, cfg["obs_groups"], "critic", 1, **critic_cfg).to(device)
+        t_class, t_cfg = resolve_class(tcfg["actor"])
+        teacher = t_class(obs, cfg["obs_groups"], "teacher", env.num_actions, **t_cfg).to(device)
+        teacher.load_state_dict(tcfg["state_dict"])
+
+        aux_dim = obs[alg_cfg.get("aux_obs_group", "aux")].shape[-1]
+        aux_head = AuxHead(actor, aux_dim, alg_cfg.pop("aux_hidden_dims", [768]), actor_cfg.get("activation", "elu"))
+        state_dim = obs[alg_cfg.get("disc_obs_group", "disc_state")].shape[-1]
+        disc = Discriminator(
+            state_dim,
+            env.num_actions,
+            alg_cfg.pop("disc_hidden_dims", [256, 256, 128]),
+            actor_cfg.get("activation", "elu"),
+        )
+        storage = TMPStorage(env.num_envs, cfg["num_steps_per_env"], obs, [env.num_actions], device)
+        return alg_class(
+            actor, critic, storage, teacher, disc, aux_head, device=device, **alg_cfg, multi_gpu_cfg=cfg["multi_gpu"]
+        )

@@ -1,0 +1,79 @@
+"""Find, validate and load a teacher run for the student phase.
+
+A run folder (as written by ``train.py``) holds ``config.json`` (``{"agent": ..., "env": ...,
+"obs_dims": {group: dim}, "num_actions": A}``) and ``model_<it>.pt`` checkpoints. Every problem
+raises :class:`TeacherError` with one line that names what is wrong.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import torch
+
+
+class TeacherError(ValueError):
+    """A teacher run or checkpoint that cannot be used."""
+
+
+def latest_checkpoint(run_dir: Path) -> Path:
+    ckpts = sorted(run_dir.glob("model_*.pt"), key=lambda p: int(re.findall(r"\d+", p.stem)[-1]))
+    if not ckpts:
+        raise TeacherError(f"teacher run {run_dir} has no checkpoint (model_*.pt)")
+    return ckpts[-1]
+
+
+def resolve_teacher(spec: str, log_root: Path, checkpoint: str | None = None) -> tuple[Path, Path]:
+    """``spec`` is a run name under ``log_root``, a run folder, or a checkpoint file.
+
+    Returns ``(run_dir, checkpoint_path)``.
+    """
+    p = Path(spec)
+    if p.is_file():
+        run_dir, ckpt = p.parent, p
+    else:
+        run_dir = p if p.is_dir() else log_root / spec
+        if not run_dir.is_dir():
+            raise TeacherError(f"teacher run {spec!r} not found (looked for a folder {p} and {log_root / spec})")
+        if checkpoint is not None:
+            ckpt = run_dir / checkpoint
+            if not ckpt.is_file():
+                raise TeacherError(f"teacher checkpoint {ckpt} not found")
+        else:
+            ckpt = latest_checkpoint(run_dir)
+    if not (run_dir / "config.json").is_file():
+        raise TeacherError(f"teacher run {run_dir} has no config.json (not written by train.py?)")
+    return run_dir, ckpt
+
+
+def load_teacher_spec(run_dir: Path, ckpt: Path, obs_dims: dict[str, int], num_actions: int) -> dict:
+    """Teacher actor cfg + state dict, checked against the env's observation and action dims.
+
+    Returns the dict ``TMPStudent.construct_algorithm`` expects in ``cfg["teacher"]``.
+    """
+    try:
+        cfg = json.loads((run_dir / "config.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise TeacherError(f"teacher config {run_dir / 'config.json'} unreadable: {e}") from e
+    agent = cfg.get("agent", {})
+    groups = agent.get("obs_groups", {}).get("actor")
+    actor_cfg = agent.get("actor")
+    if not groups or not actor_cfg:
+        raise TeacherError(f"teacher config {run_dir / 'config.json'} lacks agent.actor / agent.obs_groups.actor")
+    if cfg.get("num_actions") != num_actions:
+        raise TeacherError(f"teacher acts in {cfg.get('num_actions')} dims, the env has {num_actions} actions")
+    saved_dims = cfg.get("obs_dims", {})
+    for g in groups:
+        if g not in obs_dims:
+            raise TeacherError(f"teacher observation group {g!r} is not provided by the env ({sorted(obs_dims)})")
+        if saved_dims.get(g) != obs_dims[g]:
+            raise TeacherError(f"teacher group {g!r} has dim {saved_dims.get(g)}, the env gives {obs_dims[g]}")
+    try:
+        data = torch.load(ckpt, map_location="cpu", weights_only=False)
+    except Exception as e:  # corrupt or truncated file
+        raise TeacherError(f"teacher checkpoint {ckpt} cannot be read: {type(e).__name__}: {e}") from e
+    if not isinstance(data, dict) or "actor_state_dict" not in data:
+        raise TeacherError(f"teacher checkpoint {ckpt} has no actor_state_dict")
+    return {"actor": actor_cfg, "obs_groups": list(groups), "state_dict": data["actor_state_dict"], "path": str(ckpt)}

@@ -1,0 +1,192 @@
+"""Train a registered task with rsl-rl.
+
+    python train.py --task casbot_teacher                      # small CPU default / full scale on CUDA
+    python train.py --task casbot_student --teacher RUN        # RUN: name under logs/casbot_teacher/, folder or .pt
+    python train.py --task casbot_teacher --resume --load_run RUN [--checkpoint model_100.pt]
+
+Logs go to ``logs/<task>/<run>/``: TensorBoard events, ``config.json`` (resolved env + agent
+config), ``model_<it>.pt`` checkpoints (written atomically). Errors print one line and exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import datetime as _dt
+import json
+import os
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT))
+
+# Full scale on CUDA, a small default that finishes on a CPU-only machine.
+GPU_DEFAULTS = {"num_envs": 4096, "max_iterations": None, "levels": 20}
+CPU_DEFAULTS = {"num_envs": 8, "max_iterations": 3, "levels": 2}
+
+
+class CliError(Exception):
+    pass
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--task", required=True)
+    p.add_argument("--num_envs", type=int, default=None)
+    p.add_argument("--max_iterations", type=int, default=None)
+    p.add_argument("--device", default=None, help="cuda:0 / cpu (default: cuda if available)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--run_name", default=None)
+    p.add_argument("--resume", action="store_true", help="continue a run (--load_run) from its checkpoint")
+    p.add_argument("--load_run", default=None)
+    p.add_argument("--checkpoint", default=None, help="checkpoint file name inside the run (default: latest)")
+    p.add_argument("--headless", action="store_true", help="accepted for legged_gym parity; training never renders")
+    p.add_argument("--teacher", default=None, help="teacher run (student tasks)")
+    p.add_argument("--teacher_checkpoint", default=None)
+    p.add_argument("--terrain_levels", type=int, default=None, help="override the number of terrain levels")
+    p.add_argument("--log_root", default=str(ROOT / "logs"))
+    p.add_argument("--save_interval", type=int, default=None)
+    return p.parse_args(argv)
+
+
+def pick_device(arg: str | None) -> str:
+    import torch
+
+    if arg is None:
+        return "cuda:0" if torch.cuda.is_available() else "cpu"
+    if arg.startswith("cuda") and not torch.cuda.is_available():
+        raise CliError(f"--device {arg}: CUDA is not available on this machine")
+    if not (arg == "cpu" or arg.startswith("cuda")):
+        raise CliError(f"--device must be 'cpu' or 'cuda[:i]', got {arg!r}")
+    return arg
+
+
+def env_dims(env) -> dict[str, int]:
+    return {k: int(v.shape[-1]) for k, v in env.get_observations().items()}
+
+
+def build(args: argparse.Namespace):
+    """Resolve task, device, configs, env and runner. Returns ``(runner, log_dir, iterations)``."""
+    from cfg import UnknownTaskError, get_task
+
+    try:
+        task = get_task(args.task)
+    except UnknownTaskError as e:
+        raise CliError(str(e)) from e
+    device = pick_device(args.device)
+    defaults = GPU_DEFAULTS if device.startswith("cuda") else CPU_DEFAULTS
+    env_cfg = task.env_cfg()
+    agent_cfg = task.agent_cfg()
+    env_cfg.num_envs = args.num_envs if args.num_envs is not None else defaults["num_envs"]
+    env_cfg.seed = args.seed
+    levels = args.terrain_levels or defaults["levels"]
+    env_cfg.terrain.num_levels = min(levels, env_cfg.terrain.num_levels) if args.terrain_levels is None else levels
+    if env_cfg.num_envs < 1:
+        raise CliError(f"--num_envs must be >= 1, got {env_cfg.num_envs}")
+    iterations = (
+        args.max_iterations
+        if args.max_iterations is not None
+        else (defaults["max_iterations"] or agent_cfg.max_iterations)
+    )
+    if iterations < 1:
+        raise CliError(f"--max_iterations must be >= 1, got {iterations}")
+    if args.save_interval:
+        agent_cfg.save_interval = args.save_interval
+    if task.needs_teacher and not args.teacher:
+        raise CliError(f"task {task.name} needs --teacher RUN (a run of casbot_teacher)")
+
+    log_root = Path(args.log_root)
+    task_dir = log_root / task.name
+    resume_ckpt = None
+    if args.resume:
+        if not args.load_run:
+            raise CliError("--resume needs --load_run RUN")
+        log_dir = task_dir / args.load_run if not Path(args.load_run).is_dir() else Path(args.load_run)
+        if not log_dir.is_dir():
+            raise CliError(f"--load_run {args.load_run}: no run folder {log_dir}")
+        from tmp_rsl.teacher import TeacherError, latest_checkpoint
+
+        try:
+            resume_ckpt = log_dir / args.checkpoint if args.checkpoint else latest_checkpoint(log_dir)
+        except TeacherError as e:
+            raise CliError(str(e).replace("teacher run", "run")) from e
+        if not resume_ckpt.is_file():
+            raise CliError(f"checkpoint {resume_ckpt} not found")
+    else:
+        stamp = _dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+        log_dir = task_dir / (args.run_name or stamp)
+        if log_dir.exists() and any(log_dir.iterdir()):
+            raise CliError(f"run folder {log_dir} exists already: choose another --run_name or --resume")
+
+    import torch
+
+    from envs.locomotion_env import CasbotLocomotionEnv
+    from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
+
+    torch.manual_seed(args.seed)
+    env = CasbotLocomotionEnv(env_cfg, device)
+    dims = env_dims(env)
+    agent_cfg.run_name = log_dir.name
+    train_cfg = agent_cfg.to_dict()
+    train_cfg["seed"] = args.seed
+    runner_cls = AtomicOnPolicyRunner
+    if task.needs_teacher:
+        from tmp_rsl.teacher import TeacherError, load_teacher_spec, resolve_teacher
+
+        try:
+            t_dir, t_ckpt = resolve_teacher(args.teacher, log_root / "casbot_teacher", args.teacher_checkpoint)
+            train_cfg["teacher"] = load_teacher_spec(t_dir, t_ckpt, dims, env.num_actions)
+        except TeacherError as e:
+            raise CliError(str(e)) from e
+        runner_cls = TMPRunner
+
+    log_dir.mkdir(parents=True, exist_ok=True)
+    config = {
+        "task": task.name,
+        "device": device,
+        "agent": {k: v for k, v in train_cfg.items() if k != "teacher"},
+        "teacher": (train_cfg.get("teacher") or {}).get("path"),
+        "env": _jsonable(dataclasses.asdict(env_cfg)),
+        "obs_dims": dims,
+        "num_actions": env.num_actions,
+    }
+    if not args.resume:
+        tmp = log_dir / "config.json.tmp"
+        tmp.write_text(json.dumps(config, indent=2, default=str))
+        os.replace(tmp, log_dir / "config.json")
+    runner = runner_cls(env, train_cfg, log_dir=str(log_dir), device=device)
+    if resume_ckpt is not None:
+        try:
+            runner.load(str(resume_ckpt))
+        except Exception as e:
+            raise CliError(f"cannot resume from {resume_ckpt}: {type(e).__name__}: {e}") from e
+        runner.current_learning_iteration += 1
+    return runner, log_dir, iterations
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if callable(x):
+        return f"{x.__module__}.{x.__name__}"
+    return x
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        runner, log_dir, iterations = build(args)
+    except CliError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"training {args.task} for {iterations} iterations, logging to {log_dir}")
+    runner.learn(num_learning_iterations=iterations, init_at_random_ep_len=not args.resume)
+    print(f"done: {log_dir}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
