@@ -14,8 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (Mesa on CPU, NVIDIA on GPU)
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
@@ -205,11 +208,14 @@ def main(argv=None) -> int:
 
         renderer = mujoco.Renderer(env.mjm, 480, 640)
         data = mujoco.MjData(env.mjm)
+        cam = mujoco.MjvCamera()
+        cam.distance, cam.elevation, cam.azimuth = 3.5, -20.0, 135.0
 
         def cb():
             data.qpos[:] = env.sim.qpos[0].cpu().numpy()
             mujoco.mj_forward(env.mjm, data)
-            renderer.update_scene(data, camera=-1)
+            cam.lookat[:] = data.qpos[:3]
+            renderer.update_scene(data, camera=cam)
             frames.append(renderer.render())
 
     stats = rollout(env, policy, steps, cb)

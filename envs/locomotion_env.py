@@ -145,6 +145,7 @@ class CasbotLocomotionEnv(VecEnv):
         self.reward_terms = cfg.rewards.terms()
         self.episode_sums = {k: torch.zeros(n, device=dev) for k in self.reward_terms}
         self.last_episode_means = {k: torch.zeros(n, device=dev) for k in self.reward_terms}
+        self.has_finished_episode = torch.zeros(n, dtype=torch.bool, device=dev)
 
         # reset everything and build the first observation
         self.extras: dict = {}
@@ -276,9 +277,13 @@ class CasbotLocomotionEnv(VecEnv):
         for k, v in self.episode_sums.items():
             self.last_episode_means[k] = torch.where(dones, v / secs, self.last_episode_means[k])
             v.masked_fill_(dones, 0.0)
+        self.has_finished_episode |= dones
 
     def _log_dict(self) -> dict[str, torch.Tensor]:
-        log = {f"/rew/{k}": v.mean() for k, v in self.last_episode_means.items()}
+        # per-second episode sums of each term, averaged over envs that finished an episode
+        done = self.has_finished_episode.float()
+        count = done.sum().clamp(min=1.0)
+        log = {f"/rew/{k}": (v * done).sum() / count for k, v in self.last_episode_means.items()}
         log["/terrain/level"] = self.terrain_levels.float().mean()
         log["/commands/lin_vel_range"] = self.cmd_lin_range
         log["/faults/count"] = self.fault_count.float()

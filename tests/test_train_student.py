@@ -121,6 +121,28 @@ def test_student_end_to_end_and_export(teacher_run, capsys):
     for key in ("actor_state_dict", "discriminator_state_dict", "aux_head_state_dict"):
         assert any(not torch.equal(c0[key][k], c1[key][k]) for k in c0[key] if c0[key][k].is_floating_point()), key
     assert c1["infos"]["teacher_checkpoint"].endswith("model_2.pt") or "model_" in c1["infos"]["teacher_checkpoint"]
+    # the student resumes too (teacher given again, discriminator and aux head restored)
+    assert (
+        train.main(
+            [
+                "--task",
+                "casbot_student",
+                "--teacher",
+                "t",
+                "--resume",
+                "--load_run",
+                "s",
+                "--max_iterations",
+                "1",
+                "--log_root",
+                str(root),
+            ]
+            + ARGS
+        )
+        == 0
+    )
+    c2 = torch.load(run / "model_2.pt", weights_only=False)
+    assert c2["iter"] == 2 and "discriminator_state_dict" in c2
     # export round trip
     assert (
         play.main(
@@ -160,6 +182,28 @@ def test_student_end_to_end_and_export(teacher_run, capsys):
     )
     stats = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert stats["episodes"] >= 4 and stats["mean_tracking_error"] >= 0
+    # headless video through MuJoCo's offscreen renderer
+    video = run / "play.mp4"
+    assert (
+        play.main(
+            [
+                "--task",
+                "casbot_student",
+                "--load_run",
+                "s",
+                "--log_root",
+                str(root),
+                "--device",
+                "cpu",
+                "--steps",
+                "6",
+                "--video",
+                str(video),
+            ]
+        )
+        == 0
+    )
+    assert video.is_file() and video.stat().st_size > 1000
 
 
 def test_stored_teacher_actions_equal_teacher_output(teacher_run, student_env):
