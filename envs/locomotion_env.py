@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import torch
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
@@ -522,7 +521,3 @@ class CasbotLocomotionEnv(VecEnv):
 
     def close(self) -> None:
         pass
-
-
-def default_joint_pos() -> np.ndarray:
-    return robot.DEFAULT_JOINT_POS.copy()

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 
 import mujoco
 import mujoco_warp as mjw
-import numpy as np
 import torch
 import warp as wp
 from mujoco_warp._src.types import OverflowType
@@ -74,10 +73,6 @@ class SimCfg:
     """Constraint rows per world (pyramidal contacts x4 + joint friction and limits)."""
     use_cuda_graph: bool = True
     """Capture the control step as one CUDA graph (ignored on the CPU)."""
-
-
-def torch_device_of(device: str) -> torch.device:
-    return torch.device(device)
 
 
 def _wp_device(device: str) -> str:
@@ -168,25 +163,3 @@ class Simulation:
 
     def sync(self) -> None:
         wp.synchronize_device(self.wp_device)
-
-
-def raw_physics_rate(mjm: mujoco.MjModel, num_worlds: int, cfg: SimCfg, device: str, steps: int) -> float:
-    """Physics substeps per second of the bare model (no env work), measured with the same graph."""
-    import time
-
-    sim = Simulation(mjm, num_worlds, cfg, device)
-    key = mjm.key("stand").id if mjm.nkey else -1
-    if key >= 0:
-        sim.qpos[:] = torch.as_tensor(mjm.key_qpos[key], device=sim.torch_device)
-        sim.ctrl_sub[:] = torch.as_tensor(mjm.key_ctrl[key], device=sim.torch_device)
-    sim.step()
-    sim.sync()
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        sim.step()
-    sim.sync()
-    return num_worlds * steps * cfg.decimation / (time.perf_counter() - t0)
-
-
-def host_array(x: torch.Tensor) -> np.ndarray:
-    return x.detach().cpu().numpy()

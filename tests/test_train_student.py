@@ -155,54 +155,14 @@ def test_student_end_to_end_and_export(teacher_run, capsys):
     assert diffs["torchscript_max_abs_diff"] < 1e-5 and diffs["onnx_max_abs_diff"] < 1e-4
     assert (run / "policy.pt").is_file() and (run / "policy.onnx").is_file()
     # rollout on a chosen terrain with a fixed command
-    assert (
-        play.main(
-            [
-                "--task",
-                "casbot_student",
-                "--load_run",
-                "s",
-                "--log_root",
-                str(root),
-                "--device",
-                "cpu",
-                "--steps",
-                "5",
-                "--terrain",
-                "stairs_up",
-                "--level",
-                "1",
-                "--command",
-                "0.5",
-                "0",
-                "0",
-            ]
-        )
-        == 0
-    )
+    play_base = ["--task", "casbot_student", "--load_run", "s", "--log_root", str(root), "--device", "cpu"]
+    rollout = ["--steps", "5", "--terrain", "stairs_up", "--level", "1", "--command", "0.5", "0", "0"]
+    assert play.main(play_base + rollout) == 0
     stats = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert stats["episodes"] >= 4 and stats["mean_tracking_error"] >= 0
     # headless video through MuJoCo's offscreen renderer
     video = run / "play.mp4"
-    assert (
-        play.main(
-            [
-                "--task",
-                "casbot_student",
-                "--load_run",
-                "s",
-                "--log_root",
-                str(root),
-                "--device",
-                "cpu",
-                "--steps",
-                "6",
-                "--video",
-                str(video),
-            ]
-        )
-        == 0
-    )
+    assert play.main(play_base + ["--steps", "6", "--video", str(video)]) == 0
     assert video.is_file() and video.stat().st_size > 1000
 
 
