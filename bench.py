@@ -2,10 +2,13 @@
 
     python bench.py --num_envs 8 --device cpu                     # CPU smoke run
     python bench.py --num_envs 1024 4096 8192 16384 --iterations  # GPU table (+ teacher/student iteration)
+    python bench.py --num_envs 4096 --check_graph --profile prof.txt  # graph == eager, profiler tables
 
 Raw physics = the same model and terrain stepped by ``envs.sim.Simulation`` alone (same CUDA graph
-of ``decimation`` substeps), so ``env / raw`` is the cost of everything the env adds. All numbers
-of one call come from the same process and device.
+of ``decimation`` substeps), so ``env / raw`` is the cost of everything the env adds. On CUDA each
+env count is measured with the whole env step in one CUDA graph (``graph_scope=env``, the default)
+and with only the physics captured (``graph_scope=physics``, the old path) unless ``--graph_scope``
+narrows it. All numbers of one call come from the same process and device.
 """
 
 from __future__ import annotations
@@ -26,7 +29,13 @@ def _sync(device: str) -> None:
         torch.cuda.synchronize()
 
 
-def bench_env(num_envs: int, device: str, steps: int, levels: int) -> tuple[dict, object]:
+def set_tf32(on: bool) -> None:
+    """TF32 tensor-core matmuls for float32 (CUDA only; no effect on the CPU)."""
+    torch.backends.cuda.matmul.allow_tf32 = on
+    torch.backends.cudnn.allow_tf32 = on
+
+
+def bench_env(num_envs: int, device: str, steps: int, levels: int, scope: str = "env") -> tuple[dict, object]:
     from cfg import teacher_env_cfg
     from envs.locomotion_env import CasbotLocomotionEnv
     from envs.sim import Simulation
@@ -34,6 +43,7 @@ def bench_env(num_envs: int, device: str, steps: int, levels: int) -> tuple[dict
     cfg = teacher_env_cfg()
     cfg.num_envs = num_envs
     cfg.terrain.num_levels = levels
+    cfg.sim.graph_scope = scope
     env = CasbotLocomotionEnv(cfg, device)
     dec = cfg.sim.decimation
 
@@ -52,7 +62,7 @@ def bench_env(num_envs: int, device: str, steps: int, levels: int) -> tuple[dict
     del sim
 
     actions = torch.zeros(num_envs, env.num_actions, device=device)
-    for _ in range(3):
+    for _ in range(env.GRAPH_WARMUP_STEPS + 2):
         env.step(actions)
     _sync(device)
     t0 = time.perf_counter()
@@ -63,13 +73,77 @@ def bench_env(num_envs: int, device: str, steps: int, levels: int) -> tuple[dict
     env_steps = num_envs * steps / el
     out = {
         "num_envs": num_envs,
+        "graph_scope": scope if env.graph_mode or scope == "physics" else "none",
         "raw_physics_steps_per_s": raw,
         "env_steps_per_s": env_steps,
         "env_physics_steps_per_s": env_steps * dec,
         "env_over_raw": env_steps * dec / raw,
         "faults": int(env.fault_count),
+        "overflow_bits": {k: v for k, v in env.overflow_bit_counts.items() if v},
     }
     return out, env
+
+
+def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dict:
+    """The whole-step CUDA graph gives the same trajectory as the eager path (deterministic cfg).
+
+    Randomization, noise and pushes off, the same small action sequence on both envs; also after
+    ``place_envs`` (eager work between replays). Returns the max abs differences.
+    """
+    from cfg import teacher_env_cfg
+    from envs.locomotion_env import CasbotLocomotionEnv
+
+    envs = []
+    for scope in ("env", "physics"):
+        cfg = teacher_env_cfg()
+        cfg.num_envs, cfg.terrain.num_levels = num_envs, levels
+        cfg.randomization.enabled = False
+        cfg.observations.noise.enabled = False
+        cfg.sim.graph_scope = scope
+        envs.append(CasbotLocomotionEnv(cfg, device))
+    g = torch.Generator(device=device).manual_seed(0)
+    acts = [0.1 * torch.randn(num_envs, 12, device=device, generator=g) for _ in range(steps)]
+    out: dict = {}
+    for phase in ("steps", "after_place_envs"):
+        if phase == "after_place_envs":
+            lv = torch.arange(num_envs, device=device) % levels
+            cols = torch.arange(num_envs, device=device) % envs[0].cfg.terrain.num_terrains
+            for e in envs:
+                e.place_envs(lv, cols)
+        res = []
+        for e in envs:
+            dones = torch.zeros(num_envs, dtype=torch.bool, device=device)
+            for a in acts:
+                obs, rew, d, _ = e.step(a)
+                dones |= d
+            res.append((obs, rew, dones, e.base_lin_vel.clone(), e.sim.qpos.clone()))
+        (o1, r1, d1, v1, q1), (o2, r2, d2, v2, q2) = res
+        both_alive = ~(d1 | d2)
+        out[phase] = {
+            "graph_captured": envs[0]._graph is not None,
+            "done_fraction": float((d1 | d2).float().mean()),
+            "max_abs_policy_obs": float((o1["policy"] - o2["policy"])[both_alive].abs().max()),
+            "max_abs_critic_obs": float((o1["critic"] - o2["critic"])[both_alive].abs().max()),
+            "max_abs_reward": float((r1 - r2)[both_alive].abs().max()),
+            "max_abs_base_lin_vel_attr": float((v1 - v2)[both_alive].abs().max()),
+            "max_abs_qpos": float((q1 - q2)[both_alive].abs().max()),
+            "qpos_moved": float((q1 - envs[0].default_qpos).abs().mean()),
+        }
+    return out
+
+
+def profile_update(runner, env, path: str, label: str) -> None:
+    """torch.profiler table (top kernels by CUDA time) of one collect + one update."""
+    from torch.profiler import ProfilerActivity, profile
+
+    time_iteration(runner, env, n=1)  # warm
+    acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if env.device.type == "cuda" else [])
+    sort = "cuda_time_total" if env.device.type == "cuda" else "cpu_time_total"
+    with profile(activities=acts) as prof:
+        time_iteration(runner, env, n=1)
+    with open(path, "a") as f:
+        f.write(f"\n===== {label} =====\n")
+        f.write(prof.key_averages().table(sort_by=sort, row_limit=25))
 
 
 def time_iteration(runner, env, n: int = 2) -> tuple[float, float]:
@@ -97,7 +171,7 @@ def time_iteration(runner, env, n: int = 2) -> tuple[float, float]:
     return sum(col[1:]) / n, sum(lrn[1:]) / n
 
 
-def bench_iterations(num_envs: int, device: str, levels: int) -> dict:
+def bench_iterations(num_envs: int, device: str, levels: int, profile_path: str | None = None) -> dict:
     from cfg import student_env_cfg, teacher_env_cfg
     from cfg.agents import student_runner_cfg, teacher_runner_cfg
     from envs.locomotion_env import CasbotLocomotionEnv
@@ -110,6 +184,8 @@ def bench_iterations(num_envs: int, device: str, levels: int) -> dict:
     tr = AtomicOnPolicyRunner(env, teacher_runner_cfg().to_dict(), log_dir=None, device=device)
     c, u = time_iteration(tr, env)
     out.update(teacher_collect_s=c, teacher_learn_s=u, teacher_iter_s=c + u)
+    if profile_path:
+        profile_update(tr, env, profile_path, f"teacher iteration, {num_envs} envs")
     spec = {
         "actor": teacher_runner_cfg().to_dict()["actor"],
         "obs_groups": ["policy", "privileged"],
@@ -125,6 +201,8 @@ def bench_iterations(num_envs: int, device: str, levels: int) -> dict:
     sr = TMPRunner(env, scfg, log_dir=None, device=device)
     c, u = time_iteration(sr, env)
     out.update(student_collect_s=c, student_learn_s=u, student_iter_s=c + u)
+    if profile_path:
+        profile_update(sr, env, profile_path, f"student iteration, {num_envs} envs")
     out["student_over_teacher"] = out["student_iter_s"] / out["teacher_iter_s"]
     return out
 
@@ -138,27 +216,44 @@ def main() -> int:
     p.add_argument("--iterations", action="store_true", help="also time teacher and student PPO iterations")
     p.add_argument("--iter_envs", type=int, default=None, help="env count for the iteration timing")
     p.add_argument("--out", default=None, help="write results as JSON here")
+    p.add_argument("--graph_scope", nargs="+", default=None, choices=["env", "physics"])
+    p.add_argument("--check_graph", action="store_true", help="compare the env-step graph with the eager path")
+    p.add_argument("--profile", default=None, help="append torch.profiler tables of the iterations here")
+    p.add_argument("--tf32", nargs="+", type=int, default=[1], help="TF32 matmuls for the iterations (1/0; both: 1 0)")
     args = p.parse_args()
-    name = torch.cuda.get_device_name(0) if args.device.startswith("cuda") else "cpu"
+    cuda = args.device.startswith("cuda")
+    name = torch.cuda.get_device_name(0) if cuda else "cpu"
+    scopes = args.graph_scope or (["env", "physics"] if cuda else ["env"])
+    result: dict = {"device": name}
+    if args.check_graph and cuda:
+        chk = check_graph(args.num_envs[0], args.device, args.levels)
+        print(json.dumps({"check_graph": chk}), flush=True)
+        result["check_graph"] = chk
     rows = []
     for n in args.num_envs:
-        r, env = bench_env(n, args.device, args.steps, args.levels)
-        del env
-        rows.append(r)
-        print(json.dumps(r), flush=True)
+        for scope in scopes:
+            r, env = bench_env(n, args.device, args.steps, args.levels, scope)
+            del env
+            rows.append(r)
+            print(json.dumps(r), flush=True)
     print(f"\ndevice: {name}, terrain levels: {args.levels}, decimation 4")
-    print("| envs | raw physics steps/s | env steps/s | physics steps/s in env | env/raw |")
-    print("|---|---|---|---|---|")
+    print("| envs | graph | raw physics steps/s | env steps/s | physics steps/s in env | env/raw |")
+    print("|---|---|---|---|---|---|")
     for r in rows:
         print(
-            f"| {r['num_envs']} | {r['raw_physics_steps_per_s']:,.0f} | {r['env_steps_per_s']:,.0f} |"
-            f" {r['env_physics_steps_per_s']:,.0f} | {r['env_over_raw']:.2f} |"
+            f"| {r['num_envs']} | {r['graph_scope']} | {r['raw_physics_steps_per_s']:,.0f} |"
+            f" {r['env_steps_per_s']:,.0f} | {r['env_physics_steps_per_s']:,.0f} | {r['env_over_raw']:.2f} |"
         )
-    result = {"device": name, "env": rows}
+    result["env"] = rows
     if args.iterations:
-        it = bench_iterations(args.iter_envs or args.num_envs[-1], args.device, args.levels)
-        print(json.dumps(it), flush=True)
-        result["iterations"] = it
+        result["iterations"] = {}
+        for tf32 in args.tf32:
+            set_tf32(bool(tf32))
+            prof = args.profile if tf32 == args.tf32[0] else None
+            it = bench_iterations(args.iter_envs or args.num_envs[-1], args.device, args.levels, prof)
+            it["tf32"] = bool(tf32) and cuda
+            print(json.dumps(it), flush=True)
+            result["iterations"][f"tf32={tf32}"] = it
     if args.out:
         Path(args.out).write_text(json.dumps(result, indent=2))
     return 0

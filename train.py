@@ -47,6 +47,15 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--terrain_levels", type=int, default=None, help="override the number of terrain levels")
     p.add_argument("--log_root", default=str(ROOT / "logs"))
     p.add_argument("--save_interval", type=int, default=None)
+    p.add_argument(
+        "--time_limit_min", type=float, default=None, help="stop (with a checkpoint) before this many minutes"
+    )
+    p.add_argument(
+        "--tf32",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="TF32 tensor-core matmuls on CUDA (default on; --no-tf32 for full float32)",
+    )
     return p.parse_args(argv)
 
 
@@ -91,6 +100,8 @@ def build(args: argparse.Namespace):
     )
     if iterations < 1:
         raise CliError(f"--max_iterations must be >= 1, got {iterations}")
+    if args.time_limit_min is not None and args.time_limit_min <= 0:
+        raise CliError(f"--time_limit_min must be > 0, got {args.time_limit_min}")
     if args.save_interval:
         agent_cfg.save_interval = args.save_interval
     if task.needs_teacher and not args.teacher:
@@ -125,6 +136,8 @@ def build(args: argparse.Namespace):
     from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
 
     torch.manual_seed(args.seed)
+    torch.backends.cuda.matmul.allow_tf32 = args.tf32
+    torch.backends.cudnn.allow_tf32 = args.tf32
     env = CasbotLocomotionEnv(env_cfg, device)
     dims = env_dims(env)
     agent_cfg.run_name = log_dir.name
@@ -162,6 +175,8 @@ def build(args: argparse.Namespace):
         except Exception as e:
             raise CliError(f"cannot resume from {resume_ckpt}: {type(e).__name__}: {e}") from e
         runner.current_learning_iteration += 1
+        if args.max_iterations is None:  # resume runs to the task's total, not total + more
+            iterations = max(1, iterations - runner.current_learning_iteration)
     return runner, log_dir, iterations
 
 
@@ -183,8 +198,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     print(f"training {args.task} for {iterations} iterations, logging to {log_dir}")
-    runner.learn(num_learning_iterations=iterations, init_at_random_ep_len=not args.resume)
-    print(f"done: {log_dir}")
+    limit = args.time_limit_min * 60.0 if args.time_limit_min else None
+    ran = runner.learn_for(iterations, time_limit_s=limit, init_at_random_ep_len=not args.resume)
+    print(f"done: {ran} iterations (last {runner.current_learning_iteration - 1}), {log_dir}")
     return 0
 
 

@@ -1,8 +1,11 @@
 """CASBOT SE rough-terrain locomotion env on MuJoCo-Warp, serving rsl-rl's ``VecEnv`` contract.
 
-Hot path: one graph-captured physics call per control step, then batched torch on the same
-device. Resets, curriculum, randomization and fault recovery are masked tensor ops (no host syncs,
-no per-env Python loops). Observation groups (TensorDict, shapes for ``N`` envs):
+Hot path: on CUDA the whole control step (action lag, pushes, physics substeps, state, rewards,
+terminations, resets, curriculum, randomization, observations) is captured once as one CUDA graph
+(torch ops and MuJoCo-Warp kernels on the same stream) and replayed every step; on the CPU the
+same code runs eagerly. Resets, curriculum, randomization and fault recovery are masked tensor ops
+(no host syncs, no per-env Python loops), and all state that survives a step lives in persistent
+tensors updated in place (what graph replay needs). Observation groups (TensorDict, ``N`` envs):
 
 - ``policy``      ``(N, 15*47)``  noisy, lagged proprioception (actor input of teacher and student)
 - ``privileged``  ``(N, 3*213)``  privileged information (teacher actor)
@@ -14,8 +17,10 @@ no per-env Python loops). Observation groups (TensorDict, shapes for ``N`` envs)
 from __future__ import annotations
 
 import math
+import warnings
 
 import torch
+import warp as wp
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 
@@ -25,7 +30,7 @@ from envs.mdp import randomization as dr
 from envs.mdp.buffers import FrameStack, LagBuffer
 from envs.mdp.math import euler_xyz_from_quat, quat_from_yaw, quat_rotate_inverse, rotate_xy_by_yaw
 from envs.robots import casbot_se as robot
-from envs.sim import FAULT_OVERFLOWS, Simulation
+from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
 from envs.terrain import Terrain, TorchTerrain
 
 PROPRIO_DIM = 47
@@ -87,7 +92,7 @@ class CasbotLocomotionEnv(VecEnv):
         self._resolve_ids()
 
         # --- state buffers
-        self.episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self.commands = torch.zeros(n, 3, device=dev)
         self.cmd_lin_range = torch.tensor(cfg.commands.init_lin_vel, device=dev)
         self.cmd_yaw_range = torch.tensor(cfg.commands.init_yaw, device=dev)
@@ -107,12 +112,24 @@ class CasbotLocomotionEnv(VecEnv):
         self.push_remaining = torch.zeros(n, device=dev)
         self.fault_count = torch.zeros((), dtype=torch.long, device=dev)
         self.overflow_count = torch.zeros((), dtype=torch.long, device=dev)
+        self._overflow_bit_values = torch.tensor(list(OVERFLOW_BITS.values()), dtype=torch.int32, device=dev)
+        self._overflow_bit_counts = torch.zeros(len(OVERFLOW_BITS), dtype=torch.long, device=dev)
+        # step inputs/outputs (persistent: the captured graph reads and writes these)
+        self._actions_in = torch.zeros(n, len(robot.LEG_JOINTS), device=dev)
+        self._rewards = torch.zeros(n, device=dev)
+        self._dones = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._time_outs = torch.zeros(n, dtype=torch.bool, device=dev)
+        self._log: dict[str, torch.Tensor] = {}
+        self._graph = None
+        self._graph_attrs: dict = {}
+        self._eager_steps = 0
+        self.graph_mode = cfg.sim.use_cuda_graph and self.device.type == "cuda" and cfg.sim.graph_scope == "env"
 
         # terrain curriculum: level (row) and column of each env
         t = cfg.terrain
         self.terrain_levels = torch.randint(0, t.max_init_level + 1, (n,), device=dev)
         self.terrain_cols = torch.arange(n, device=dev) % t.num_terrains
-        self.env_origins = self.tterrain.origins[self.terrain_levels, self.terrain_cols].clone()
+        self.env_origins = self.tterrain.origins[self.terrain_levels, self.terrain_cols].clone()  # (N, 3)
 
         # lags: histories at control rate (actions) and physics rate (motor, IMU snapshots)
         r = cfg.randomization
@@ -134,6 +151,7 @@ class CasbotLocomotionEnv(VecEnv):
         self.stack_priv = FrameStack(o.privileged_frames, n, PRIVILEGED_DIM, dev)
         self.stack_critic = FrameStack(o.critic_frames, n, STATE_DIM, dev)
         self.stack_disc = FrameStack(o.disc_frames, n, STATE_DIM, dev) if "disc_state" in self._groups else None
+        self._command_scale = torch.tensor(o.command_scale, dtype=torch.float32, device=dev)
         gx = torch.linspace(*o.height_map_x[:2], o.height_map_x[2], device=dev)
         gy = torch.linspace(*o.height_map_y[:2], o.height_map_y[2], device=dev)
         mx, my = torch.meshgrid(gx, gy, indexing="ij")
@@ -175,17 +193,86 @@ class CasbotLocomotionEnv(VecEnv):
         self.base_inertia = torch.as_tensor(m.body_inertia[self.base_body_id], dtype=torch.float32, device=dev)
 
     # ------------------------------------------------------------------ VecEnv API
+    @property
+    def episode_length_buf(self) -> torch.Tensor:
+        """Steps since each env's reset ``(N,)`` long."""
+        return self._episode_length_buf
+
+    @episode_length_buf.setter
+    def episode_length_buf(self, value: torch.Tensor) -> None:
+        # written in place: rsl-rl assigns a new tensor (random initial episode lengths), and the
+        # captured step graph must keep reading the same buffer
+        self._episode_length_buf.copy_(value)
+
     def get_observations(self) -> TensorDict:
-        return self.obs
+        """Current observations (a copy: the env's own buffers change in place every step)."""
+        return self.obs.clone()
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        """Apply ``actions (N, 12)`` for one control step; returns obs, rewards (N,), dones (N,), extras."""
+        """Apply ``actions (N, 12)`` for one control step; returns obs, rewards (N,), dones (N,), extras.
+
+        The returned tensors are copies, safe to keep across steps (rsl-rl keeps ``obs``).
+        """
+        self._actions_in.copy_(actions)
+        if self._graph is not None:
+            self._graph.replay()
+            self.__dict__.update(self._graph_attrs)  # views of the graph's outputs (no device work)
+        else:
+            self._step_impl(inline_physics=self.graph_mode)
+            self._eager_steps += 1
+            if self.graph_mode and self._eager_steps >= self.GRAPH_WARMUP_STEPS:
+                try:
+                    self._capture_step()
+                except Exception as e:  # keep training: eager torch + warp-graph physics
+                    self._graph = None
+                    self.graph_mode = False
+                    warnings.warn(f"CUDA graph capture of the env step failed ({e}); running it eagerly", stacklevel=2)
+        extras = {
+            "time_outs": self._time_outs.clone(),
+            "log": {k: v.clone() for k, v in self._log.items()},
+        }
+        self.extras = extras
+        return self.obs.clone(), self._rewards.clone(), self._dones.clone(), extras
+
+    GRAPH_WARMUP_STEPS = 3
+    """Eager steps before capture (kernel compilation, allocator warm-up)."""
+
+    def _capture_step(self) -> None:
+        """Capture ``_step_impl`` (torch + warp, one stream) as one CUDA graph.
+
+        Capture records work without running it, so the state is untouched. Every attribute the
+        step assigns (derived state such as ``base_lin_vel``, the observation TensorDict, the log)
+        then points into the graph's memory; they are remembered and restored after each replay so
+        eager code in between (``place_envs``) cannot leave stale references behind.
+        """
+        torch.cuda.synchronize(self.device)
+        stream = torch.cuda.Stream(self.device)
+        stream.wait_stream(torch.cuda.current_stream(self.device))
+        graph = torch.cuda.CUDAGraph()
+        ws = wp.stream_from_torch(stream)
+        before = dict(self.__dict__)
+        with torch.cuda.graph(graph, stream=stream, capture_error_mode="thread_local"):
+            with wp.ScopedDevice(self.sim.wp_device), wp.ScopedStream(ws, sync_enter=False):
+                wp.capture_begin(stream=ws, external=True, capture_mode=wp.CaptureMode.THREAD_LOCAL)
+                try:
+                    self._step_impl(inline_physics=True)
+                finally:
+                    wp.capture_end(stream=ws)
+        torch.cuda.current_stream(self.device).wait_stream(stream)
+        self._graph_stream = stream
+        self._graph = graph
+        self._graph_attrs = {k: v for k, v in self.__dict__.items() if k not in before or before[k] is not v}
+        self._graph_attrs.pop("_graph", None)
+        self._graph_attrs.pop("_graph_stream", None)
+
+    def _step_impl(self, inline_physics: bool) -> None:
+        """One control step on the persistent buffers (``_actions_in`` -> obs, ``_rewards``, ...)."""
         c = self.cfg
         clip = c.control.clip_actions
-        self.last_last_actions = self.last_actions
-        self.last_actions = self.actions
-        self.actions = actions.to(self.device).clamp(-clip, clip)
-        self.last_dof_vel = self.sim.qvel[:, self.leg_dof_ids].clone()
+        self.last_last_actions.copy_(self.last_actions)
+        self.last_actions.copy_(self.actions)
+        self.actions.copy_(self._actions_in.clamp(-clip, clip))
+        self.last_dof_vel.copy_(self.sim.qvel[:, self.leg_dof_ids])
 
         # action lag at physics resolution: substep k uses the action issued ceil((L - k) / dec) steps ago
         self.action_hist.push(self.actions)
@@ -196,9 +283,9 @@ class CasbotLocomotionEnv(VecEnv):
             self.sim.ctrl_sub[k] = self.default_dof_pos + c.control.action_scale * a + self.motor_offset
 
         self._apply_pushes()
-        self.sim.step()
+        self.sim.step(inline=inline_physics)
 
-        self.episode_length_buf += 1
+        self._episode_length_buf += 1
         self._compute_state()
         self.motor_hist.push(
             torch.cat([self.sim.snap_qpos[:, :, self.leg_qpos_ids], self.sim.snap_qvel[:, :, self.leg_dof_ids]], dim=-1)
@@ -214,12 +301,15 @@ class CasbotLocomotionEnv(VecEnv):
         self._compute_state(only=dones)
         self._resample_commands_on_timer()
         self.obs = self._compute_observations(dones)
+        self._rewards.copy_(rewards)
+        self._dones.copy_(dones)
+        self._time_outs.copy_(time_outs)
+        self._log = self._log_dict()
 
-        self.extras = {
-            "time_outs": time_outs,
-            "log": self._log_dict(),
-        }
-        return self.obs, rewards, dones, self.extras
+    @property
+    def overflow_bit_counts(self) -> dict[str, int]:
+        """Worlds flagged per MuJoCo-Warp overflow bit since construction (host sync: diagnostics only)."""
+        return dict(zip(OVERFLOW_BITS, self._overflow_bit_counts.tolist(), strict=True))
 
     # ------------------------------------------------------------------ state
     def _compute_state(self, only: torch.Tensor | None = None) -> None:
@@ -274,7 +364,7 @@ class CasbotLocomotionEnv(VecEnv):
     def _update_episode_logs(self, dones: torch.Tensor) -> None:
         secs = (self.episode_length_buf.float() * self.dt).clamp(min=self.dt)
         for k, v in self.episode_sums.items():
-            self.last_episode_means[k] = torch.where(dones, v / secs, self.last_episode_means[k])
+            self.last_episode_means[k].copy_(torch.where(dones, v / secs, self.last_episode_means[k]))
             v.masked_fill_(dones, 0.0)
         self.has_finished_episode |= dones
 
@@ -299,6 +389,7 @@ class CasbotLocomotionEnv(VecEnv):
         faults = ~finite | big | overflow
         self.fault_count += faults.sum()
         self.overflow_count += overflow.sum()
+        self._overflow_bit_counts += ((s.overflow[:, None] & self._overflow_bit_values) != 0).sum(dim=0)
         fell = (self.base_height < tc.min_base_height) | (self.euler[:, :2].abs() > tc.max_tilt).any(dim=1)
         base_contact = self.base_contact_force > tc.base_contact_force
         terminated = (fell | base_contact) & ~faults
@@ -312,8 +403,8 @@ class CasbotLocomotionEnv(VecEnv):
         if curriculum:
             self._update_terrain_curriculum(mask)
             self._update_command_curriculum(mask)
-        self.env_origins = torch.where(
-            mask[:, None], self.tterrain.origins[self.terrain_levels, self.terrain_cols], self.env_origins
+        self.env_origins.copy_(
+            torch.where(mask[:, None], self.tterrain.origins[self.terrain_levels, self.terrain_cols], self.env_origins)
         )
         dr.sample(self, mask)
         self.sim.reset_worlds(mask)
@@ -357,7 +448,7 @@ class CasbotLocomotionEnv(VecEnv):
         level = self.terrain_levels + up.long() - down.long()
         level = torch.where(level >= t.num_levels, torch.randint_like(level, 0, t.num_levels), level)
         level = level.clamp(min=0)
-        self.terrain_levels = torch.where(mask, level, self.terrain_levels)
+        self.terrain_levels.copy_(torch.where(mask, level, self.terrain_levels))
 
     def _update_command_curriculum(self, mask: torch.Tensor) -> None:
         cc = self.cfg.commands
@@ -370,11 +461,11 @@ class CasbotLocomotionEnv(VecEnv):
         count = full.sum()
         mean = (per_sec * full).sum() / count.clamp(min=1.0)
         good = (count > 0) & (mean > cc.curriculum_threshold * w / self.dt)
-        self.cmd_lin_range = torch.where(
-            good, (self.cmd_lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.cmd_lin_range
+        self.cmd_lin_range.copy_(
+            torch.where(good, (self.cmd_lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.cmd_lin_range)
         )
-        self.cmd_yaw_range = torch.where(
-            good, (self.cmd_yaw_range + cc.curriculum_step).clamp(max=cc.yaw_limit), self.cmd_yaw_range
+        self.cmd_yaw_range.copy_(
+            torch.where(good, (self.cmd_yaw_range + cc.curriculum_step).clamp(max=cc.yaw_limit), self.cmd_yaw_range)
         )
 
     def _resample_commands(self, mask: torch.Tensor) -> None:
@@ -385,7 +476,7 @@ class CasbotLocomotionEnv(VecEnv):
         )
         small = torch.linalg.vector_norm(cmd[:, :2], dim=1) < self.cfg.commands.zero_below
         cmd[:, :2] = cmd[:, :2] * (~small)[:, None]
-        self.commands = torch.where(mask[:, None], cmd, self.commands)
+        self.commands.copy_(torch.where(mask[:, None], cmd, self.commands))
 
     def _resample_commands_on_timer(self) -> None:
         every = max(1, int(round(self.cfg.commands.resample_time_s / self.dt)))
@@ -406,12 +497,11 @@ class CasbotLocomotionEnv(VecEnv):
         force = torch.cat([self.total_mass[:, None] * dv / dur, torch.zeros(n, 1, device=dev)], dim=-1)
         torque = self.base_inertia * dw / dur
         wrench = torch.cat([force, torque], dim=-1)
-        self.push_wrench = torch.where(start[:, None], wrench, self.push_wrench)
-        self.push_remaining = torch.where(start, torch.full_like(self.push_remaining, dur), self.push_remaining)
-        self.push_timer = torch.where(start, torch.zeros_like(self.push_timer), self.push_timer)
-        active = self.push_remaining > 0
-        self.push_wrench = self.push_wrench * active[:, None]
-        self.push_remaining = (self.push_remaining - self.dt).clamp(min=0.0)
+        self.push_wrench.copy_(torch.where(start[:, None], wrench, self.push_wrench))
+        self.push_remaining.masked_fill_(start, dur)
+        self.push_timer.masked_fill_(start, 0.0)
+        self.push_wrench.mul_((self.push_remaining > 0)[:, None])
+        self.push_remaining.sub_(self.dt).clamp_(min=0.0)
         # xfrc_applied is (force, torque) in the world frame at the body COM
         self.sim.xfrc_applied[:, self.base_body_id] = self.push_wrench
 
@@ -429,7 +519,7 @@ class CasbotLocomotionEnv(VecEnv):
         nz = o.noise
         n, dev = self.num_envs, self.device
         clock = gait.clock(self.phase)
-        cmd = self.commands * torch.tensor(o.command_scale, device=dev)
+        cmd = self.commands * self._command_scale
         q0 = self.default_dof_pos
 
         # lagged proprioception (what the robot's sensors would report)
@@ -481,9 +571,14 @@ class CasbotLocomotionEnv(VecEnv):
 
         groups: dict[str, torch.Tensor] = {}
         clip = o.clip
-        groups["policy"] = self.stack_policy.push(obs_policy.clamp(-clip, clip), reset)
-        groups["privileged"] = self.stack_priv.push(priv.clamp(-clip, clip), reset)
-        groups["critic"] = self.stack_critic.push(state.clamp(-clip, clip), reset)
+
+        def clean(x: torch.Tensor) -> torch.Tensor:
+            return torch.nan_to_num(x, nan=0.0, posinf=clip, neginf=-clip).clamp(-clip, clip)
+
+        obs_policy, priv, state = clean(obs_policy), clean(priv), clean(state)
+        groups["policy"] = self.stack_policy.push(obs_policy, reset)
+        groups["privileged"] = self.stack_priv.push(priv, reset)
+        groups["critic"] = self.stack_critic.push(state, reset)
         if "aux" in self._groups:
             groups["aux"] = torch.cat(
                 [
@@ -497,19 +592,18 @@ class CasbotLocomotionEnv(VecEnv):
                     contact,
                 ],
                 dim=-1,
-            ).clamp(-clip, clip)
+            )
+            groups["aux"] = clean(groups["aux"])
         if self.stack_disc is not None:
-            groups["disc_state"] = self.stack_disc.push(state.clamp(-clip, clip), reset)
-        groups = {
-            k: torch.nan_to_num(v, nan=0.0, posinf=clip, neginf=-clip) for k, v in groups.items() if k in self._groups
-        }
+            groups["disc_state"] = self.stack_disc.push(state, reset)
+        groups = {k: v for k, v in groups.items() if k in self._groups}
         return TensorDict(groups, batch_size=[n], device=dev)
 
     # ------------------------------------------------------------------ misc
     def place_envs(self, levels: torch.Tensor, cols: torch.Tensor) -> None:
         """Pin envs to terrain blocks (evaluation) and reset them there."""
-        self.terrain_levels = levels.to(self.device).long().clone()
-        self.terrain_cols = cols.to(self.device).long().clone()
+        self.terrain_levels.copy_(levels.to(self.device).long())
+        self.terrain_cols.copy_(cols.to(self.device).long())
         all_envs = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
         self._reset(all_envs, curriculum=False)
         self._compute_state()

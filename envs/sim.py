@@ -31,6 +31,9 @@ FAULT_OVERFLOWS = int(
 """Overflow bits that mean lost contacts/constraints (the world is reset). Solver iteration limits
 (``ITERATIONS``, ``LS_ITERATIONS``) only mean an early stop and are not faults."""
 
+OVERFLOW_BITS: dict[str, int] = {b.name.lower(): int(b) for b in OverflowType if int(b) != 0}
+"""Every overflow flag by name (counted per flag in ``env.overflow_bit_counts``)."""
+
 # Model fields given one copy per world so domain randomization can write them.
 BATCHED_MODEL_FIELDS = (
     "body_mass",
@@ -73,6 +76,17 @@ class SimCfg:
     """Constraint rows per world (pyramidal contacts x4 + joint friction and limits)."""
     use_cuda_graph: bool = True
     """Capture the control step as one CUDA graph (ignored on the CPU)."""
+    graph_scope: str = "env"
+    """On CUDA with ``use_cuda_graph``: ``"env"`` captures the whole env step (action lag, pushes,
+    physics substeps, state, rewards, terminations, resets, randomization, observations) in one
+    torch CUDA graph; ``"physics"`` captures only the physics substeps (warp graph) and runs the
+    torch work eagerly (the slower pre-2026-12 path, kept for comparison and debugging)."""
+
+    def __post_init__(self) -> None:
+        if self.graph_scope not in ("env", "physics"):
+            raise ValueError(f"SimCfg.graph_scope must be 'env' or 'physics', got {self.graph_scope!r}")
+        if self.decimation < 1 or self.dt <= 0:
+            raise ValueError(f"SimCfg needs dt > 0 and decimation >= 1, got dt={self.dt}, decimation={self.decimation}")
 
 
 def _wp_device(device: str) -> str:
@@ -137,10 +151,14 @@ class Simulation:
             wp.launch(_store_snapshot, dim=(n, nq), inputs=[self.d.qpos, k, self._snap_qpos])
             wp.launch(_store_snapshot, dim=(n, nv), inputs=[self.d.qvel, k, self._snap_qvel])
 
-    def step(self) -> None:
-        """Advance every world by one control step (``decimation`` substeps)."""
+    def step(self, inline: bool = False) -> None:
+        """Advance every world by one control step (``decimation`` substeps).
+
+        ``inline``: launch the kernels on the current warp stream even on CUDA (used while the env
+        captures its whole step into an enclosing graph).
+        """
         with wp.ScopedDevice(self.wp_device):
-            if not self.use_graph:
+            if inline or not self.use_graph:
                 self._control_step()
                 return
             if self._graph is None:

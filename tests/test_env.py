@@ -151,7 +151,7 @@ def test_terrain_curriculum_promotes_and_demotes():
     cfg = quiet(small(teacher_env_cfg(), num_envs=3, levels=3))
     env = CasbotLocomotionEnv(cfg, "cpu")
     env.terrain_levels[:] = 1
-    env.env_origins = env.tterrain.origins[env.terrain_levels, env.terrain_cols].clone()
+    env.env_origins.copy_(env.tterrain.origins[env.terrain_levels, env.terrain_cols])
     env.commands[:] = torch.tensor([1.0, 0.0, 0.0])
     # env 0 walked 5 m (> half a block): promote; env 1 stood still with a 1 m/s command: demote;
     # env 2 walked 3 m (between the thresholds: 20 s * 1 m/s * 0.5 = 10 m > 3 m): demote too
@@ -161,7 +161,7 @@ def test_terrain_curriculum_promotes_and_demotes():
     assert env.terrain_levels.tolist() == [2, 0, 1]
     # past the top level: a random level
     env.terrain_levels[:] = 2
-    env.env_origins = env.tterrain.origins[env.terrain_levels, env.terrain_cols].clone()
+    env.env_origins.copy_(env.tterrain.origins[env.terrain_levels, env.terrain_cols])
     env.sim.qpos[:, 0] = env.env_origins[:, 0] + 5.0
     env._update_terrain_curriculum(torch.tensor([True, False, False]))
     assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]

@@ -241,3 +241,18 @@ def test_discriminator_loss_against_hand_computation():
     assert torch.allclose(info["disc_weight"], weight, atol=1e-6)
     assert torch.allclose(loss, expect, atol=1e-5)
     assert info["disc_acc_teacher"] == ((l_t > 0).float().mean())
+
+
+def test_learn_for_stops_at_the_time_limit_with_a_checkpoint(tmp_path, teacher_env):
+    from cfg.agents import teacher_runner_cfg
+    from tmp_rsl.runners import AtomicOnPolicyRunner
+
+    cfg = teacher_runner_cfg().to_dict()
+    cfg["save_interval"] = 1
+    cfg["num_steps_per_env"] = 2
+    runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=str(tmp_path), device="cpu")
+    ran = runner.learn_for(50, time_limit_s=1e-3)
+    assert ran == 1  # the first chunk always runs, then the limit stops it
+    assert runner.current_learning_iteration == 1
+    assert (tmp_path / "model_0.pt").is_file()
+    assert len(list(tmp_path.glob("events.out.tfevents*"))) == 1

@@ -8,6 +8,7 @@ raises :class:`TeacherError` with one line that names what is wrong.
 from __future__ import annotations
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -77,3 +78,44 @@ def load_teacher_spec(run_dir: Path, ckpt: Path, obs_dims: dict[str, int], num_a
     if not isinstance(data, dict) or "actor_state_dict" not in data:
         raise TeacherError(f"teacher checkpoint {ckpt} has no actor_state_dict")
     return {"actor": actor_cfg, "obs_groups": list(groups), "state_dict": data["actor_state_dict"], "path": str(ckpt)}
+
+
+def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None) -> Path:
+    """Copy a teacher run's ``config.json`` and an actor-only checkpoint into ``out_dir``.
+
+    The packed folder is a valid ``--teacher`` argument (the student needs only the actor; the
+    critic and optimiser state are dropped, ~4x smaller). Returns the written checkpoint path.
+    """
+    run_dir, ckpt = resolve_teacher(str(run_dir), run_dir.parent, checkpoint)
+    try:
+        data = torch.load(ckpt, map_location="cpu", weights_only=False)
+    except Exception as e:
+        raise TeacherError(f"teacher checkpoint {ckpt} cannot be read: {type(e).__name__}: {e}") from e
+    if not isinstance(data, dict) or "actor_state_dict" not in data:
+        raise TeacherError(f"teacher checkpoint {ckpt} has no actor_state_dict")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    slim = {"actor_state_dict": data["actor_state_dict"], "iter": data.get("iter"), "infos": data.get("infos")}
+    dst = out_dir / ckpt.name
+    tmp = dst.with_suffix(".pt.tmp")
+    torch.save(slim, tmp)
+    os.replace(tmp, dst)
+    cfg_tmp = out_dir / "config.json.tmp"
+    cfg_tmp.write_text((run_dir / "config.json").read_text())
+    os.replace(cfg_tmp, out_dir / "config.json")
+    return dst
+
+
+if __name__ == "__main__":
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(description="pack a teacher run (config.json + actor-only checkpoint)")
+    ap.add_argument("run_dir", type=Path)
+    ap.add_argument("out_dir", type=Path)
+    ap.add_argument("--checkpoint", default=None)
+    a = ap.parse_args()
+    try:
+        print(pack_teacher(a.run_dir, a.out_dir, a.checkpoint))
+    except TeacherError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)

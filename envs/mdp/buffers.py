@@ -1,4 +1,8 @@
-"""Device ring buffers: per-env delays (lags) and frame stacks. No host syncs, no per-env loops."""
+"""Device ring buffers: per-env delays (lags) and frame stacks.
+
+No host syncs, no per-env loops, and all state lives in persistent device tensors updated in place,
+so the env step can be captured once as a CUDA graph and replayed.
+"""
 
 from __future__ import annotations
 
@@ -14,7 +18,8 @@ class LagBuffer:
     def __init__(self, length: int, num_envs: int, dim: int, device: torch.device | str):
         self.length = length
         self.buf = torch.zeros(length, num_envs, dim, device=device)
-        self.head = length - 1  # index of the newest sample (host int: no sync)
+        # index of the newest sample, on the device so a captured CUDA graph advances it
+        self.head = torch.full((), length - 1, dtype=torch.long, device=device)
         self._rows = torch.arange(num_envs, device=device)
 
     def push(self, x: torch.Tensor) -> None:
@@ -24,7 +29,7 @@ class LagBuffer:
         k = x.shape[0]
         idx = (self.head + 1 + torch.arange(k, device=x.device)) % self.length
         self.buf[idx] = x
-        self.head = (self.head + k) % self.length
+        self.head.copy_((self.head + k) % self.length)
 
     def get(self, delay: torch.Tensor) -> torch.Tensor:
         """Samples ``(N, D)`` delayed by ``delay (N,)`` long pushes."""
@@ -45,8 +50,12 @@ class FrameStack:
         self.buf = torch.zeros(num_envs, frames * dim, device=device)
 
     def push(self, x: torch.Tensor, reset: torch.Tensor) -> torch.Tensor:
-        """Append ``x``; envs in ``reset (N,)`` get every frame set to ``x``. Returns the stack."""
+        """Append ``x``; envs in ``reset (N,)`` get every frame set to ``x``. Returns the stack.
+
+        The stack is updated in place (one persistent buffer, as a captured CUDA graph needs);
+        callers that keep the returned tensor across steps must clone it.
+        """
         shifted = torch.cat([self.buf[:, self.dim :], x], dim=1)
         filled = x.repeat(1, self.frames)
-        self.buf = torch.where(reset[:, None], filled, shifted)
+        self.buf.copy_(torch.where(reset[:, None], filled, shifted))
         return self.buf
