@@ -40,6 +40,7 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--video", default=None, help="write an mp4 of env 0 (MuJoCo offscreen renderer)")
     p.add_argument("--export", action="store_true")
+    p.add_argument("--teacher", default=None, help="student runs: teacher run/checkpoint if not where training saw it")
     p.add_argument("--log_root", default=str(ROOT / "logs"))
     return p.parse_args(argv)
 
@@ -48,15 +49,19 @@ class PlayError(Exception):
     pass
 
 
-def load_run(args):
-    """Env + policy of a run. Returns ``(env, runner, ckpt_path, run_dir)``."""
+def load_run(args, env_overrides=None):
+    """Env + policy of a run. Returns ``(env, runner, ckpt_path, run_dir)``.
+
+    ``args`` needs ``task, load_run, checkpoint, log_root, device, num_envs, seed, command``;
+    ``env_overrides(env_cfg)`` may edit the env config before the env is built (evaluation).
+    """
     import torch
 
     from cfg import UnknownTaskError, get_task
     from envs.locomotion_env import CasbotLocomotionEnv
     from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
     from tmp_rsl.teacher import TeacherError, load_teacher_spec, resolve_teacher
-    from train import env_dims, pick_device
+    from train import CliError, env_dims, pick_device
 
     try:
         task = get_task(args.task)
@@ -67,26 +72,39 @@ def load_run(args):
     except TeacherError as e:
         raise PlayError(str(e).replace("teacher ", "")) from e
     cfg = json.loads((run_dir / "config.json").read_text())
-    device = pick_device(args.device)
+    if cfg.get("task", task.name) != task.name:
+        raise PlayError(f"run {run_dir} was trained as {cfg.get('task')!r}, not {task.name!r}")
+    try:
+        device = pick_device(args.device)
+    except CliError as e:
+        raise PlayError(str(e)) from e
     env_cfg = task.env_cfg()
     env_cfg.num_envs = args.num_envs or (64 if device.startswith("cuda") else 4)
     env_cfg.seed = args.seed
     env_cfg.terrain.num_levels = cfg["env"]["terrain"]["num_levels"]
     env_cfg.terrain.curriculum = False
-    if args.command is not None:
+    if getattr(args, "command", None) is not None:
         env_cfg.commands.curriculum = False
         env_cfg.commands.resample_time_s = 1e9
+    if env_overrides is not None:
+        env_overrides(env_cfg)
     env = CasbotLocomotionEnv(env_cfg, device)
     agent = dict(cfg["agent"])
     runner_cls = AtomicOnPolicyRunner
     if task.needs_teacher:
         teacher_path = cfg.get("teacher")
-        if not teacher_path or not Path(teacher_path).is_file():
-            raise PlayError(f"student run {run_dir} names teacher {teacher_path!r}, which is not on this machine")
+        override = getattr(args, "teacher", None)
         try:
-            agent["teacher"] = load_teacher_spec(
-                Path(teacher_path).parent, Path(teacher_path), env_dims(env), env.num_actions
-            )
+            if override:
+                t_dir, t_ckpt = resolve_teacher(override, Path(args.log_root) / (task.teacher_task or ""))
+            elif teacher_path and Path(teacher_path).is_file():
+                t_dir, t_ckpt = Path(teacher_path).parent, Path(teacher_path)
+            else:
+                raise PlayError(
+                    f"student run {run_dir} names teacher {teacher_path!r}, which is not on this machine"
+                    " (pass --teacher RUN_OR_CHECKPOINT)"
+                )
+            agent["teacher"] = load_teacher_spec(t_dir, t_ckpt, env_dims(env), env.num_actions)
         except TeacherError as e:
             raise PlayError(str(e)) from e
         runner_cls = TMPRunner
@@ -158,30 +176,42 @@ def rollout(env, policy, steps: int, frames_cb=None) -> dict:
 
 
 def export(runner, run_dir: Path) -> dict:
-    """TorchScript + ONNX of the deployable actor; returns max abs diffs on random inputs."""
+    """TorchScript + ONNX of the deployable actor; returns max abs diffs on random inputs.
+
+    The exported files take the concatenation of the deployable observation groups (for ROA only
+    the proprio history, its leading group) and are compared against the in-memory policy in eval
+    mode on the same random observations.
+    """
     import torch
+    from tensordict import TensorDict
 
     runner.export_policy_to_jit(str(run_dir), "policy.pt")
     runner.export_policy_to_onnx(str(run_dir), "policy.onnx")
     actor = runner.alg.get_policy().to("cpu").eval()
+    obs = runner.env.get_observations().to("cpu")
     x = torch.randn(64, actor.obs_dim) * 2.0
+    groups, start = {}, 0
+    for g in actor.obs_groups:
+        d = obs[g].shape[-1]
+        groups[g] = x[:, start : start + d]
+        start += d
     with torch.no_grad():
-        ref = actor.mlp(actor.obs_normalizer(x))
-        jit = torch.jit.load(str(run_dir / "policy.pt"))(x)
-    out = {"torchscript_max_abs_diff": float((jit - ref).abs().max())}
+        ref = actor(TensorDict(groups, batch_size=[64]))
+        x_in = x[:, : actor.as_jit().input_size] if hasattr(actor.as_jit(), "input_size") else x
+        jit = torch.jit.load(str(run_dir / "policy.pt"))(x_in)
+    out = {"torchscript_max_abs_diff": float((jit - ref).abs().max()), "input_dim": int(x_in.shape[1])}
     try:
         import onnxruntime as ort
 
         sess = ort.InferenceSession(str(run_dir / "policy.onnx"))
-        onnx_out = sess.run(None, {"obs": x.numpy()})[0]
-        out["onnx_max_abs_diff"] = float(abs(torch.as_tensor(onnx_out) - ref).max())
+        onnx_out = sess.run(None, {"obs": x_in.numpy()})[0]
     except ImportError:
         import onnx
         from onnx.reference import ReferenceEvaluator
 
         model = onnx.load(str(run_dir / "policy.onnx"))
-        onnx_out = ReferenceEvaluator(model).run(None, {"obs": x.numpy()})[0]
-        out["onnx_max_abs_diff"] = float(abs(torch.as_tensor(onnx_out) - ref).max())
+        onnx_out = ReferenceEvaluator(model).run(None, {"obs": x_in.numpy()})[0]
+    out["onnx_max_abs_diff"] = float(abs(torch.as_tensor(onnx_out) - ref).max())
     runner.alg.get_policy().to(runner.device)
     return out
 

@@ -3,6 +3,7 @@
     python train.py --task casbot_teacher                      # small CPU default / full scale on CUDA
     python train.py --task casbot_student --teacher RUN        # RUN: name under logs/casbot_teacher/, folder or .pt
     python train.py --task casbot_teacher --resume --load_run RUN [--checkpoint model_100.pt]
+    torchrun --nproc_per_node=N train.py --task casbot_teacher --distributed --run_name RUN   # N GPUs
 
 Logs go to ``logs/<task>/<run>/``: TensorBoard events, ``config.json`` (resolved env + agent
 config), ``model_<it>.pt`` checkpoints (written atomically). Errors print one line and exit 2.
@@ -51,6 +52,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         "--time_limit_min", type=float, default=None, help="stop (with a checkpoint) before this many minutes"
     )
     p.add_argument(
+        "--distributed",
+        action="store_true",
+        help="multi-GPU under torchrun: one env per rank on cuda:LOCAL_RANK, NCCL gradient all-reduce",
+    )
+    p.add_argument(
         "--tf32",
         action=argparse.BooleanOptionalAction,
         default=True,
@@ -71,6 +77,33 @@ def pick_device(arg: str | None) -> str:
     return arg
 
 
+def distributed_setup(args: argparse.Namespace) -> tuple[int, int, int]:
+    """``(rank, world_size, local_rank)`` from torchrun's env vars, checked against ``--distributed``.
+
+    Single process: ``(0, 1, 0)``. With ``--distributed`` each rank gets device ``cuda:LOCAL_RANK``,
+    seed ``seed + rank`` and env offset ``rank * num_envs`` (terrain columns spread over ranks);
+    rsl-rl's runner then joins the NCCL process group and all-reduces the gradients.
+    """
+    import torch
+
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    local = int(os.environ.get("LOCAL_RANK", "0"))
+    if world > 1 and not args.distributed:
+        raise CliError(f"WORLD_SIZE={world} is set (torchrun?): pass --distributed to train on several GPUs")
+    if not args.distributed:
+        return 0, 1, 0
+    if not torch.cuda.is_available():
+        raise CliError("--distributed needs CUDA GPUs (NCCL); this machine has none")
+    if local >= torch.cuda.device_count():
+        raise CliError(f"LOCAL_RANK={local} but only {torch.cuda.device_count()} GPU(s) are visible")
+    if args.device not in (None, f"cuda:{local}"):
+        raise CliError(f"--device {args.device} conflicts with LOCAL_RANK={local} (leave --device out)")
+    if not args.resume and not args.run_name:
+        raise CliError("--distributed needs --run_name (all ranks must agree on the run folder)")
+    return rank, world, local
+
+
 def env_dims(env) -> dict[str, int]:
     return {k: int(v.shape[-1]) for k, v in env.get_observations().items()}
 
@@ -83,12 +116,14 @@ def build(args: argparse.Namespace):
         task = get_task(args.task)
     except UnknownTaskError as e:
         raise CliError(str(e)) from e
-    device = pick_device(args.device)
+    rank, world, local = distributed_setup(args)
+    device = f"cuda:{local}" if args.distributed else pick_device(args.device)
     defaults = GPU_DEFAULTS if device.startswith("cuda") else CPU_DEFAULTS
     env_cfg = task.env_cfg()
     agent_cfg = task.agent_cfg()
     env_cfg.num_envs = args.num_envs if args.num_envs is not None else defaults["num_envs"]
-    env_cfg.seed = args.seed
+    env_cfg.seed = args.seed + rank
+    env_cfg.env_id_offset = rank * env_cfg.num_envs
     levels = args.terrain_levels or defaults["levels"]
     env_cfg.terrain.num_levels = min(levels, env_cfg.terrain.num_levels) if args.terrain_levels is None else levels
     if env_cfg.num_envs < 1:
@@ -105,7 +140,7 @@ def build(args: argparse.Namespace):
     if args.save_interval:
         agent_cfg.save_interval = args.save_interval
     if task.needs_teacher and not args.teacher:
-        raise CliError(f"task {task.name} needs --teacher RUN (a run of casbot_teacher)")
+        raise CliError(f"task {task.name} needs --teacher RUN (a run of {task.teacher_task})")
 
     log_root = Path(args.log_root)
     task_dir = log_root / task.name
@@ -127,7 +162,7 @@ def build(args: argparse.Namespace):
     else:
         stamp = _dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
         log_dir = task_dir / (args.run_name or stamp)
-        if log_dir.exists() and any(log_dir.iterdir()):
+        if rank == 0 and log_dir.exists() and any(log_dir.iterdir()):
             raise CliError(f"run folder {log_dir} exists already: choose another --run_name or --resume")
 
     import torch
@@ -135,26 +170,27 @@ def build(args: argparse.Namespace):
     from envs.locomotion_env import CasbotLocomotionEnv
     from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
 
-    torch.manual_seed(args.seed)
+    torch.manual_seed(args.seed + rank)
     torch.backends.cuda.matmul.allow_tf32 = args.tf32
     torch.backends.cudnn.allow_tf32 = args.tf32
     env = CasbotLocomotionEnv(env_cfg, device)
     dims = env_dims(env)
     agent_cfg.run_name = log_dir.name
     train_cfg = agent_cfg.to_dict()
-    train_cfg["seed"] = args.seed
+    train_cfg["seed"] = args.seed + rank
     runner_cls = AtomicOnPolicyRunner
     if task.needs_teacher:
         from tmp_rsl.teacher import TeacherError, load_teacher_spec, resolve_teacher
 
         try:
-            t_dir, t_ckpt = resolve_teacher(args.teacher, log_root / "casbot_teacher", args.teacher_checkpoint)
+            t_dir, t_ckpt = resolve_teacher(
+                args.teacher, log_root / (task.teacher_task or "casbot_teacher"), args.teacher_checkpoint
+            )
             train_cfg["teacher"] = load_teacher_spec(t_dir, t_ckpt, dims, env.num_actions)
         except TeacherError as e:
             raise CliError(str(e)) from e
         runner_cls = TMPRunner
 
-    log_dir.mkdir(parents=True, exist_ok=True)
     config = {
         "task": task.name,
         "device": device,
@@ -164,11 +200,15 @@ def build(args: argparse.Namespace):
         "obs_dims": dims,
         "num_actions": env.num_actions,
     }
-    if not args.resume:
+    config["world_size"] = world
+    if rank == 0:
+        log_dir.mkdir(parents=True, exist_ok=True)
+    if not args.resume and rank == 0:
         tmp = log_dir / "config.json.tmp"
         tmp.write_text(json.dumps(config, indent=2, default=str))
         os.replace(tmp, log_dir / "config.json")
-    runner = runner_cls(env, train_cfg, log_dir=str(log_dir), device=device)
+    # rank 0 alone writes logs and checkpoints (rsl-rl also disables the logger on the other ranks)
+    runner = runner_cls(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device)
     if resume_ckpt is not None:
         try:
             runner.load(str(resume_ckpt))

@@ -9,7 +9,16 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from cfg.agents import RunnerCfg, student_runner_cfg, teacher_runner_cfg
+from cfg.agents import (
+    RunnerCfg,
+    baseline_runner_cfg,
+    oracle_runner_cfg,
+    roa_runner_cfg,
+    student_runner_cfg,
+    teacher_runner_cfg,
+    ts_student_runner_cfg,
+    ts_teacher_runner_cfg,
+)
 from cfg.casbot import EnvCfg
 
 
@@ -43,14 +52,74 @@ class Task:
     agent_cfg: Callable[[], RunnerCfg]
     needs_teacher: bool = False
     description: str = ""
+    teacher_task: str | None = None
+    """Task whose runs (``logs/<teacher_task>/``) a bare ``--teacher RUN`` name refers to."""
+    method: str = ""
+    """Method label in the comparison (evaluate.py): tmp, ts, roa, baseline, oracle, teacher."""
 
 
 TASKS: dict[str, Task] = {
     t.name: t
     for t in (
-        Task("casbot_teacher", teacher_env_cfg, teacher_runner_cfg, False, "TMP teacher: PPO on proprio + privileged"),
-        Task("casbot_teacher_flat", flat_env_cfg, flat_runner_cfg, False, "teacher on flat ground (debugging)"),
-        Task("casbot_student", student_env_cfg, student_runner_cfg, True, "TMP student: PPO + discriminator + aux"),
+        Task(
+            "casbot_teacher",
+            teacher_env_cfg,
+            teacher_runner_cfg,
+            False,
+            "TMP teacher: PPO on proprio + privileged",
+            method="teacher",
+        ),
+        Task(
+            "casbot_teacher_flat",
+            flat_env_cfg,
+            flat_runner_cfg,
+            False,
+            "teacher on flat ground (debugging)",
+            method="teacher_flat",
+        ),
+        Task(
+            "casbot_student",
+            student_env_cfg,
+            student_runner_cfg,
+            True,
+            "TMP student: PPO + discriminator + aux",
+            teacher_task="casbot_teacher",
+            method="tmp",
+        ),
+        Task(
+            "casbot_oracle",
+            teacher_env_cfg,
+            oracle_runner_cfg,
+            False,
+            "Oracle: PPO, actor+critic on the state",
+            method="oracle",
+        ),
+        Task(
+            "casbot_baseline",
+            teacher_env_cfg,
+            baseline_runner_cfg,
+            False,
+            "Baseline: asymmetric PPO (actor proprio, critic state)",
+            method="baseline",
+        ),
+        Task(
+            "casbot_ts_teacher",
+            teacher_env_cfg,
+            ts_teacher_runner_cfg,
+            False,
+            "TS teacher: PPO on proprio + privileged latent",
+            method="ts_teacher",
+        ),
+        Task(
+            "casbot_ts_student",
+            teacher_env_cfg,
+            ts_student_runner_cfg,
+            True,
+            "TS student: DAgger, action imitation + latent reconstruction",
+            teacher_task="casbot_ts_teacher",
+            method="ts",
+        ),
+        Task("casbot_roa", teacher_env_cfg, roa_runner_cfg, False, "ROA: regularized online adaptation", method="roa"),
     )
 }
 

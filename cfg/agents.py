@@ -5,6 +5,15 @@
 - Student (TMP): actor [1440, 768, 256] on 15x47 noisy proprio, same critic, aux head [1440*, 768]
   -> 48, discriminator [256, 256, 128] on (10x260 state, 12 action); ``tmp_rsl`` TMPStudent.
 
+Baselines of the paper's comparison (III.B; same env, same network scale, same seeds):
+
+- Oracle: PPO, actor and critic on the noise-free state history (``critic`` group, 3x260).
+- Baseline: asymmetric PPO, actor on the proprio history, critic on the state.
+- TS: teacher = PPO with ``EncoderMLPModel`` (proprio history + latent of a privileged encoder),
+  3000 iterations; student = ``TSStudent`` (rsl-rl Distillation + latent reconstruction).
+- ROA: PPO with ``ROAActor`` + ``ROA`` (latent regularisation schedule, adaptation module,
+  periodic adapted rollouts; see ``tmp_rsl.algorithms.roa``).
+
 Algorithm table: batch = num_envs x 24 steps, mini-batch = num_envs x 4 steps (6 mini-batches),
 lambda_v 1.0, lambda_e 0.001, lr 1e-3 (adaptive teacher / fixed student), KL 0.01, clip 0.1,
 max grad norm 1.0, epochs 2 (teacher) / 4 (student), gamma 0.995, GAE lambda 0.95.
@@ -55,12 +64,64 @@ class TMPStudentCfg(PPOCfg):
     """Add disc_reward_coef * softplus(-D) ... see TMPStudent for the exact form."""
 
 
+@dataclass
+class ROACfg(PPOCfg):
+    class_name: str = "tmp_rsl.algorithms:ROA"
+    priv_reg_coef_schedule: list[float] = field(default_factory=lambda: [0.0, 0.1, 2000.0, 3000.0])
+    """(v0, v1, start, end): lambda_reg from v0 to v1 linearly between updates start and end."""
+    dagger_update_freq: int = 20
+    """Every n-th iteration rolls out (and updates) on the adapted latent z_hist."""
+    adaptation_learning_rate: float = 1e-3
+
+
+@dataclass
+class TSStudentCfg:
+    """rsl-rl ``Distillation`` arguments + the latent reconstruction weight (TS student phase)."""
+
+    class_name: str = "tmp_rsl.algorithms:TSStudent"
+    num_learning_epochs: int = 4
+    num_mini_batches: int = 6
+    learning_rate: float = 1e-3
+    max_grad_norm: float = 1.0
+    loss_type: str = "mse"
+    latent_loss_coef: float = 1.0
+
+
 def _actor(hidden: list[int]) -> dict:
     return {
         "class_name": "MLPModel",
         "hidden_dims": hidden,
         "activation": "elu",
         "obs_normalization": True,
+        "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"},
+    }
+
+
+def _encoder_actor(hidden: list[int], encoder_groups: list[str], direct_groups: list[str] | None, std: float) -> dict:
+    return {
+        "class_name": "tmp_rsl.models:EncoderMLPModel",
+        "hidden_dims": hidden,
+        "activation": "elu",
+        "obs_normalization": True,
+        "encoder_groups": encoder_groups,
+        "direct_groups": direct_groups,
+        "encoder_dims": [256, 128],
+        "latent_dim": 32,
+        "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": std, "std_type": "scalar"},
+    }
+
+
+def _roa_actor(hidden: list[int]) -> dict:
+    return {
+        "class_name": "tmp_rsl.models:ROAActor",
+        "hidden_dims": hidden,
+        "activation": "elu",
+        "obs_normalization": True,
+        "priv_groups": ["privileged"],
+        "hist_groups": ["policy"],
+        "encoder_dims": [256, 128],
+        "adaptation_dims": [256, 128],
+        "latent_dim": 32,
         "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"},
     }
 
@@ -84,11 +145,15 @@ class RunnerCfg:
     algorithm: PPOCfg = field(default_factory=PPOCfg)
     actor: dict = field(default_factory=lambda: _actor([1440, 768, 512, 256, 128, 64]))
     critic: dict = field(default_factory=_critic)
-    # student only
+    # student phase only
     teacher: dict | None = None
+    student: dict | None = None
+    """Distillation students (TS) name their model here instead of ``actor``."""
 
     def to_dict(self) -> dict:
         d = asdict(self)
+        if d["student"] is None:
+            d.pop("student")
         return copy.deepcopy(d)
 
 
@@ -103,4 +168,55 @@ def student_runner_cfg() -> RunnerCfg:
         obs_groups={"actor": ["policy"], "critic": ["critic"], "teacher": ["policy", "privileged"]},
         algorithm=TMPStudentCfg(),
         actor=_actor([1440, 768, 256]),
+    )
+
+
+TEACHER_DIMS = [1440, 768, 512, 256, 128, 64]
+STUDENT_DIMS = [1440, 768, 256]
+
+
+def oracle_runner_cfg() -> RunnerCfg:
+    return RunnerCfg(
+        max_iterations=10000,
+        experiment_name="casbot_oracle",
+        obs_groups={"actor": ["critic"], "critic": ["critic"]},
+        actor=_actor(TEACHER_DIMS),
+    )
+
+
+def baseline_runner_cfg() -> RunnerCfg:
+    return RunnerCfg(
+        max_iterations=10000,
+        experiment_name="casbot_baseline",
+        obs_groups={"actor": ["policy"], "critic": ["critic"]},
+        actor=_actor(STUDENT_DIMS),
+    )
+
+
+def ts_teacher_runner_cfg() -> RunnerCfg:
+    return RunnerCfg(
+        max_iterations=3000,
+        experiment_name="casbot_ts_teacher",
+        obs_groups={"actor": ["policy", "privileged"], "critic": ["critic"]},
+        actor=_encoder_actor(TEACHER_DIMS, ["privileged"], None, 1.0),
+    )
+
+
+def ts_student_runner_cfg() -> RunnerCfg:
+    return RunnerCfg(
+        max_iterations=10000,
+        experiment_name="casbot_ts_student",
+        obs_groups={"student": ["policy"], "teacher": ["policy", "privileged"]},
+        algorithm=TSStudentCfg(),
+        student=_encoder_actor(STUDENT_DIMS, ["policy"], ["policy"], 0.1),
+    )
+
+
+def roa_runner_cfg() -> RunnerCfg:
+    return RunnerCfg(
+        max_iterations=10000,
+        experiment_name="casbot_roa",
+        obs_groups={"actor": ["policy", "privileged"], "critic": ["critic"]},
+        algorithm=ROACfg(),
+        actor=_roa_actor(STUDENT_DIMS),
     )

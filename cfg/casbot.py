@@ -229,3 +229,6 @@ class EnvCfg:
     static_friction: float = 0.6
     spawn_xy_range: float = 0.5
     """Spawn offset from the block centre, U[-r, r] per axis [m]."""
+    env_id_offset: int = 0
+    """Global index of this process's first env (multi-GPU: rank x num_envs): env ``i`` starts in
+    terrain column ``(i + env_id_offset) % num_terrains``, so the ranks together cover the columns."""

@@ -128,7 +128,7 @@ class CasbotLocomotionEnv(VecEnv):
         # terrain curriculum: level (row) and column of each env
         t = cfg.terrain
         self.terrain_levels = torch.randint(0, t.max_init_level + 1, (n,), device=dev)
-        self.terrain_cols = torch.arange(n, device=dev) % t.num_terrains
+        self.terrain_cols = (torch.arange(n, device=dev) + cfg.env_id_offset) % t.num_terrains
         self.env_origins = self.tterrain.origins[self.terrain_levels, self.terrain_cols].clone()  # (N, 3)
 
         # lags: histories at control rate (actions) and physics rate (motor, IMU snapshots)

@@ -44,9 +44,13 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
             if time_limit_s is not None and done > 0:
                 per_it = (time.monotonic() - t0) / done
                 if (time.monotonic() - t0) + per_it * n > time_limit_s:
-                    n = int((time_limit_s - (time.monotonic() - t0)) / per_it)
-                    if n < 1:
-                        break
+                    n = max(0, int((time_limit_s - (time.monotonic() - t0)) / per_it))
+            if self.is_distributed:  # every rank must run the same number of iterations (collectives)
+                t = torch.tensor([n], device=self.device)
+                torch.distributed.broadcast(t, src=0)
+                n = int(t)
+            if n < 1:
+                break
             self.learn(num_learning_iterations=n, init_at_random_ep_len=init_at_random_ep_len and done == 0)
             self.current_learning_iteration += 1  # learn() leaves it at the last finished iteration
             done += n

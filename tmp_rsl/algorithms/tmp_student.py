@@ -44,6 +44,7 @@ from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class, resolve_obs_groups
 from tensordict import TensorDict
 
+from tmp_rsl.algorithms.ppo_loss import ppo_minibatch_losses
 from tmp_rsl.modules import AuxHead, Discriminator
 
 
@@ -188,31 +189,8 @@ class TMPStudent(PPO):
 
         for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
             obs = batch.observations
-            self.actor(obs, stochastic_output=True)
-            mean_actions = self.actor.output_mean
-            log_prob = self.actor.get_output_log_prob(batch.actions)
-            values = self.critic(obs)
-            entropy = self.actor.output_entropy
-            params = self.actor.output_distribution_params
-
-            if self.desired_kl is not None and self.schedule == "adaptive":
-                with torch.no_grad():
-                    kl = self.actor.get_kl_divergence(batch.old_distribution_params, params).mean()
-                    if kl > self.desired_kl * 2.0:
-                        self.learning_rate = max(1e-5, self.learning_rate / 1.5)
-                    elif 0.0 < kl < self.desired_kl / 2.0:
-                        self.learning_rate = min(1e-2, self.learning_rate * 1.5)
-                    for g in self.optimizer.param_groups:
-                        g["lr"] = self.learning_rate
-
-            adv = batch.advantages.squeeze(-1)
-            ratio = torch.exp(log_prob - batch.old_actions_log_prob.squeeze(-1))
-            surrogate = torch.max(-adv * ratio, -adv * ratio.clamp(1.0 - self.clip_param, 1.0 + self.clip_param)).mean()
-            if self.use_clipped_value_loss:
-                v_clip = batch.values + (values - batch.values).clamp(-self.clip_param, self.clip_param)
-                value_loss = torch.max((values - batch.returns).pow(2), (v_clip - batch.returns).pow(2)).mean()
-            else:
-                value_loss = (batch.returns - values).pow(2).mean()
+            ppo = ppo_minibatch_losses(self, batch)
+            mean_actions, value_loss, surrogate, entropy = ppo.mean_actions, ppo.value_loss, ppo.surrogate, ppo.entropy
 
             aux_pred = self.aux_head(obs)
             aux_loss = F.mse_loss(aux_pred, obs[self.aux_obs_group])
@@ -222,13 +200,7 @@ class TMPStudent(PPO):
             else:
                 adv_loss = torch.zeros((), device=self.device)
 
-            loss = (
-                surrogate
-                + self.value_loss_coef * value_loss
-                - self.entropy_coef * entropy.mean()
-                + self.aux_loss_coef * aux_loss
-                + self.disc_loss_coef * adv_loss
-            )
+            loss = ppo.loss(self) + self.aux_loss_coef * aux_loss + self.disc_loss_coef * adv_loss
             self.optimizer.zero_grad()
             loss.backward()
             if self.is_multi_gpu:
@@ -243,12 +215,14 @@ class TMPStudent(PPO):
             d_loss, info = self.discriminator_loss(state, batch.teacher_actions, mean_actions.detach())
             self.disc_optimizer.zero_grad()
             d_loss.backward()
+            if self.is_multi_gpu:
+                self.reduce_discriminator()
             nn.utils.clip_grad_norm_(self.discriminator.mlp.parameters(), self.max_grad_norm)
             self.disc_optimizer.step()
 
             add("value", value_loss)
             add("surrogate", surrogate)
-            add("entropy", entropy.mean())
+            add("entropy", entropy)
             add("aux", aux_loss)
             add("adversarial", adv_loss)
             add("disc", d_loss)
@@ -307,6 +281,14 @@ class TMPStudent(PPO):
 
         params = chain(self.actor.parameters(), self.critic.parameters(), self.aux_head.head.parameters())
         reduce_gradients_in_buckets(params, self.gpu_world_size, self.grad_reduce_bucket_mb)
+
+    def reduce_discriminator(self) -> None:
+        """All-reduce (average) the discriminator's gradients over ranks (ours, not rsl-rl's)."""
+        from rsl_rl.utils import reduce_gradients_in_buckets
+
+        reduce_gradients_in_buckets(
+            self.discriminator.mlp.parameters(), self.gpu_world_size, self.grad_reduce_bucket_mb
+        )
 
     # ------------------------------------------------------------------ construction (rsl-rl hook)
     @staticmethod

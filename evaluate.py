@@ -1,0 +1,349 @@
+"""The paper's comparison (III.B, Figs. 4-6): terrain-level curves, tracking error and cost of transport.
+
+    python evaluate.py --run tmp=logs/casbot_student/s0 --run tmp=logs/casbot_student/s1 \\
+                       --run ts=logs/casbot_ts_student/s0 --run roa=logs/casbot_roa/s0 --out results/eval
+    python evaluate.py --run logs/casbot_student/s0 --run logs/casbot_baseline/s0   # method from the task
+
+Each ``--run [METHOD=]PATH`` is one trained run (a run folder or a checkpoint file; several runs of
+one method are its seeds). Per run:
+
+- **terrain level**: the mean terrain level of all agents per iteration, read from the run's
+  TensorBoard log (``/terrain/level``); mean +- std over the method's runs, one PNG (Fig. 4);
+- **tracking error** ``||CMD_xy - v_xy||`` and **cost of transport** ``E / (m g d)``: ``--num_envs``
+  robots (10240 on CUDA, 8 on the CPU) spread uniformly over the 4 evaluation terrain types
+  (discrete obstacles, rough slopes, slopes, stairs) and over ``--levels`` (default: every level),
+  linear velocity commands uniform in [-1.5, 1.5] m/s (vx and vy, no yaw), the training-time
+  randomization and noise, ``--steps`` control steps (one 20 s episode on CUDA). Robots that
+  fall are respawned on their block with a new command; the step of a fall does not count.
+
+Writes ``results.json``, ``table.md`` (methods side by side, mean +- std over runs, and the change
+of TMP relative to TS and ROA in %) and ``terrain_level.png``, ``tracking_error.png``, ``cot.png``.
+The same checkpoints and ``--seed`` give the same numbers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT))
+
+METHOD_ORDER = ("tmp", "ts", "roa", "baseline", "oracle", "teacher", "ts_teacher")
+METRICS = ("tracking_error", "cot")
+COMMAND_RANGE = 1.5
+
+
+class EvalError(Exception):
+    pass
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--run", action="append", required=True, metavar="[METHOD=]PATH")
+    p.add_argument("--out", default=str(ROOT / "results" / "eval"))
+    p.add_argument("--num_envs", type=int, default=None)
+    p.add_argument("--steps", type=int, default=None)
+    p.add_argument("--levels", type=int, nargs="+", default=None, help="terrain levels to spread robots over")
+    p.add_argument("--device", default=None)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--teacher", default=None, help="student runs: teacher run/checkpoint if moved")
+    p.add_argument("--no_rollout", action="store_true", help="terrain-level curves only")
+    p.add_argument("--log_root", default=str(ROOT / "logs"))
+    return p.parse_args(argv)
+
+
+# ---------------------------------------------------------------------- runs
+def parse_runs(specs: list[str]) -> list[tuple[str, str, Path]]:
+    """``[METHOD=]PATH`` -> ``[(method, task, run_dir)]``; the task comes from the run's config.json."""
+    from cfg import TASKS
+
+    out = []
+    for spec in specs:
+        method, _, path = spec.rpartition("=")
+        p = Path(path)
+        run_dir = p.parent if p.is_file() else p
+        cfg_file = run_dir / "config.json"
+        if not cfg_file.is_file():
+            raise EvalError(f"--run {spec}: {run_dir} is not a run folder (no config.json)")
+        try:
+            task = json.loads(cfg_file.read_text())["task"]
+        except (json.JSONDecodeError, KeyError) as e:
+            raise EvalError(f"--run {spec}: unreadable {cfg_file}: {e}") from e
+        if task not in TASKS:
+            raise EvalError(f"--run {spec}: run of unknown task {task!r}")
+        out.append((method or TASKS[task].method or task, task, p))
+    return out
+
+
+# ---------------------------------------------------------------------- placement
+def eval_placement(env, levels: list[int]):
+    """Spread the envs uniformly over ``EVAL_GROUPS`` x ``levels``.
+
+    Env ``i`` goes to group ``i % 4``, to the group's columns in turn, and to ``levels[(i // 4) %
+    len(levels)]``. Returns ``(levels (N,), cols (N,), group (N,), group_names)``.
+    """
+    import torch
+
+    from envs.terrain import EVAL_GROUPS
+
+    dev, n = env.device, env.num_envs
+    names = list(EVAL_GROUPS)
+    types = env.tterrain.types
+    group_cols = []
+    for name in names:
+        cols = torch.cat([(types == int(t)).nonzero().flatten() for t in EVAL_GROUPS[name]])
+        if cols.numel() == 0:
+            raise EvalError(f"the terrain grid has no column of evaluation type {name!r}")
+        group_cols.append(cols.sort().values)
+    i = torch.arange(n, device=dev)
+    group = i % len(names)
+    k = i // len(names)
+    cols = torch.empty(n, dtype=torch.long, device=dev)
+    for g, gc in enumerate(group_cols):
+        m = group == g
+        cols[m] = gc[k[m] % gc.numel()]
+    lv = torch.as_tensor(levels, dtype=torch.long, device=dev)
+    return lv[k % lv.numel()], cols, group, names
+
+
+def evaluate_rollout(env, policy, steps: int, levels: list[int]) -> dict:
+    """Tracking error, CoT and falls per evaluation terrain type (see the module docstring)."""
+    import torch
+
+    from envs.mdp.metrics import RolloutMetrics
+
+    env.cmd_lin_range.fill_(COMMAND_RANGE)
+    env.cmd_yaw_range.fill_(0.0)
+    lv, cols, group, names = eval_placement(env, levels)
+    env.place_envs(lv, cols)
+    u = torch.rand(env.num_envs, 2, device=env.device) * 2.0 - 1.0
+    env.commands.copy_(torch.cat([u * COMMAND_RANGE, torch.zeros_like(u[:, :1])], dim=-1))
+    obs = env.get_observations()
+    acc = RolloutMetrics(env.num_envs, env.device)
+    for _ in range(steps):
+        with torch.inference_mode():
+            actions = policy(obs)
+        cmd = env.commands[:, :2].clone()
+        obs, _, dones, extras = env.step(actions)
+        acc.add(
+            cmd,
+            env.base_lin_vel[:, :2],
+            env.torques,
+            env.dof_vel,
+            env.total_mass,
+            env.dt,
+            valid=~dones,
+            fell=dones & ~extras["time_outs"],
+        )
+    return acc.reduce(group, names)
+
+
+def eval_env_overrides(num_envs: int, seed: int):
+    def apply(cfg) -> None:
+        cfg.num_envs = num_envs
+        cfg.seed = seed
+        cfg.terrain.curriculum = False
+        cfg.commands.curriculum = False
+        cfg.commands.resample_time_s = 1e9
+        cfg.commands.init_lin_vel = COMMAND_RANGE
+        cfg.commands.init_yaw = 0.0
+
+    return apply
+
+
+def evaluate_run(task: str, path: Path, args) -> dict:
+    from play import PlayError, load_run
+
+    device_is_cuda = _cuda(args.device)
+    n = args.num_envs or (10240 if device_is_cuda else 8)
+    ns = argparse.Namespace(
+        task=task,
+        load_run=str(path),
+        checkpoint=None,
+        log_root=args.log_root,
+        device=args.device,
+        num_envs=n,
+        seed=args.seed,
+        command=None,
+        teacher=args.teacher,
+    )
+    try:
+        env, runner, ckpt, _ = load_run(ns, eval_env_overrides(n, args.seed))
+    except PlayError as e:
+        raise EvalError(str(e)) from e
+    levels = args.levels if args.levels is not None else list(range(env.cfg.terrain.num_levels))
+    bad = [lv for lv in levels if not 0 <= lv < env.cfg.terrain.num_levels]
+    if bad:
+        raise EvalError(f"--levels {bad} outside the run's terrain [0, {env.cfg.terrain.num_levels - 1}]")
+    steps = args.steps or (env.max_episode_length if device_is_cuda else 20)
+    policy = runner.get_inference_policy(device=env.device)
+    res = evaluate_rollout(env, policy, steps, levels)
+    return {"checkpoint": str(ckpt), "num_envs": n, "steps": steps, "levels": levels, "terrain": res}
+
+
+def _cuda(device: str | None) -> bool:
+    import torch
+
+    return (device or ("cuda" if torch.cuda.is_available() else "cpu")).startswith("cuda")
+
+
+# ---------------------------------------------------------------------- terrain-level curves
+def terrain_level_curve(run_dir: Path, tag: str = "/terrain/level") -> tuple[list[int], list[float]]:
+    """``(iterations, mean terrain level)`` from a run's TensorBoard events (empty if not logged)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
+    acc.Reload()
+    if tag not in acc.Tags().get("scalars", []):
+        return [], []
+    ev = sorted(acc.Scalars(tag), key=lambda e: e.step)
+    return [e.step for e in ev], [float(e.value) for e in ev]
+
+
+def final_level(values: list[float], frac: float = 0.1) -> float:
+    """Mean of the last ``frac`` of a curve (at least one point)."""
+    if not values:
+        return float("nan")
+    k = max(1, int(round(len(values) * frac)))
+    return sum(values[-k:]) / k
+
+
+# ---------------------------------------------------------------------- aggregation and output
+def mean_std(xs: list[float]) -> tuple[float, float]:
+    xs = [x for x in xs if not math.isnan(x)]
+    if not xs:
+        return float("nan"), float("nan")
+    m = sum(xs) / len(xs)
+    return m, math.sqrt(sum((x - m) ** 2 for x in xs) / len(xs))
+
+
+def relative_change(a: float, b: float) -> float:
+    """``(a - b) / b`` in % (``nan`` when undefined)."""
+    if math.isnan(a) or math.isnan(b) or b == 0:
+        return float("nan")
+    return 100.0 * (a - b) / abs(b)
+
+
+def aggregate(results: dict[str, list[dict]]) -> dict:
+    """Per method: mean/std over runs of the final terrain level and of each metric per terrain type."""
+    agg = {}
+    for method, runs in results.items():
+        entry = {"runs": len(runs), "final_level": mean_std([r["final_level"] for r in runs])}
+        rolled = [r for r in runs if "terrain" in r]
+        if rolled:
+            for g in rolled[0]["terrain"]:
+                entry[g] = {k: mean_std([r["terrain"][g][k] for r in rolled]) for k in (*METRICS, "falls_per_robot")}
+        agg[method] = entry
+    return agg
+
+
+def _fmt(ms: tuple[float, float], digits: int = 3) -> str:
+    m, s = ms
+    return "n/a" if math.isnan(m) else f"{m:.{digits}f} ± {s:.{digits}f}"
+
+
+def _pct(x: float) -> str:
+    return "n/a" if math.isnan(x) else f"{x:+.1f}"
+
+
+def write_table(agg: dict, path: Path) -> str:
+    methods = [m for m in METHOD_ORDER if m in agg] + [m for m in agg if m not in METHOD_ORDER]
+    refs = [r for r in ("ts", "roa") if r in agg and "tmp" in agg]
+    head = "| metric | terrain | " + " | ".join(methods) + "".join(f" | TMP vs {r.upper()} (%)" for r in refs) + " |"
+    lines = [head, "|" + "---|" * (2 + len(methods) + len(refs))]
+    row = ["final terrain level", "all"] + [_fmt(agg[m]["final_level"], 2) for m in methods]
+    row += [_pct(relative_change(agg["tmp"]["final_level"][0], agg[r]["final_level"][0])) for r in refs]
+    lines.append("| " + " | ".join(row) + " |")
+    groups = [g for g in agg[methods[0]] if isinstance(agg[methods[0]][g], dict)]
+    for metric, label in (("tracking_error", "tracking error [m/s]"), ("cot", "cost of transport")):
+        for g in groups:
+            row = [label, g] + [_fmt(agg[m][g][metric]) if g in agg[m] else "n/a" for m in methods]
+            row += [_pct(relative_change(agg["tmp"][g][metric][0], agg[r][g][metric][0])) for r in refs]
+            lines.append("| " + " | ".join(row) + " |")
+    text = "\n".join(lines) + "\n"
+    path.write_text(text)
+    return text
+
+
+def write_plots(results: dict[str, list[dict]], agg: dict, out: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    methods = [m for m in METHOD_ORDER if m in agg] + [m for m in agg if m not in METHOD_ORDER]
+    written = []
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for m in methods:
+        curves = [(r["curve_it"], r["curve_level"]) for r in results[m] if r["curve_it"]]
+        if not curves:
+            continue
+        n = min(len(c[0]) for c in curves)
+        it = np.asarray(curves[0][0][:n])
+        v = np.asarray([c[1][:n] for c in curves])
+        mu, sd = v.mean(0), v.std(0)
+        ax.plot(it, mu, label=f"{m} ({len(curves)} run{'s' if len(curves) > 1 else ''})")
+        ax.fill_between(it, mu - sd, mu + sd, alpha=0.2)
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("mean terrain level")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    written.append(out / "terrain_level.png")
+    fig.savefig(written[-1], dpi=120)
+    plt.close(fig)
+
+    groups = [g for g in agg[methods[0]] if isinstance(agg[methods[0]][g], dict)]
+    if groups:
+        for metric, label in (("tracking_error", "tracking error [m/s]"), ("cot", "cost of transport")):
+            fig, ax = plt.subplots(figsize=(7, 4))
+            width = 0.8 / len(methods)
+            x = np.arange(len(groups))
+            for i, m in enumerate(methods):
+                mu = [agg[m][g][metric][0] if g in agg[m] else np.nan for g in groups]
+                sd = [agg[m][g][metric][1] if g in agg[m] else 0.0 for g in groups]
+                ax.bar(x + (i - (len(methods) - 1) / 2) * width, mu, width, yerr=sd, capsize=3, label=m)
+            ax.set_xticks(x, groups)
+            ax.set_ylabel(label)
+            ax.legend()
+            ax.grid(axis="y", alpha=0.3)
+            fig.tight_layout()
+            written.append(out / f"{metric}.png")
+            fig.savefig(written[-1], dpi=120)
+            plt.close(fig)
+    return written
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    try:
+        runs = parse_runs(args.run)
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        results: dict[str, list[dict]] = {}
+        for method, task, path in runs:
+            run_dir = path.parent if path.is_file() else path
+            it, lv = terrain_level_curve(run_dir)
+            r = {"run": str(path), "task": task, "curve_it": it, "curve_level": lv, "final_level": final_level(lv)}
+            if not args.no_rollout:
+                r.update(evaluate_run(task, path, args))
+                print(f"{method}: {path}: " + json.dumps({g: v for g, v in r["terrain"].items()}), flush=True)
+            results.setdefault(method, []).append(r)
+    except EvalError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    agg = aggregate(results)
+    (out / "results.json").write_text(json.dumps({"args": vars(args), "runs": results, "aggregate": agg}, indent=2))
+    print(write_table(agg, out / "table.md"))
+    for p in write_plots(results, agg, out):
+        print(f"wrote {p}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,79 @@
+"""Multi-GPU code paths that can be tested without GPUs: rank setup in train.py and the reduction
+of tmp_rsl's own parameters (discriminator, ROA adaptation module) over 2 CPU processes (gloo)."""
+
+from __future__ import annotations
+
+import argparse
+
+import pytest
+import torch
+import torch.multiprocessing as mp
+
+import train
+
+
+def _args(**kw):
+    base = dict(distributed=False, device=None, resume=False, run_name=None)
+    base.update(kw)
+    return argparse.Namespace(**base)
+
+
+def test_single_process_needs_nothing(monkeypatch):
+    for k in ("WORLD_SIZE", "RANK", "LOCAL_RANK"):
+        monkeypatch.delenv(k, raising=False)
+    assert train.distributed_setup(_args()) == (0, 1, 0)
+
+
+def test_torchrun_without_flag_and_flag_without_gpu_fail_clearly(monkeypatch):
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    monkeypatch.setenv("RANK", "1")
+    monkeypatch.setenv("LOCAL_RANK", "1")
+    with pytest.raises(train.CliError, match="pass --distributed"):
+        train.distributed_setup(_args())
+    with pytest.raises(train.CliError, match="needs CUDA"):
+        train.distributed_setup(_args(distributed=True, run_name="r"))
+
+
+def test_cli_reports_the_distributed_error(monkeypatch, capsys, tmp_path):
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    rc = train.main(["--task", "casbot_teacher", "--distributed", "--run_name", "r", "--log_root", str(tmp_path)])
+    assert rc == 2 and "needs CUDA" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())  # nothing written
+
+
+def test_env_offset_spreads_terrain_columns():
+    from cfg import teacher_env_cfg
+    from envs.locomotion_env import CasbotLocomotionEnv
+    from tests.conftest import small
+
+    cfg = small(teacher_env_cfg(), num_envs=4)
+    cfg.env_id_offset = 6  # rank 1 of 4-env ranks would be 4; any offset shifts the columns
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    assert env.terrain_cols.tolist() == [(i + 6) % cfg.terrain.num_terrains for i in range(4)]
+
+
+def _worker(rank: int, world: int, init_file: str, out: dict) -> None:
+    torch.distributed.init_process_group("gloo", init_method=f"file://{init_file}", rank=rank, world_size=world)
+    from types import SimpleNamespace
+
+    from tmp_rsl.algorithms.tmp_student import TMPStudent
+    from tmp_rsl.modules import Discriminator
+
+    torch.manual_seed(0)
+    d = Discriminator(6, 2, [8], "elu")
+    for p in d.mlp.parameters():
+        p.grad = torch.full_like(p, float(rank + 1))  # rank 0: 1, rank 1: 2 -> mean 1.5
+    alg = SimpleNamespace(discriminator=d, gpu_world_size=world, grad_reduce_bucket_mb=1.0)
+    TMPStudent.reduce_discriminator(alg)
+    out[rank] = [p.grad.clone() for p in d.mlp.parameters()]
+    torch.distributed.destroy_process_group()
+
+
+def test_discriminator_gradients_are_averaged_over_ranks(tmp_path):
+    init = str(tmp_path / "pg")
+    with mp.Manager() as m:
+        out = m.dict()
+        mp.spawn(_worker, args=(2, init, out), nprocs=2, join=True)
+        grads = dict(out)
+    for r in (0, 1):
+        assert all(torch.allclose(g, torch.full_like(g, 1.5)) for g in grads[r])

@@ -1,0 +1,93 @@
+"""Evaluation suite: metric functions against hand computation, placement, files, determinism."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+import evaluate
+import train
+from envs.mdp.metrics import RolloutMetrics, cost_of_transport, mechanical_power, tracking_error
+from envs.terrain import EVAL_GROUPS
+
+ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
+
+
+def test_tracking_error_and_power_by_hand():
+    cmd = torch.tensor([[1.0, 0.0], [0.0, -1.5]])
+    v = torch.tensor([[0.7, 0.4], [0.0, -1.5]])
+    assert torch.allclose(tracking_error(cmd, v), torch.tensor([0.5, 0.0]))
+    tau = torch.tensor([[10.0, -2.0], [0.0, 3.0]])
+    qd = torch.tensor([[1.0, 2.0], [5.0, -1.0]])
+    assert torch.allclose(mechanical_power(tau, qd), torch.tensor([14.0, 3.0]))
+
+
+def test_cost_of_transport_of_a_constructed_trajectory():
+    # robot 0: 2 kg at 1 m/s for 10 steps of 0.1 s with 19.62 W -> E = 19.62 J over d = 1 m -> CoT = 1
+    # robot 1: 4 kg at 0.5 m/s, 49.05 W, one step (of 11) excluded as a fall step -> CoT = 49.05 / (4 g 0.5) = 2.5
+    acc = RolloutMetrics(2, "cpu")
+    dt = 0.1
+    for t in range(11):
+        valid = torch.tensor([t < 10, t != 3])
+        fell = torch.tensor([False, t == 3])
+        v = torch.tensor([[1.0, 0.0], [0.0, 0.5]])
+        cmd = torch.tensor([[1.0, 0.0], [0.0, 1.0]])
+        tau = torch.tensor([[19.62, 0.0], [49.05, 0.0]])
+        qd = torch.tensor([[1.0, 0.0], [1.0, 0.0]])
+        acc.add(cmd, v, tau, qd, torch.tensor([2.0, 4.0]), dt, valid, fell)
+    res = acc.reduce(torch.tensor([0, 1]), ["a", "b"])
+    assert res["a"]["cot"] == pytest.approx(1.0)
+    assert res["b"]["cot"] == pytest.approx(2.5)
+    assert res["a"]["tracking_error"] == pytest.approx(0.0)
+    assert res["b"]["tracking_error"] == pytest.approx(0.5)
+    assert res["b"]["falls_per_robot"] == 1.0 and res["b"]["steps"] == 10
+    e = torch.tensor([19.62, 1.0])
+    assert torch.isnan(cost_of_transport(e, torch.tensor([2.0, 2.0]), torch.tensor([1.0, 0.0])))[1]
+
+
+def test_placement_spreads_robots_over_the_four_types(teacher_env):
+    env = teacher_env
+    levels, cols, group, names = evaluate.eval_placement(env, [0, 1])
+    assert names == list(EVAL_GROUPS)
+    counts = torch.bincount(group, minlength=4)
+    assert counts.max() - counts.min() <= 1
+    types = env.tterrain.types[cols]
+    for g, name in enumerate(names):
+        allowed = torch.tensor([int(t) for t in EVAL_GROUPS[name]])
+        assert torch.isin(types[group == g], allowed).all()
+    assert set(levels.tolist()) <= {0, 1}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    root = tmp_path_factory.mktemp("evlogs")
+    for task in ("casbot_baseline", "casbot_roa"):
+        assert train.main(["--task", task, "--run_name", "r", "--log_root", str(root)] + ARGS) == 0
+    return root
+
+
+def test_evaluate_writes_table_plots_and_is_deterministic(runs, tmp_path, capsys):
+    specs = ["--run", f"tmp={runs / 'casbot_baseline' / 'r'}", "--run", f"{runs / 'casbot_roa' / 'r'}"]
+    common = ["--num_envs", "8", "--steps", "6", "--device", "cpu", "--seed", "3", "--log_root", str(runs)]
+    assert evaluate.main(specs + common + ["--out", str(tmp_path / "a")]) == 0
+    assert evaluate.main(specs + common + ["--out", str(tmp_path / "b")]) == 0
+    for f in ("results.json", "table.md", "terrain_level.png", "tracking_error.png", "cot.png"):
+        assert (tmp_path / "a" / f).stat().st_size > 0, f
+    a = json.loads((tmp_path / "a" / "results.json").read_text())["aggregate"]
+    b = json.loads((tmp_path / "b" / "results.json").read_text())["aggregate"]
+    assert a == b  # same checkpoints + seed -> same numbers
+    assert set(a) == {"tmp", "roa"}
+    for g in EVAL_GROUPS:
+        assert a["tmp"][g]["tracking_error"][0] > 0 and a["roa"][g]["cot"][0] > 0
+    table = (tmp_path / "a" / "table.md").read_text()
+    assert "TMP vs ROA (%)" in table and "stairs" in table
+    assert a["tmp"]["final_level"][0] == pytest.approx(
+        evaluate.final_level(evaluate.terrain_level_curve(runs / "casbot_baseline" / "r")[1])
+    )
+
+
+def test_evaluate_rejects_a_folder_that_is_no_run(tmp_path, capsys):
+    assert evaluate.main(["--run", str(tmp_path), "--no_rollout", "--out", str(tmp_path / "o")]) == 2
+    assert "no config.json" in capsys.readouterr().err

@@ -1,0 +1,58 @@
+"""The clipped PPO loss of one mini-batch, shared by the algorithms that add their own loss terms.
+
+rsl-rl's ``PPO.update`` has no hook for extra loss terms, so ``TMPStudent`` and ``ROA`` run their
+own mini-batch loop around :func:`ppo_minibatch_losses`, which reproduces rsl-rl 5.5.1's PPO terms
+(adaptive learning rate from the KL, clipped surrogate, clipped value loss, entropy).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from rsl_rl.algorithms import PPO
+
+
+@dataclass
+class PPOTerms:
+    surrogate: torch.Tensor
+    value_loss: torch.Tensor
+    entropy: torch.Tensor
+    mean_actions: torch.Tensor
+    """Deterministic actions of the actor on the batch ``(B, A)`` (with gradient)."""
+
+    def loss(self, alg: PPO) -> torch.Tensor:
+        return self.surrogate + alg.value_loss_coef * self.value_loss - alg.entropy_coef * self.entropy
+
+
+def ppo_minibatch_losses(alg: PPO, batch) -> PPOTerms:
+    """PPO terms of ``batch`` (an rsl-rl ``RolloutStorage.Batch``); adapts ``alg.learning_rate``."""
+    obs = batch.observations
+    alg.actor(obs, stochastic_output=True)
+    mean_actions = alg.actor.output_mean
+    log_prob = alg.actor.get_output_log_prob(batch.actions)
+    values = alg.critic(obs)
+    entropy = alg.actor.output_entropy
+    params = alg.actor.output_distribution_params
+
+    if alg.desired_kl is not None and alg.schedule == "adaptive":
+        with torch.no_grad():
+            kl = alg.actor.get_kl_divergence(batch.old_distribution_params, params).mean()
+            if kl > alg.desired_kl * 2.0:
+                alg.learning_rate = max(1e-5, alg.learning_rate / 1.5)
+            elif 0.0 < kl < alg.desired_kl / 2.0:
+                alg.learning_rate = min(1e-2, alg.learning_rate * 1.5)
+            for g in alg.optimizer.param_groups:
+                g["lr"] = alg.learning_rate
+
+    adv = batch.advantages.squeeze(-1)
+    if getattr(alg, "normalize_advantage_per_mini_batch", False):
+        adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    ratio = torch.exp(log_prob - batch.old_actions_log_prob.squeeze(-1))
+    surrogate = torch.max(-adv * ratio, -adv * ratio.clamp(1.0 - alg.clip_param, 1.0 + alg.clip_param)).mean()
+    if alg.use_clipped_value_loss:
+        v_clip = batch.values + (values - batch.values).clamp(-alg.clip_param, alg.clip_param)
+        value_loss = torch.max((values - batch.returns).pow(2), (v_clip - batch.returns).pow(2)).mean()
+    else:
+        value_loss = (batch.returns - values).pow(2).mean()
+    return PPOTerms(surrogate, value_loss, entropy.mean(), mean_actions)

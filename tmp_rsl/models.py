@@ -1,0 +1,265 @@
+"""Actor models of the baselines, as rsl-rl ``MLPModel`` subclasses (resolved by ``class_name``).
+
+- :class:`EncoderMLPModel` — the original teacher-student framework (Lee et al. 2020, the paper's
+  ref. [12]): an MLP encoder compresses some observation groups into a latent code ``z`` and the
+  policy MLP acts on ``[direct groups, z]``. TS teacher: encoder on ``privileged``, policy on
+  ``[policy, z]``; TS student: encoder on the ``policy`` history, policy on ``[policy, z_hat]``.
+- :class:`ROAActor` — Regularized Online Adaptation (Fu et al. 2022, ref. [20]): a privileged
+  encoder ``mu(privileged) -> z_priv`` and an adaptation module ``phi(policy history) -> z_hist``
+  feed one policy MLP on ``[policy, z]``. ``z = z_priv`` while training (except the periodic
+  adapted iterations, see ``tmp_rsl.algorithms.roa``) and ``z = z_hist`` in eval mode (deployment).
+
+Both keep rsl-rl's contract: one observation normaliser over the concatenated groups, ``self.mlp``
+as the policy head, a distribution for stochastic outputs, and ``as_jit()`` / ``as_onnx()``
+exports that take the concatenated observation ``x`` (the deployable path, encoder included).
+Imports torch, tensordict and rsl_rl only.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+import torch.nn as nn
+from rsl_rl.models import MLPModel
+from rsl_rl.modules import MLP
+from tensordict import TensorDict
+
+
+def _group_slices(obs: TensorDict, groups: list[str]) -> dict[str, slice]:
+    out, start = {}, 0
+    for g in groups:
+        d = obs[g].shape[-1]
+        out[g] = slice(start, start + d)
+        start += d
+    return out
+
+
+class EncoderMLPModel(MLPModel):
+    """``mlp([x_direct, encoder(x_encoded)])`` with ``x`` the normalised concatenation of the set's groups.
+
+    Args (beyond ``MLPModel``'s):
+        encoder_groups: groups fed to the encoder (must belong to the model's observation set).
+        direct_groups: groups fed to the policy MLP directly (default: the set's other groups).
+        encoder_dims: hidden widths of the encoder MLP.
+        latent_dim: size of the latent code ``z``.
+    """
+
+    def __init__(
+        self,
+        obs: TensorDict,
+        obs_groups: dict[str, list[str]],
+        obs_set: str,
+        output_dim: int,
+        encoder_groups: list[str] | tuple[str, ...] = ("privileged",),
+        direct_groups: list[str] | tuple[str, ...] | None = None,
+        encoder_dims: list[int] | tuple[int, ...] = (256, 128),
+        latent_dim: int = 32,
+        **kwargs,
+    ) -> None:
+        groups = list(obs_groups[obs_set])
+        enc = list(encoder_groups)
+        missing = [g for g in enc if g not in groups]
+        if missing:
+            raise ValueError(f"encoder_groups {missing} are not in the observation set {obs_set!r} ({groups})")
+        direct = [g for g in groups if g not in enc] if direct_groups is None else list(direct_groups)
+        slices = _group_slices(obs, groups)
+        # plain attributes may be set before nn.Module.__init__ (MLPModel calls _get_latent_dim)
+        self._direct_idx = [i for g in direct for i in range(slices[g].start, slices[g].stop)]
+        self._enc_idx = [i for g in enc for i in range(slices[g].start, slices[g].stop)]
+        self._latent_dim = latent_dim
+        super().__init__(obs, obs_groups, obs_set, output_dim, **kwargs)
+        self.encoder_groups, self.direct_groups = enc, direct
+        self.register_buffer("direct_idx", torch.tensor(self._direct_idx, dtype=torch.long), persistent=False)
+        self.register_buffer("enc_idx", torch.tensor(self._enc_idx, dtype=torch.long), persistent=False)
+        act = kwargs.get("activation", "elu")
+        self.encoder = MLP(len(self._enc_idx), latent_dim, list(encoder_dims), act)
+        self.last_latent: torch.Tensor | None = None
+
+    def _get_latent_dim(self) -> int:
+        return len(self._direct_idx) + self._latent_dim
+
+    def encode(self, obs: TensorDict) -> torch.Tensor:
+        """Latent code ``z`` ``(B, latent_dim)`` of a batch."""
+        x = self.obs_normalizer(torch.cat([obs[g] for g in self.obs_groups], dim=-1))
+        return self.encoder(x[:, self.enc_idx])
+
+    def get_latent(self, obs: TensorDict, masks=None, hidden_state=None) -> torch.Tensor:
+        x = self.obs_normalizer(torch.cat([obs[g] for g in self.obs_groups], dim=-1))
+        z = self.encoder(x[:, self.enc_idx])
+        self.last_latent = z
+        return torch.cat([x[:, self.direct_idx], z], dim=-1)
+
+    def as_jit(self) -> nn.Module:
+        return _ExportEncoderModel(self)
+
+    def as_onnx(self, verbose: bool) -> nn.Module:
+        return _ExportEncoderModel(self, onnx=True)
+
+
+class ROAActor(MLPModel):
+    """Policy on ``[direct groups, z]`` with ``z = mu(privileged)`` (training) or ``phi(history)`` (eval).
+
+    Args (beyond ``MLPModel``'s):
+        priv_groups: groups of the privileged encoder ``mu``.
+        hist_groups: groups of the adaptation module ``phi`` (the proprio history).
+        direct_groups: groups fed to the policy MLP directly (default: ``hist_groups``).
+        encoder_dims / adaptation_dims: hidden widths of ``mu`` / ``phi``; latent_dim: size of ``z``.
+    """
+
+    def __init__(
+        self,
+        obs: TensorDict,
+        obs_groups: dict[str, list[str]],
+        obs_set: str,
+        output_dim: int,
+        priv_groups: list[str] | tuple[str, ...] = ("privileged",),
+        hist_groups: list[str] | tuple[str, ...] = ("policy",),
+        direct_groups: list[str] | tuple[str, ...] | None = None,
+        encoder_dims: list[int] | tuple[int, ...] = (256, 128),
+        adaptation_dims: list[int] | tuple[int, ...] = (256, 128),
+        latent_dim: int = 32,
+        **kwargs,
+    ) -> None:
+        groups = list(obs_groups[obs_set])
+        for g in (*priv_groups, *hist_groups):
+            if g not in groups:
+                raise ValueError(f"ROAActor group {g!r} is not in the observation set {obs_set!r} ({groups})")
+        direct = list(hist_groups) if direct_groups is None else list(direct_groups)
+        slices = _group_slices(obs, groups)
+
+        def idx(gs):
+            return [i for g in gs for i in range(slices[g].start, slices[g].stop)]
+
+        self._direct_idx, self._priv_idx, self._hist_idx = idx(direct), idx(priv_groups), idx(hist_groups)
+        self._latent_dim = latent_dim
+        super().__init__(obs, obs_groups, obs_set, output_dim, **kwargs)
+        self.register_buffer("direct_idx", torch.tensor(self._direct_idx, dtype=torch.long), persistent=False)
+        self.register_buffer("priv_idx", torch.tensor(self._priv_idx, dtype=torch.long), persistent=False)
+        self.register_buffer("hist_idx", torch.tensor(self._hist_idx, dtype=torch.long), persistent=False)
+        act = kwargs.get("activation", "elu")
+        self.encoder = MLP(len(self._priv_idx), latent_dim, list(encoder_dims), act)
+        self.adaptation = MLP(len(self._hist_idx), latent_dim, list(adaptation_dims), act)
+        self.use_adapted = False
+        """Act on ``z_hist`` in train mode too (the periodic adapted iterations); eval mode always does."""
+
+    def _get_latent_dim(self) -> int:
+        return len(self._direct_idx) + self._latent_dim
+
+    def _normalized(self, obs: TensorDict) -> torch.Tensor:
+        return self.obs_normalizer(torch.cat([obs[g] for g in self.obs_groups], dim=-1))
+
+    def latents(self, obs: TensorDict) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(z_priv, z_hist)`` ``(B, latent_dim)`` each."""
+        x = self._normalized(obs)
+        return self.encoder(x[:, self.priv_idx]), self.adaptation(x[:, self.hist_idx])
+
+    def get_latent(self, obs: TensorDict, masks=None, hidden_state=None) -> torch.Tensor:
+        x = self._normalized(obs)
+        if self.use_adapted or not self.training:
+            z = self.adaptation(x[:, self.hist_idx])
+        else:
+            z = self.encoder(x[:, self.priv_idx])
+        return torch.cat([x[:, self.direct_idx], z], dim=-1)
+
+    def as_jit(self) -> nn.Module:
+        return _ExportROAModel(self)
+
+    def as_onnx(self, verbose: bool) -> nn.Module:
+        return _ExportROAModel(self, onnx=True)
+
+
+class _ExportBase(nn.Module):
+    is_recurrent: bool = False
+
+    def __init__(self, model: MLPModel, onnx: bool) -> None:
+        super().__init__()
+        self.obs_normalizer = copy.deepcopy(model.obs_normalizer)
+        self.mlp = copy.deepcopy(model.mlp)
+        if model.distribution is not None:
+            self.deterministic_output = model.distribution.as_deterministic_output_module()
+        else:
+            self.deterministic_output = nn.Identity()
+        self.input_size = model.obs_dim
+        self.onnx = onnx
+
+    @torch.jit.export
+    def reset(self) -> None:
+        pass
+
+    def get_dummy_inputs(self) -> tuple[torch.Tensor]:
+        return (torch.zeros(1, self.input_size),)
+
+    @property
+    def input_names(self) -> list[str]:
+        return ["obs"]
+
+    @property
+    def output_names(self) -> list[str]:
+        return ["actions"]
+
+
+class _ExportEncoderModel(_ExportBase):
+    """Deployable ``EncoderMLPModel`` on the concatenated observation ``x (B, obs_dim)``."""
+
+    def __init__(self, model: EncoderMLPModel, onnx: bool = False) -> None:
+        super().__init__(model, onnx)
+        self.encoder = copy.deepcopy(model.encoder)
+        self.register_buffer("direct_idx", model.direct_idx.clone())
+        self.register_buffer("enc_idx", model.enc_idx.clone())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = self.obs_normalizer(x)
+        z = self.encoder(x[:, self.enc_idx])
+        return self.deterministic_output(self.mlp(torch.cat([x[:, self.direct_idx], z], dim=-1)))
+
+
+class _ExportROAModel(nn.Module):
+    """Deployable ROA actor on the proprio history only: ``x (B, len(hist_idx))`` -> actions.
+
+    The normaliser is sliced to the history columns, so the exported file needs no privileged input.
+    The history groups must be the direct groups (the default), as on the robot.
+    """
+
+    is_recurrent: bool = False
+
+    def __init__(self, model: ROAActor, onnx: bool = False) -> None:
+        super().__init__()
+        if model._direct_idx != model._hist_idx or model._hist_idx != list(range(len(model._hist_idx))):
+            raise ValueError(
+                "ROA export needs hist_groups == direct_groups as the leading groups (the deployable input)"
+            )
+        norm = model.obs_normalizer
+        hist = model.hist_idx.cpu()
+        if isinstance(norm, nn.Identity):
+            mean, std, eps = torch.zeros(len(hist)), torch.ones(len(hist)), 0.0
+        else:
+            mean, std, eps = norm._mean[0, hist].cpu(), norm._std[0, hist].cpu(), float(norm.eps)
+        self.register_buffer("mean", mean.clone())
+        self.register_buffer("scale", 1.0 / (std.clone() + eps))
+        self.adaptation = copy.deepcopy(model.adaptation)
+        self.mlp = copy.deepcopy(model.mlp)
+        if model.distribution is not None:
+            self.deterministic_output = model.distribution.as_deterministic_output_module()
+        else:
+            self.deterministic_output = nn.Identity()
+        self.input_size = len(hist)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = (x - self.mean) * self.scale
+        return self.deterministic_output(self.mlp(torch.cat([x, self.adaptation(x)], dim=-1)))
+
+    @torch.jit.export
+    def reset(self) -> None:
+        pass
+
+    def get_dummy_inputs(self) -> tuple[torch.Tensor]:
+        return (torch.zeros(1, self.input_size),)
+
+    @property
+    def input_names(self) -> list[str]:
+        return ["obs"]
+
+    @property
+    def output_names(self) -> list[str]:
+        return ["actions"]
