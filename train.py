@@ -240,6 +240,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"training {args.task} for {iterations} iterations, logging to {log_dir}")
     limit = args.time_limit_min * 60.0 if args.time_limit_min else None
     ran = runner.learn_for(iterations, time_limit_s=limit, init_at_random_ep_len=not args.resume)
+    writer = runner.logger.writer
+    if writer is not None and hasattr(writer, "close"):
+        writer.close()  # flush the last TensorBoard events before the process ends
     print(f"done: {ran} iterations (last {runner.current_learning_iteration - 1}), {log_dir}")
     return 0
 

@@ -56,6 +56,14 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
             done += n
         return done
 
+    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None):
+        """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.teacher.pack_teacher``) loads the actor alone."""
+        if load_cfg is None:
+            keys = torch.load(path, weights_only=False, map_location="cpu").keys()
+            if "actor_state_dict" in keys and "critic_state_dict" not in keys:
+                load_cfg = {"actor": True, "iteration": False, "aux": False, "discriminator": False}
+        return super().load(path, load_cfg=load_cfg, strict=strict, map_location=map_location)
+
     def save(self, path: str, infos: dict | None = None) -> None:
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
