@@ -73,7 +73,8 @@ def bench_env(num_envs: int, device: str, steps: int, levels: int, scope: str = 
     env_steps = num_envs * steps / el
     out = {
         "num_envs": num_envs,
-        "graph_scope": scope if env.graph_mode or scope == "physics" else "none",
+        "graph_scope": env.graph_scope if (env._graphs or scope == "physics") else "eager",
+        "requested_scope": scope,
         "raw_physics_steps_per_s": raw,
         "env_steps_per_s": env_steps,
         "env_physics_steps_per_s": env_steps * dec,
@@ -85,16 +86,17 @@ def bench_env(num_envs: int, device: str, steps: int, levels: int, scope: str = 
 
 
 def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dict:
-    """The whole-step CUDA graph gives the same trajectory as the eager path (deterministic cfg).
+    """The captured step graphs (``env``, ``split``) give the same trajectory as the eager path.
 
-    Randomization, noise and pushes off, the same small action sequence on both envs; also after
-    ``place_envs`` (eager work between replays). Returns the max abs differences.
+    Randomization, noise and pushes off, the same small action sequence on every env; also after
+    ``place_envs`` (eager work between replays). Returns ``{phase: {scope: max abs differences}}``.
     """
     from cfg import teacher_env_cfg
     from envs.locomotion_env import CasbotLocomotionEnv
 
+    scopes = ("env", "split", "physics")  # physics = eager torch work, the reference
     envs = []
-    for scope in ("env", "physics"):
+    for scope in scopes:
         cfg = teacher_env_cfg()
         cfg.num_envs, cfg.terrain.num_levels = num_envs, levels
         cfg.randomization.enabled = False
@@ -117,18 +119,20 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
                 obs, rew, d, _ = e.step(a)
                 dones |= d
             res.append((obs, rew, dones, e.base_lin_vel.clone(), e.sim.qpos.clone()))
-        (o1, r1, d1, v1, q1), (o2, r2, d2, v2, q2) = res
-        both_alive = ~(d1 | d2)
-        out[phase] = {
-            "graph_captured": envs[0]._graph is not None,
-            "done_fraction": float((d1 | d2).float().mean()),
-            "max_abs_policy_obs": float((o1["policy"] - o2["policy"])[both_alive].abs().max()),
-            "max_abs_critic_obs": float((o1["critic"] - o2["critic"])[both_alive].abs().max()),
-            "max_abs_reward": float((r1 - r2)[both_alive].abs().max()),
-            "max_abs_base_lin_vel_attr": float((v1 - v2)[both_alive].abs().max()),
-            "max_abs_qpos": float((q1 - q2)[both_alive].abs().max()),
-            "qpos_moved": float((q1 - envs[0].default_qpos).abs().mean()),
-        }
+        o2, r2, d2, v2, q2 = res[-1]
+        out[phase] = {}
+        for scope, e, (o1, r1, d1, v1, q1) in zip(scopes[:-1], envs[:-1], res[:-1], strict=True):
+            alive = ~(d1 | d2)
+            out[phase][scope] = {
+                "graph_captured": bool(e._graphs),
+                "done_fraction": float((d1 | d2).float().mean()),
+                "max_abs_policy_obs": float((o1["policy"] - o2["policy"])[alive].abs().max()),
+                "max_abs_critic_obs": float((o1["critic"] - o2["critic"])[alive].abs().max()),
+                "max_abs_reward": float((r1 - r2)[alive].abs().max()),
+                "max_abs_base_lin_vel_attr": float((v1 - v2)[alive].abs().max()),
+                "max_abs_qpos": float((q1 - q2)[alive].abs().max()),
+                "qpos_moved": float((q1 - e.default_qpos).abs().mean()),
+            }
     return out
 
 
@@ -216,7 +220,7 @@ def main() -> int:
     p.add_argument("--iterations", action="store_true", help="also time teacher and student PPO iterations")
     p.add_argument("--iter_envs", type=int, default=None, help="env count for the iteration timing")
     p.add_argument("--out", default=None, help="write results as JSON here")
-    p.add_argument("--graph_scope", nargs="+", default=None, choices=["env", "physics"])
+    p.add_argument("--graph_scope", nargs="+", default=None, choices=["env", "split", "physics"])
     p.add_argument("--check_graph", action="store_true", help="compare the env-step graph with the eager path")
     p.add_argument("--profile", default=None, help="append torch.profiler tables of the iterations here")
     p.add_argument("--tf32", nargs="+", type=int, default=[1], help="TF32 matmuls for the iterations (1/0; both: 1 0)")

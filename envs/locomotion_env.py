@@ -120,10 +120,12 @@ class CasbotLocomotionEnv(VecEnv):
         self._dones = torch.zeros(n, dtype=torch.bool, device=dev)
         self._time_outs = torch.zeros(n, dtype=torch.bool, device=dev)
         self._log: dict[str, torch.Tensor] = {}
-        self._graph = None
+        self._graphs: list = []
+        self._graph_streams: list = []
         self._graph_attrs: dict = {}
         self._eager_steps = 0
-        self.graph_mode = cfg.sim.use_cuda_graph and self.device.type == "cuda" and cfg.sim.graph_scope == "env"
+        self.graph_scope = cfg.sim.graph_scope
+        self.graph_mode = cfg.sim.use_cuda_graph and self.device.type == "cuda" and self.graph_scope in ("env", "split")
 
         # terrain curriculum: level (row) and column of each env
         t = cfg.terrain
@@ -214,19 +216,32 @@ class CasbotLocomotionEnv(VecEnv):
         The returned tensors are copies, safe to keep across steps (rsl-rl keeps ``obs``).
         """
         self._actions_in.copy_(actions)
-        if self._graph is not None:
-            self._graph.replay()
-            self.__dict__.update(self._graph_attrs)  # views of the graph's outputs (no device work)
+        if self._graphs:
+            if self.graph_scope == "env":
+                self._graphs[0].replay()
+            else:  # split: torch graph, warp physics graph, torch(+warp resets) graph
+                self._graphs[0].replay()
+                self.sim.step()
+                self._graphs[1].replay()
+            self.__dict__.update(self._graph_attrs)  # views of the graphs' outputs (no device work)
         else:
-            self._step_impl(inline_physics=self.graph_mode)
+            inline = self.graph_mode and self.graph_scope == "env"
+            self._pre_physics()
+            self.sim.step(inline=inline)
+            self._post_physics()
             self._eager_steps += 1
             if self.graph_mode and self._eager_steps >= self.GRAPH_WARMUP_STEPS:
                 try:
                     self._capture_step()
-                except Exception as e:  # keep training: eager torch + warp-graph physics
-                    self._graph = None
-                    self.graph_mode = False
-                    warnings.warn(f"CUDA graph capture of the env step failed ({e}); running it eagerly", stacklevel=2)
+                except Exception as e:  # keep training: split graphs, else eager torch + warp-graph physics
+                    fallback = "split" if self.graph_scope == "env" else None
+                    warnings.warn(
+                        f"CUDA graph capture ({self.graph_scope}) failed ({e}); using {fallback or 'eager torch'}",
+                        stacklevel=2,
+                    )
+                    self.graph_scope = fallback or self.graph_scope
+                    self.graph_mode = fallback is not None
+                    self._eager_steps = 0
         extras = {
             "time_outs": self._time_outs.clone(),
             "log": {k: v.clone() for k, v in self._log.items()},
@@ -237,8 +252,25 @@ class CasbotLocomotionEnv(VecEnv):
     GRAPH_WARMUP_STEPS = 3
     """Eager steps before capture (kernel compilation, allocator warm-up)."""
 
+    def _capture(self, fn) -> torch.cuda.CUDAGraph:
+        """Capture ``fn()`` (torch and warp kernels on one stream) as a CUDA graph."""
+        stream = torch.cuda.Stream(self.device)
+        stream.wait_stream(torch.cuda.current_stream(self.device))
+        graph = torch.cuda.CUDAGraph()
+        ws = wp.stream_from_torch(stream)
+        with torch.cuda.graph(graph, stream=stream, capture_error_mode="thread_local"):
+            with wp.ScopedDevice(self.sim.wp_device), wp.ScopedStream(ws, sync_enter=False):
+                wp.capture_begin(stream=ws, external=True, capture_mode=wp.CaptureMode.THREAD_LOCAL)
+                try:
+                    fn()
+                finally:
+                    wp.capture_end(stream=ws)
+        torch.cuda.current_stream(self.device).wait_stream(stream)
+        self._graph_streams.append(stream)
+        return graph
+
     def _capture_step(self) -> None:
-        """Capture ``_step_impl`` (torch + warp, one stream) as one CUDA graph.
+        """Capture the step: one graph (``graph_scope="env"``) or pre/post graphs around the physics.
 
         Capture records work without running it, so the state is untouched. Every attribute the
         step assigns (derived state such as ``base_lin_vel``, the observation TensorDict, the log)
@@ -246,27 +278,30 @@ class CasbotLocomotionEnv(VecEnv):
         eager code in between (``place_envs``) cannot leave stale references behind.
         """
         torch.cuda.synchronize(self.device)
-        stream = torch.cuda.Stream(self.device)
-        stream.wait_stream(torch.cuda.current_stream(self.device))
-        graph = torch.cuda.CUDAGraph()
-        ws = wp.stream_from_torch(stream)
         before = dict(self.__dict__)
-        with torch.cuda.graph(graph, stream=stream, capture_error_mode="thread_local"):
-            with wp.ScopedDevice(self.sim.wp_device), wp.ScopedStream(ws, sync_enter=False):
-                wp.capture_begin(stream=ws, external=True, capture_mode=wp.CaptureMode.THREAD_LOCAL)
-                try:
-                    self._step_impl(inline_physics=True)
-                finally:
-                    wp.capture_end(stream=ws)
-        torch.cuda.current_stream(self.device).wait_stream(stream)
-        self._graph_stream = stream
-        self._graph = graph
-        self._graph_attrs = {k: v for k, v in self.__dict__.items() if k not in before or before[k] is not v}
-        self._graph_attrs.pop("_graph", None)
-        self._graph_attrs.pop("_graph_stream", None)
+        try:
+            if self.graph_scope == "env":
 
-    def _step_impl(self, inline_physics: bool) -> None:
-        """One control step on the persistent buffers (``_actions_in`` -> obs, ``_rewards``, ...)."""
+                def full() -> None:
+                    self._pre_physics()
+                    self.sim.step(inline=True)
+                    self._post_physics()
+
+                graphs = [self._capture(full)]
+            else:
+                graphs = [self._capture(self._pre_physics), self._capture(self._post_physics)]
+        except Exception:
+            self.__dict__.clear()
+            self.__dict__.update(before)  # drop references into the aborted capture
+            raise
+        skip = {"_graphs", "_graph_streams", "_graph_attrs"}
+        self._graph_attrs = {
+            k: v for k, v in self.__dict__.items() if k not in skip and (k not in before or before[k] is not v)
+        }
+        self._graphs = graphs
+
+    def _pre_physics(self) -> None:
+        """Actions in, action lag resolved per physics substep, pushes."""
         c = self.cfg
         clip = c.control.clip_actions
         self.last_last_actions.copy_(self.last_actions)
@@ -281,10 +316,11 @@ class CasbotLocomotionEnv(VecEnv):
             delay = torch.div(self.action_lag - k + self._dec - 1, self._dec, rounding_mode="floor").clamp(min=0)
             a = self.action_hist.get(delay)
             self.sim.ctrl_sub[k] = self.default_dof_pos + c.control.action_scale * a + self.motor_offset
-
         self._apply_pushes()
-        self.sim.step(inline=inline_physics)
 
+    def _post_physics(self) -> None:
+        """State, rewards, terminations, resets, observations into the persistent outputs."""
+        c = self.cfg
         self._episode_length_buf += 1
         self._compute_state()
         self.motor_hist.push(

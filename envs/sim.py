@@ -79,12 +79,14 @@ class SimCfg:
     graph_scope: str = "env"
     """On CUDA with ``use_cuda_graph``: ``"env"`` captures the whole env step (action lag, pushes,
     physics substeps, state, rewards, terminations, resets, randomization, observations) in one
-    torch CUDA graph; ``"physics"`` captures only the physics substeps (warp graph) and runs the
-    torch work eagerly (the slower pre-2026-12 path, kept for comparison and debugging)."""
+    CUDA graph; ``"split"`` captures the torch work before and after the physics as two graphs
+    around the physics' own warp graph (3 launches per step); ``"physics"`` captures only the
+    physics substeps and runs the torch work eagerly (the launch-bound first version, kept for
+    comparison)."""
 
     def __post_init__(self) -> None:
-        if self.graph_scope not in ("env", "physics"):
-            raise ValueError(f"SimCfg.graph_scope must be 'env' or 'physics', got {self.graph_scope!r}")
+        if self.graph_scope not in ("env", "split", "physics"):
+            raise ValueError(f"SimCfg.graph_scope must be 'env', 'split' or 'physics', got {self.graph_scope!r}")
         if self.decimation < 1 or self.dt <= 0:
             raise ValueError(f"SimCfg needs dt > 0 and decimation >= 1, got dt={self.dt}, decimation={self.decimation}")
 

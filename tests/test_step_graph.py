@@ -50,7 +50,7 @@ def test_whole_step_graph_matches_eager_path():
     from bench import check_graph
 
     res = check_graph(num_envs=64, device="cuda:0", levels=2, steps=30)
-    for phase, r in res.items():
+    for phase, r in ((f"{p}/{s}", r) for p, by_scope in res.items() for s, r in by_scope.items()):
         assert r["graph_captured"], phase
         assert r["done_fraction"] < 0.5, (phase, r)
         assert r["qpos_moved"] > 1e-3, (phase, r)  # the state really advanced under replay
@@ -70,5 +70,5 @@ def test_graph_env_trains_with_stock_runner(tmp_path):
     cfg["save_interval"] = 2
     runner = AtomicOnPolicyRunner(env, cfg, log_dir=str(tmp_path), device="cuda:0")
     assert runner.learn_for(3, init_at_random_ep_len=True) == 3
-    assert env._graph is not None
+    assert env._graphs
     assert (tmp_path / "model_2.pt").is_file()
