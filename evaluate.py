@@ -51,7 +51,12 @@ def parse_args(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--teacher", default=None, help="student runs: teacher run/checkpoint if moved")
-    p.add_argument("--no_rollout", action="store_true", help="terrain-level curves only")
+    p.add_argument("--no_rollout", action="store_true", help="curves from the logs only, no rollouts")
+    p.add_argument(
+        "--training_curves",
+        action="store_true",
+        help="also plot terrain level, episode length, tracking reward and total reward of every run",
+    )
     p.add_argument("--log_root", default=str(ROOT / "logs"))
     return p.parse_args(argv)
 
@@ -192,16 +197,57 @@ def _cuda(device: str | None) -> bool:
 
 
 # ---------------------------------------------------------------------- terrain-level curves
-def terrain_level_curve(run_dir: Path, tag: str = "/terrain/level") -> tuple[list[int], list[float]]:
-    """``(iterations, mean terrain level)`` from a run's TensorBoard events (empty if not logged)."""
+def scalar_curve(run_dir: Path, tag: str) -> tuple[list[int], list[float]]:
+    """``(iterations, values)`` of a TensorBoard scalar over all event files of a run (empty if absent).
+
+    A resumed run writes a new event file; later files win where iterations repeat.
+    """
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    acc = EventAccumulator(str(run_dir), size_guidance={"scalars": 0})
-    acc.Reload()
-    if tag not in acc.Tags().get("scalars", []):
-        return [], []
-    ev = sorted(acc.Scalars(tag), key=lambda e: e.step)
-    return [e.step for e in ev], [float(e.value) for e in ev]
+    points: dict[int, float] = {}
+    for f in sorted(run_dir.glob("events.out.tfevents.*"), key=lambda p: p.stat().st_mtime):
+        acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
+        acc.Reload()
+        if tag in acc.Tags().get("scalars", []):
+            points.update({e.step: float(e.value) for e in acc.Scalars(tag)})
+    steps = sorted(points)
+    return steps, [points[k] for k in steps]
+
+
+def terrain_level_curve(run_dir: Path, tag: str = "/terrain/level") -> tuple[list[int], list[float]]:
+    """``(iterations, mean terrain level of all agents)`` from a run's TensorBoard events."""
+    return scalar_curve(run_dir, tag)
+
+
+TRAINING_CURVES = (
+    ("/terrain/level", "mean terrain level"),
+    ("Train/mean_episode_length", "mean episode length [steps]"),
+    ("/rew/tracking_lin_vel", "tracking_lin_vel reward [1/s]"),
+    ("Train/mean_reward", "mean episode return"),
+)
+
+
+def write_training_curves(runs: list[tuple[str, Path]], path: Path) -> Path:
+    """2x2 PNG of the main training curves of every ``(label, run_dir)``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    for ax, (tag, label) in zip(axes.flat, TRAINING_CURVES, strict=True):
+        for name, run_dir in runs:
+            it, v = scalar_curve(run_dir, tag)
+            if it:
+                ax.plot(it, v, label=name)
+        ax.set_title(label, fontsize=10)
+        ax.set_xlabel("iteration")
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def final_level(values: list[float], frac: float = 0.1) -> float:
@@ -342,6 +388,10 @@ def main(argv=None) -> int:
     print(write_table(agg, out / "table.md"))
     for p in write_plots(results, agg, out):
         print(f"wrote {p}")
+    if args.training_curves:
+        labelled = [(f"{m}: {Path(r['run']).name}", Path(r["run"])) for m, rs in results.items() for r in rs]
+        labelled = [(k, p.parent if p.is_file() else p) for k, p in labelled]
+        print(f"wrote {write_training_curves(labelled, out / 'training_curves.png')}")
     return 0
 
 

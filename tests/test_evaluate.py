@@ -88,6 +88,13 @@ def test_evaluate_writes_table_plots_and_is_deterministic(runs, tmp_path, capsys
     )
 
 
+def test_training_curves_from_logs_only(runs, tmp_path):
+    run = runs / "casbot_roa" / "r"
+    assert evaluate.main(["--run", str(run), "--no_rollout", "--training_curves", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "training_curves.png").stat().st_size > 0
+    assert evaluate.terrain_level_curve(run)[0] == [0]  # one logged iteration
+
+
 def test_evaluate_rejects_a_folder_that_is_no_run(tmp_path, capsys):
     assert evaluate.main(["--run", str(tmp_path), "--no_rollout", "--out", str(tmp_path / "o")]) == 2
     assert "no config.json" in capsys.readouterr().err
