@@ -256,3 +256,26 @@ def test_learn_for_stops_at_the_time_limit_with_a_checkpoint(tmp_path, teacher_e
     assert runner.current_learning_iteration == 1
     assert (tmp_path / "model_0.pt").is_file()
     assert len(list(tmp_path.glob("events.out.tfevents*"))) == 1
+
+
+def test_student_feature_reusing_forward_equals_the_actor_forward(student_env):
+    """TMPStudent's split forward (features kept for the aux head) = rsl-rl's MLPModel forward."""
+    from cfg.agents import student_runner_cfg
+    from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
+
+    scfg = student_runner_cfg().to_dict()
+    tr = teacher_runner_cfg().to_dict()
+    t = AtomicOnPolicyRunner(student_env, tr, log_dir=None, device="cpu")
+    scfg["teacher"] = {
+        "actor": tr["actor"],
+        "obs_groups": tr["obs_groups"]["actor"],
+        "state_dict": t.alg.get_policy().state_dict(),
+    }
+    alg = TMPRunner(student_env, scfg, log_dir=None, device="cpu").alg
+    obs = student_env.get_observations()
+    alg.actor.update_normalization(obs)
+    alg.actor(obs, stochastic_output=True)
+    mean_ref, std_ref = alg.actor.output_mean.clone(), alg.actor.output_std.clone()
+    alg._actor_forward_keep_features(obs)
+    assert torch.allclose(alg.actor.output_mean, mean_ref) and torch.allclose(alg.actor.output_std, std_ref)
+    assert torch.allclose(alg.aux_head.head(alg._shared_features), alg.aux_head(obs))

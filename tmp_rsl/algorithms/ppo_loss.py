@@ -25,10 +25,17 @@ class PPOTerms:
         return self.surrogate + alg.value_loss_coef * self.value_loss - alg.entropy_coef * self.entropy
 
 
-def ppo_minibatch_losses(alg: PPO, batch) -> PPOTerms:
-    """PPO terms of ``batch`` (an rsl-rl ``RolloutStorage.Batch``); adapts ``alg.learning_rate``."""
+def ppo_minibatch_losses(alg: PPO, batch, actor_forward=None) -> PPOTerms:
+    """PPO terms of ``batch`` (an rsl-rl ``RolloutStorage.Batch``); adapts ``alg.learning_rate``.
+
+    ``actor_forward(obs)`` may replace ``alg.actor(obs, stochastic_output=True)`` (it must update
+    the actor's distribution the same way), e.g. to keep intermediate features for another head.
+    """
     obs = batch.observations
-    alg.actor(obs, stochastic_output=True)
+    if actor_forward is None:
+        alg.actor(obs, stochastic_output=True)
+    else:
+        actor_forward(obs)
     mean_actions = alg.actor.output_mean
     log_prob = alg.actor.get_output_log_prob(batch.actions)
     values = alg.critic(obs)

@@ -152,6 +152,20 @@ class TMPStudent(PPO):
         super().process_env_step(obs, rewards, dones, extras)
 
     # ------------------------------------------------------------------ losses
+    def _actor_forward_keep_features(self, obs: TensorDict) -> None:
+        """``actor(obs, stochastic_output=True)`` that keeps the shared first-layer features.
+
+        Same computation as rsl-rl's ``MLPModel.forward`` (normaliser, MLP, distribution update),
+        split after ``mlp[0:2]`` so the aux head reuses the features instead of recomputing the
+        widest layer of the student.
+        """
+        f = self.aux_head.shared_features(obs)
+        x = f
+        for layer in list(self.actor.mlp)[2:]:
+            x = layer(x)
+        self.actor.distribution.update(x)
+        self._shared_features = f
+
     def discriminator_loss(
         self, state: torch.Tensor, teacher_actions: torch.Tensor, student_actions: torch.Tensor
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
@@ -189,10 +203,10 @@ class TMPStudent(PPO):
 
         for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
             obs = batch.observations
-            ppo = ppo_minibatch_losses(self, batch)
+            ppo = ppo_minibatch_losses(self, batch, actor_forward=self._actor_forward_keep_features)
             mean_actions, value_loss, surrogate, entropy = ppo.mean_actions, ppo.value_loss, ppo.surrogate, ppo.entropy
 
-            aux_pred = self.aux_head(obs)
+            aux_pred = self.aux_head.head(self._shared_features)  # the actor's own first-layer output
             aux_loss = F.mse_loss(aux_pred, obs[self.aux_obs_group])
             state = obs[self.disc_obs_group]
             if self.adversarial_actor_loss:
