@@ -3,8 +3,8 @@
 One control step = ``decimation`` physics substeps. Each substep loads its own control row
 (``ctrl_sub[k]``, so an action lag can be resolved at physics resolution) and stores a snapshot of
 ``qpos``/``qvel`` (``snap_qpos[k]``, ``snap_qvel[k]``, for observation lags at physics resolution).
-On CUDA the whole control step (all substeps, loads and snapshots) is one CUDA graph; on the CPU
-the same kernels are launched directly.
+The whole control step (all substeps, loads and snapshots) is captured once and replayed: a CUDA
+graph on CUDA, Warp's recorded C++ replay on the CPU (bit-identical to launching the kernels).
 """
 
 from __future__ import annotations
@@ -75,7 +75,8 @@ class SimCfg:
     njmax: int = 160
     """Constraint rows per world (pyramidal contacts x4 + joint friction and limits)."""
     use_cuda_graph: bool = True
-    """Capture the control step as one CUDA graph (ignored on the CPU)."""
+    """Capture the physics substeps of a control step as one graph: a CUDA graph on CUDA, Warp's
+    recorded C++ replay on the CPU (~12x faster than launching the kernels from Python there)."""
     graph_scope: str = "env"
     """On CUDA with ``use_cuda_graph``: ``"env"`` captures the whole env step (action lag, pushes,
     physics substeps, state, rewards, terminations, resets, randomization, observations) in one
@@ -142,7 +143,7 @@ class Simulation:
         self.model_fields: dict[str, torch.Tensor] = {f: t(getattr(self.m, f)) for f in BATCHED_MODEL_FIELDS}
         self.default_model_fields = {k: v.clone() for k, v in self.model_fields.items()}
         self._graph = None
-        self.use_graph = cfg.use_cuda_graph and self.wp_device.startswith("cuda")
+        self.use_graph = cfg.use_cuda_graph
 
     # ------------------------------------------------------------------ stepping
     def _control_step(self) -> None:
