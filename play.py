@@ -18,7 +18,22 @@ import os
 import sys
 from pathlib import Path
 
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering (Mesa on CPU, NVIDIA on GPU)
+
+def headless_gl() -> str | None:
+    """Pick MuJoCo's headless GL backend (EGL, else OSMesa) if none is set; must run before ``import mujoco``.
+
+    Returns the backend, or None where neither library exists (rendering is then unavailable, but
+    everything else works: mujoco fails at import if told to use a backend it cannot load).
+    """
+    import ctypes.util
+
+    if "MUJOCO_GL" not in os.environ:
+        for backend, lib in (("egl", "EGL"), ("osmesa", "OSMesa")):
+            if ctypes.util.find_library(lib):
+                os.environ["MUJOCO_GL"] = backend
+                break
+    return os.environ.get("MUJOCO_GL")
+
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
@@ -218,6 +233,9 @@ def export(runner, run_dir: Path) -> dict:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    if args.video and "mujoco" not in sys.modules and headless_gl() is None:
+        print("error: --video needs EGL or OSMesa for headless rendering (neither found)", file=sys.stderr)
+        return 2
     try:
         env, runner, ckpt, run_dir = load_run(args)
         if args.export:

@@ -7,8 +7,10 @@ import sys
 from pathlib import Path
 
 os.environ.setdefault("CUDA_VISIBLE_DEVICES", "")
-os.environ.setdefault("MUJOCO_GL", "egl")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from play import headless_gl  # noqa: E402
+
+HEADLESS_GL = headless_gl()  # EGL / OSMesa where present (before mujoco is imported), else no rendering
 
 import pytest  # noqa: E402
 
