@@ -282,3 +282,24 @@ def test_student_feature_reusing_forward_equals_the_actor_forward(student_env):
     alg._actor_forward_keep_features(obs)
     assert torch.allclose(alg.actor.output_mean, mean_ref) and torch.allclose(alg.actor.output_std, std_ref)
     assert torch.allclose(alg.aux_head.head(alg._shared_features), alg.aux_head(obs))
+
+
+def test_shipped_teacher_loads_and_acts(student_env):
+    """resources/teachers/casbot_teacher_h100 is a valid --teacher (dims checked) and acts finitely."""
+    from pathlib import Path
+
+    from rsl_rl.utils import resolve_class
+
+    from tmp_rsl.teacher import load_teacher_spec, resolve_teacher
+
+    root = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher_h100"
+    run_dir, ckpt = resolve_teacher(str(root), root.parent)
+    spec = load_teacher_spec(run_dir, ckpt, train.env_dims(student_env), student_env.num_actions)
+    cls, kw = resolve_class(spec["actor"])
+    obs = student_env.get_observations()
+    actor = cls(obs, {"teacher": spec["obs_groups"]}, "teacher", student_env.num_actions, **kw)
+    actor.load_state_dict(spec["state_dict"])
+    with torch.no_grad():
+        a = actor(obs)
+    assert a.shape == (student_env.num_envs, 12) and torch.isfinite(a).all()
+    assert int(actor.obs_normalizer.count) > 0  # trained normaliser statistics came along
