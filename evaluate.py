@@ -5,7 +5,8 @@
     python evaluate.py --run logs/casbot_student/s0 --run logs/casbot_baseline/s0   # method from the task
 
 Each ``--run [METHOD=]PATH`` is one trained run (a run folder or a checkpoint file; several runs of
-one method are its seeds). Per run:
+one method are its seeds; ``--seeds 0 1 2`` expands ``{seed}`` in a PATH, e.g.
+``--run tmp=logs/casbot_student/s{seed}``). Per run:
 
 - **terrain level**: the mean terrain level of all agents per iteration, read from the run's
   TensorBoard log (``/terrain/level``); mean +- std over the method's runs, one PNG (Fig. 4);
@@ -44,6 +45,12 @@ class EvalError(Exception):
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--run", action="append", required=True, metavar="[METHOD=]PATH")
+    p.add_argument(
+        "--seeds",
+        nargs="+",
+        default=None,
+        help="expand '{seed}' in every --run PATH once per seed (e.g. --run tmp=logs/casbot_student/s{seed})",
+    )
     p.add_argument("--out", default=str(ROOT / "results" / "eval"))
     p.add_argument("--num_envs", type=int, default=None)
     p.add_argument("--steps", type=int, default=None)
@@ -62,6 +69,16 @@ def parse_args(argv=None):
 
 
 # ---------------------------------------------------------------------- runs
+def expand_seeds(specs: list[str], seeds: list[str] | None) -> list[str]:
+    """``PATH`` with ``{seed}`` becomes one spec per seed; specs without it stay as they are."""
+    if not seeds:
+        bad = [s for s in specs if "{seed}" in s]
+        if bad:
+            raise EvalError(f"--run {bad[0]} has '{{seed}}' but no --seeds were given")
+        return list(specs)
+    return [s.replace("{seed}", str(k)) for s in specs for k in (seeds if "{seed}" in s else [None])]
+
+
 def parse_runs(specs: list[str]) -> list[tuple[str, str, Path]]:
     """``[METHOD=]PATH`` -> ``[(method, task, run_dir)]``; the task comes from the run's config.json."""
     from cfg import TASKS
@@ -368,7 +385,7 @@ def write_plots(results: dict[str, list[dict]], agg: dict, out: Path) -> list[Pa
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
-        runs = parse_runs(args.run)
+        runs = parse_runs(expand_seeds(args.run, args.seeds))
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         results: dict[str, list[dict]] = {}

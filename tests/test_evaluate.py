@@ -95,6 +95,17 @@ def test_training_curves_from_logs_only(runs, tmp_path):
     assert evaluate.terrain_level_curve(run)[0] == [0]  # one logged iteration
 
 
+def test_seed_expansion():
+    specs = ["tmp=logs/casbot_student/s{seed}", "roa=logs/casbot_roa/fixed"]
+    assert evaluate.expand_seeds(specs, ["0", "1"]) == [
+        "tmp=logs/casbot_student/s0",
+        "tmp=logs/casbot_student/s1",
+        "roa=logs/casbot_roa/fixed",
+    ]
+    with pytest.raises(evaluate.EvalError, match="--seeds"):
+        evaluate.expand_seeds(specs, None)
+
+
 def test_evaluate_rejects_a_folder_that_is_no_run(tmp_path, capsys):
     assert evaluate.main(["--run", str(tmp_path), "--no_rollout", "--out", str(tmp_path / "o")]) == 2
     assert "no config.json" in capsys.readouterr().err
