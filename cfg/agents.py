@@ -40,6 +40,9 @@ class PPOCfg:
     schedule: str = "adaptive"
     desired_kl: float = 0.01
     use_clipped_value_loss: bool = True
+    use_mixed_precision: bool = False
+    """bfloat16 autocast of the update's forward passes and losses (rsl-rl's flag; also honoured by
+    TMPStudent and ROA)."""
 
 
 @dataclass

@@ -208,3 +208,22 @@ def test_ts_teacher_latent_comes_from_privileged_only(envs):
     other["policy"] = torch.randn_like(other["policy"])
     with torch.no_grad():
         assert torch.allclose(m.encode(obs), m.encode(other))
+
+
+@pytest.mark.parametrize("name", ["casbot_student", "casbot_roa"])
+def test_mixed_precision_updates_stay_finite(name, envs):
+    """rsl-rl's use_mixed_precision (bfloat16 autocast) also drives our own update loops."""
+    from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
+
+    task = TASKS[name]
+    env = envs(name)
+    cfg = task.agent_cfg().to_dict()
+    cfg["num_steps_per_env"] = 3
+    cfg["algorithm"]["use_mixed_precision"] = True
+    runner_cls = AtomicOnPolicyRunner
+    if task.needs_teacher:
+        cfg["teacher"] = _spec_from_untrained_teacher(env, task.teacher_task)
+        runner_cls = TMPRunner
+    runner = runner_cls(env, cfg, log_dir=None, device="cpu")
+    runner.learn_for(1)
+    assert all(torch.isfinite(p).all() for p in runner.alg.get_policy().parameters())

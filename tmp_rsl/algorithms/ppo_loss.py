@@ -2,7 +2,9 @@
 
 rsl-rl's ``PPO.update`` has no hook for extra loss terms, so ``TMPStudent`` and ``ROA`` run their
 own mini-batch loop around :func:`ppo_minibatch_losses`, which reproduces rsl-rl 5.5.1's PPO terms
-(adaptive learning rate from the KL, clipped surrogate, clipped value loss, entropy).
+(adaptive learning rate from the KL — averaged over ranks and set by rank 0 under multi-GPU, as
+rsl-rl does — clipped surrogate, clipped value loss, entropy). :func:`autocast` honours rsl-rl's
+``use_mixed_precision`` (bfloat16) for the forward passes and losses of those loops.
 """
 
 from __future__ import annotations
@@ -25,6 +27,35 @@ class PPOTerms:
         return self.surrogate + alg.value_loss_coef * self.value_loss - alg.entropy_coef * self.entropy
 
 
+def autocast(alg):
+    """bfloat16 autocast for the loss computation when ``alg.use_mixed_precision`` (rsl-rl's flag)."""
+    return torch.amp.autocast(
+        device_type=torch.device(alg.device).type,
+        enabled=bool(getattr(alg, "use_mixed_precision", False)),
+        dtype=torch.bfloat16,
+    )
+
+
+def adapt_learning_rate(alg: PPO, old_params, new_params) -> None:
+    """rsl-rl's KL-adaptive learning rate (rank-averaged KL, rank 0 decides, broadcast)."""
+    with torch.no_grad():
+        kl = alg.actor.get_kl_divergence(old_params, new_params).mean()
+        if alg.is_multi_gpu:
+            torch.distributed.all_reduce(kl, op=torch.distributed.ReduceOp.SUM)
+            kl /= alg.gpu_world_size
+        if alg.gpu_global_rank == 0:
+            if kl > alg.desired_kl * 2.0:
+                alg.learning_rate = max(1e-5, alg.learning_rate / 1.5)
+            elif 0.0 < kl < alg.desired_kl / 2.0:
+                alg.learning_rate = min(1e-2, alg.learning_rate * 1.5)
+        if alg.is_multi_gpu:
+            lr = torch.tensor(alg.learning_rate, device=alg.device)
+            torch.distributed.broadcast(lr, src=0)
+            alg.learning_rate = float(lr)
+        for g in alg.optimizer.param_groups:
+            g["lr"] = alg.learning_rate
+
+
 def ppo_minibatch_losses(alg: PPO, batch, actor_forward=None) -> PPOTerms:
     """PPO terms of ``batch`` (an rsl-rl ``RolloutStorage.Batch``); adapts ``alg.learning_rate``.
 
@@ -43,14 +74,7 @@ def ppo_minibatch_losses(alg: PPO, batch, actor_forward=None) -> PPOTerms:
     params = alg.actor.output_distribution_params
 
     if alg.desired_kl is not None and alg.schedule == "adaptive":
-        with torch.no_grad():
-            kl = alg.actor.get_kl_divergence(batch.old_distribution_params, params).mean()
-            if kl > alg.desired_kl * 2.0:
-                alg.learning_rate = max(1e-5, alg.learning_rate / 1.5)
-            elif 0.0 < kl < alg.desired_kl / 2.0:
-                alg.learning_rate = min(1e-2, alg.learning_rate * 1.5)
-            for g in alg.optimizer.param_groups:
-                g["lr"] = alg.learning_rate
+        adapt_learning_rate(alg, batch.old_distribution_params, params)
 
     adv = batch.advantages.squeeze(-1)
     if getattr(alg, "normalize_advantage_per_mini_batch", False):

@@ -26,7 +26,7 @@ import torch
 import torch.nn as nn
 from rsl_rl.algorithms import PPO
 
-from tmp_rsl.algorithms.ppo_loss import ppo_minibatch_losses
+from tmp_rsl.algorithms.ppo_loss import autocast, ppo_minibatch_losses
 from tmp_rsl.models import ROAActor
 
 
@@ -86,10 +86,11 @@ class ROA(PPO):
             sums[k] = sums.get(k, 0.0) + v.detach()
 
         for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
-            ppo = ppo_minibatch_losses(self, batch)
-            z_priv, z_hist = self.actor.latents(batch.observations)
-            reg = (z_priv - z_hist.detach()).square().sum(dim=-1).mean()
-            loss = ppo.loss(self) + coef * reg
+            with autocast(self):
+                ppo = ppo_minibatch_losses(self, batch)
+                z_priv, z_hist = self.actor.latents(batch.observations)
+                reg = (z_priv - z_hist.detach()).float().square().sum(dim=-1).mean()
+                loss = ppo.loss(self) + coef * reg
             self.optimizer.zero_grad()
             loss.backward()
             if self.is_multi_gpu:
@@ -98,7 +99,9 @@ class ROA(PPO):
             nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
             self.optimizer.step()
 
-            adapt_loss = (z_priv.detach() - self.actor.latents(batch.observations)[1]).square().sum(dim=-1).mean()
+            with autocast(self):
+                z_hist = self.actor.latents(batch.observations)[1]
+                adapt_loss = (z_priv.detach() - z_hist).float().square().sum(dim=-1).mean()
             self.adapt_optimizer.zero_grad()
             adapt_loss.backward()
             if self.is_multi_gpu:

@@ -44,7 +44,7 @@ from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class, resolve_obs_groups
 from tensordict import TensorDict
 
-from tmp_rsl.algorithms.ppo_loss import ppo_minibatch_losses
+from tmp_rsl.algorithms.ppo_loss import autocast, ppo_minibatch_losses
 from tmp_rsl.modules import AuxHead, Discriminator
 
 
@@ -203,18 +203,22 @@ class TMPStudent(PPO):
 
         for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
             obs = batch.observations
-            ppo = ppo_minibatch_losses(self, batch, actor_forward=self._actor_forward_keep_features)
-            mean_actions, value_loss, surrogate, entropy = ppo.mean_actions, ppo.value_loss, ppo.surrogate, ppo.entropy
-
-            aux_pred = self.aux_head.head(self._shared_features)  # the actor's own first-layer output
-            aux_loss = F.mse_loss(aux_pred, obs[self.aux_obs_group])
-            state = obs[self.disc_obs_group]
-            if self.adversarial_actor_loss:
-                adv_loss = F.softplus(-self.discriminator(state, mean_actions)).mean()
-            else:
-                adv_loss = torch.zeros((), device=self.device)
-
-            loss = ppo.loss(self) + self.aux_loss_coef * aux_loss + self.disc_loss_coef * adv_loss
+            with autocast(self):
+                ppo = ppo_minibatch_losses(self, batch, actor_forward=self._actor_forward_keep_features)
+                mean_actions, value_loss, surrogate, entropy = (
+                    ppo.mean_actions,
+                    ppo.value_loss,
+                    ppo.surrogate,
+                    ppo.entropy,
+                )
+                aux_pred = self.aux_head.head(self._shared_features)  # the actor's own first-layer output
+                aux_loss = F.mse_loss(aux_pred.float(), obs[self.aux_obs_group])
+                state = obs[self.disc_obs_group]
+                if self.adversarial_actor_loss:
+                    adv_loss = F.softplus(-self.discriminator(state, mean_actions).float()).mean()
+                else:
+                    adv_loss = torch.zeros((), device=self.device)
+                loss = ppo.loss(self) + self.aux_loss_coef * aux_loss + self.disc_loss_coef * adv_loss
             self.optimizer.zero_grad()
             loss.backward()
             if self.is_multi_gpu:
@@ -226,7 +230,8 @@ class TMPStudent(PPO):
             self.optimizer.step()
 
             # discriminator step on the same mini-batch (Algorithm 2)
-            d_loss, info = self.discriminator_loss(state, batch.teacher_actions, mean_actions.detach())
+            with autocast(self):
+                d_loss, info = self.discriminator_loss(state, batch.teacher_actions, mean_actions.detach().float())
             self.disc_optimizer.zero_grad()
             d_loss.backward()
             if self.is_multi_gpu:
