@@ -57,6 +57,8 @@ class TMPStudentCfg(PPOCfg):
     disc_weight_decay_coef: float = 0.5  # lambda_weight (applied to the mean squared weight, see TMPStudent)
     disc_reward_coef: float = 2e-4  # reward-table weight of r_disc
     disc_learning_rate: float = 1e-3
+    disc_grad_penalty_on: str = "both"
+    """Samples of the gradient penalty: "both" (teacher and student) or "teacher" (AMP's choice, cheaper)."""
     disc_hidden_dims: list[int] = field(default_factory=lambda: [256, 256, 128])
     aux_hidden_dims: list[int] = field(default_factory=lambda: [768])
     aux_obs_group: str = "aux"

@@ -246,6 +246,25 @@ def test_discriminator_loss_against_hand_computation():
     assert info["disc_acc_teacher"] == ((l_t > 0).float().mean())
 
 
+def test_gradient_penalty_on_teacher_samples_ignores_student_actions():
+    from tmp_rsl.algorithms.tmp_student import TMPStudent
+
+    torch.manual_seed(0)
+    alg = TMPStudent.__new__(TMPStudent)
+    alg.discriminator = Discriminator(4, 2, [16, 16])  # nonlinear: gradients differ per sample
+    alg.disc_pred_coef, alg.disc_grad_penalty_coef, alg.disc_weight_decay_coef = 0.5, 0.05, 0.5
+    s, a_t = torch.randn(32, 4), torch.randn(32, 2)
+    a1, a2 = torch.randn(32, 2), 3.0 * torch.randn(32, 2)
+    alg.disc_grad_penalty_on = "teacher"
+    g1 = alg.discriminator_loss(s, a_t, a1)[1]["disc_grad_pen"]
+    g2 = alg.discriminator_loss(s, a_t, a2)[1]["disc_grad_pen"]
+    assert torch.allclose(g1, g2)
+    alg.disc_grad_penalty_on = "both"
+    b1 = alg.discriminator_loss(s, a_t, a1)[1]["disc_grad_pen"]
+    b2 = alg.discriminator_loss(s, a_t, a2)[1]["disc_grad_pen"]
+    assert not torch.allclose(b1, b2)
+
+
 def test_learn_for_stops_at_the_time_limit_with_a_checkpoint(tmp_path, teacher_env):
     from cfg.agents import teacher_runner_cfg
     from tmp_rsl.runners import AtomicOnPolicyRunner

@@ -11,6 +11,10 @@ Discriminator (its own optimiser, updated on every mini-batch right after the st
            + lambda_grad * E_{x in teacher u student} ||d l / d x||^2
            + lambda_weight * sum_layers mean(W^2)
 
+(``disc_grad_penalty_on="teacher"`` takes the penalty's expectation over the teacher samples only,
+as AMP does with its reference data: one double-backward pass less per mini-batch, ~1/3 of the
+discriminator step. The paper does not say which samples; the default keeps both.)
+
 The paper writes ``lambda_weight ||theta_D||^2``; with lambda_weight = 0.5 the raw sum of squares of
 ~0.7M weights (hundreds) would swamp the BCE term (~0.7), so the L2 term uses each layer's mean
 squared weight (O(1e-3..1e-2) at init): the same penalty shape at a scale where 0.5 is sane.
@@ -106,11 +110,15 @@ class TMPStudent(PPO):
         disc_weight_decay_coef: float = 0.5,
         disc_reward_coef: float = 2e-4,
         disc_learning_rate: float = 1e-3,
+        disc_grad_penalty_on: str = "both",
         adversarial_actor_loss: bool = True,
         disc_reward: bool = True,
         **ppo_kwargs,
     ) -> None:
+        if disc_grad_penalty_on not in ("both", "teacher"):
+            raise ValueError(f"disc_grad_penalty_on must be 'both' or 'teacher', got {disc_grad_penalty_on!r}")
         super().__init__(actor, critic, storage, **ppo_kwargs)
+        self.disc_grad_penalty_on = disc_grad_penalty_on
         self.teacher = teacher.to(self.device).eval()
         for p in self.teacher.parameters():
             p.requires_grad_(False)
@@ -171,14 +179,18 @@ class TMPStudent(PPO):
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """``L_disc`` on one batch (inputs are detached data). Returns the loss and diagnostics."""
         d = self.discriminator
+        both = getattr(self, "disc_grad_penalty_on", "both") == "both"
         x_t = d.normalized_input(state, teacher_actions).detach().requires_grad_(True)
-        x_s = d.normalized_input(state, student_actions).detach().requires_grad_(True)
+        x_s = d.normalized_input(state, student_actions).detach().requires_grad_(both)
         l_t = d.logits_from_input(x_t)
         l_s = d.logits_from_input(x_s)
         pred = F.binary_cross_entropy_with_logits(l_t, torch.ones_like(l_t)) + F.binary_cross_entropy_with_logits(
             l_s, torch.zeros_like(l_s)
         )
-        grads = torch.autograd.grad(l_t.sum() + l_s.sum(), [x_t, x_s], create_graph=True)
+        if both:
+            grads = torch.autograd.grad(l_t.sum() + l_s.sum(), [x_t, x_s], create_graph=True)
+        else:  # AMP's practice: penalise the gradient at the reference (teacher) samples only
+            grads = torch.autograd.grad(l_t.sum(), [x_t], create_graph=True)
         grad_pen = torch.cat([g.square().sum(dim=-1) for g in grads]).mean()
         weight = d.weight_sq_mean()
         loss = (
