@@ -210,9 +210,10 @@ def export(runner, run_dir: Path) -> dict:
         d = obs[g].shape[-1]
         groups[g] = x[:, start : start + d]
         start += d
+    deploy_dim = getattr(actor.as_jit(), "input_size", actor.obs_dim)  # ROA: the proprio history only
+    x_in = x[:, :deploy_dim]
     with torch.no_grad():
         ref = actor(TensorDict(groups, batch_size=[64]))
-        x_in = x[:, : actor.as_jit().input_size] if hasattr(actor.as_jit(), "input_size") else x
         jit = torch.jit.load(str(run_dir / "policy.pt"))(x_in)
     out = {"torchscript_max_abs_diff": float((jit - ref).abs().max()), "input_dim": int(x_in.shape[1])}
     try:

@@ -94,7 +94,7 @@ class EncoderMLPModel(MLPModel):
         return _ExportEncoderModel(self)
 
     def as_onnx(self, verbose: bool) -> nn.Module:
-        return _ExportEncoderModel(self, onnx=True)
+        return _ExportEncoderModel(self)
 
 
 class ROAActor(MLPModel):
@@ -166,22 +166,22 @@ class ROAActor(MLPModel):
         return _ExportROAModel(self)
 
     def as_onnx(self, verbose: bool) -> nn.Module:
-        return _ExportROAModel(self, onnx=True)
+        return _ExportROAModel(self)
 
 
 class _ExportBase(nn.Module):
+    """Deployable-model contract of rsl-rl's exports: deterministic output, ``reset``, ONNX names."""
+
     is_recurrent: bool = False
 
-    def __init__(self, model: MLPModel, onnx: bool) -> None:
+    def __init__(self, model: MLPModel, input_size: int) -> None:
         super().__init__()
-        self.obs_normalizer = copy.deepcopy(model.obs_normalizer)
         self.mlp = copy.deepcopy(model.mlp)
         if model.distribution is not None:
             self.deterministic_output = model.distribution.as_deterministic_output_module()
         else:
             self.deterministic_output = nn.Identity()
-        self.input_size = model.obs_dim
-        self.onnx = onnx
+        self.input_size = input_size
 
     @torch.jit.export
     def reset(self) -> None:
@@ -202,8 +202,9 @@ class _ExportBase(nn.Module):
 class _ExportEncoderModel(_ExportBase):
     """Deployable ``EncoderMLPModel`` on the concatenated observation ``x (B, obs_dim)``."""
 
-    def __init__(self, model: EncoderMLPModel, onnx: bool = False) -> None:
-        super().__init__(model, onnx)
+    def __init__(self, model: EncoderMLPModel) -> None:
+        super().__init__(model, model.obs_dim)
+        self.obs_normalizer = copy.deepcopy(model.obs_normalizer)
         self.encoder = copy.deepcopy(model.encoder)
         self.register_buffer("direct_idx", model.direct_idx.clone())
         self.register_buffer("enc_idx", model.enc_idx.clone())
@@ -214,23 +215,21 @@ class _ExportEncoderModel(_ExportBase):
         return self.deterministic_output(self.mlp(torch.cat([x[:, self.direct_idx], z], dim=-1)))
 
 
-class _ExportROAModel(nn.Module):
+class _ExportROAModel(_ExportBase):
     """Deployable ROA actor on the proprio history only: ``x (B, len(hist_idx))`` -> actions.
 
     The normaliser is sliced to the history columns, so the exported file needs no privileged input.
     The history groups must be the direct groups (the default), as on the robot.
     """
 
-    is_recurrent: bool = False
-
-    def __init__(self, model: ROAActor, onnx: bool = False) -> None:
-        super().__init__()
+    def __init__(self, model: ROAActor) -> None:
         if model._direct_idx != model._hist_idx or model._hist_idx != list(range(len(model._hist_idx))):
             raise ValueError(
                 "ROA export needs hist_groups == direct_groups as the leading groups (the deployable input)"
             )
-        norm = model.obs_normalizer
         hist = model.hist_idx.cpu()
+        super().__init__(model, len(hist))
+        norm = model.obs_normalizer
         if isinstance(norm, nn.Identity):
             mean, std, eps = torch.zeros(len(hist)), torch.ones(len(hist)), 0.0
         else:
@@ -238,28 +237,7 @@ class _ExportROAModel(nn.Module):
         self.register_buffer("mean", mean.clone())
         self.register_buffer("scale", 1.0 / (std.clone() + eps))
         self.adaptation = copy.deepcopy(model.adaptation)
-        self.mlp = copy.deepcopy(model.mlp)
-        if model.distribution is not None:
-            self.deterministic_output = model.distribution.as_deterministic_output_module()
-        else:
-            self.deterministic_output = nn.Identity()
-        self.input_size = len(hist)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         x = (x - self.mean) * self.scale
         return self.deterministic_output(self.mlp(torch.cat([x, self.adaptation(x)], dim=-1)))
-
-    @torch.jit.export
-    def reset(self) -> None:
-        pass
-
-    def get_dummy_inputs(self) -> tuple[torch.Tensor]:
-        return (torch.zeros(1, self.input_size),)
-
-    @property
-    def input_names(self) -> list[str]:
-        return ["obs"]
-
-    @property
-    def output_names(self) -> list[str]:
-        return ["actions"]

@@ -58,11 +58,12 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
 
     def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None):
         """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.teacher.pack_teacher``) loads the actor alone."""
-        if load_cfg is None:
-            keys = torch.load(path, weights_only=False, map_location="cpu").keys()
-            if "actor_state_dict" in keys and "critic_state_dict" not in keys:
-                load_cfg = {"actor": True, "iteration": False, "aux": False, "discriminator": False}
-        return super().load(path, load_cfg=load_cfg, strict=strict, map_location=map_location)
+        loaded = torch.load(path, weights_only=False, map_location=map_location)  # read once
+        if load_cfg is None and "actor_state_dict" in loaded and "critic_state_dict" not in loaded:
+            load_cfg = {"actor": True, "iteration": False, "aux": False, "discriminator": False}
+        if self.alg.load(loaded, load_cfg, strict):
+            self.current_learning_iteration = loaded["iter"]
+        return loaded.get("infos")
 
     def save(self, path: str, infos: dict | None = None) -> None:
         saved = self.alg.save()

@@ -13,6 +13,7 @@ import re
 from pathlib import Path
 
 import torch
+from rsl_rl.utils import resolve_class, resolve_obs_groups
 
 
 class TeacherError(ValueError):
@@ -78,6 +79,23 @@ def load_teacher_spec(run_dir: Path, ckpt: Path, obs_dims: dict[str, int], num_a
     if not isinstance(data, dict) or "actor_state_dict" not in data:
         raise TeacherError(f"teacher checkpoint {ckpt} has no actor_state_dict")
     return {"actor": actor_cfg, "obs_groups": list(groups), "state_dict": data["actor_state_dict"], "path": str(ckpt)}
+
+
+def build_teacher(obs, cfg: dict, sets: list[str], num_actions: int, device: str, who: str):
+    """The frozen teacher of a student algorithm from ``cfg["teacher"]`` (a ``load_teacher_spec`` dict).
+
+    Adds the teacher's groups to ``cfg["obs_groups"]`` and resolves it for ``sets + ["teacher"]``
+    (in place, as rsl-rl's ``construct_algorithm`` does), then builds and loads the teacher model.
+    """
+    tcfg = cfg.get("teacher")
+    if not tcfg:
+        raise ValueError(f"{who} needs cfg['teacher'] (a teacher run); see tmp_rsl.teacher.load_teacher_spec")
+    cfg["obs_groups"]["teacher"] = list(tcfg["obs_groups"])
+    cfg["obs_groups"] = resolve_obs_groups(obs, cfg["obs_groups"], [*sets, "teacher"])
+    t_class, t_cfg = resolve_class(tcfg["actor"])
+    teacher = t_class(obs, cfg["obs_groups"], "teacher", num_actions, **t_cfg).to(device)
+    teacher.load_state_dict(tcfg["state_dict"])
+    return teacher
 
 
 def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None) -> Path:

@@ -45,11 +45,12 @@ import torch.nn.functional as F
 from rsl_rl.algorithms import PPO
 from rsl_rl.models import MLPModel
 from rsl_rl.storage import RolloutStorage
-from rsl_rl.utils import resolve_class, resolve_obs_groups
+from rsl_rl.utils import resolve_class
 from tensordict import TensorDict
 
 from tmp_rsl.algorithms.ppo_loss import autocast, ppo_minibatch_losses
 from tmp_rsl.modules import AuxHead, Discriminator
+from tmp_rsl.teacher import build_teacher
 
 
 class TMPStorage(RolloutStorage):
@@ -332,20 +333,13 @@ class TMPStudent(PPO):
         alg_class, alg_cfg = resolve_class(cfg["algorithm"])
         actor_class, actor_cfg = resolve_class(cfg["actor"])
         critic_class, critic_cfg = resolve_class(cfg["critic"])
-        tcfg = cfg.get("teacher")
-        if not tcfg:
-            raise ValueError("TMPStudent needs cfg['teacher'] (a teacher run); see tmp_rsl.teacher.load_teacher_spec")
-        cfg["obs_groups"]["teacher"] = list(tcfg["obs_groups"])
-        cfg["obs_groups"] = resolve_obs_groups(obs, cfg["obs_groups"], ["actor", "critic", "teacher"])
+        teacher = build_teacher(obs, cfg, ["actor", "critic"], env.num_actions, device, "TMPStudent")
         for g in (alg_cfg.get("aux_obs_group", "aux"), alg_cfg.get("disc_obs_group", "disc_state")):
             if g not in obs:
                 raise ValueError(f"TMPStudent needs the observation group {g!r}; the env provides {list(obs.keys())}")
 
         actor = actor_class(obs, cfg["obs_groups"], "actor", env.num_actions, **actor_cfg).to(device)
         critic = critic_class(obs, cfg["obs_groups"], "critic", 1, **critic_cfg).to(device)
-        t_class, t_cfg = resolve_class(tcfg["actor"])
-        teacher = t_class(obs, cfg["obs_groups"], "teacher", env.num_actions, **t_cfg).to(device)
-        teacher.load_state_dict(tcfg["state_dict"])
 
         aux_dim = obs[alg_cfg.get("aux_obs_group", "aux")].shape[-1]
         aux_head = AuxHead(actor, aux_dim, alg_cfg.pop("aux_hidden_dims", [768]), actor_cfg.get("activation", "elu"))

@@ -22,10 +22,11 @@ import torch.nn as nn
 import torch.nn.functional as F
 from rsl_rl.algorithms import Distillation
 from rsl_rl.storage import RolloutStorage
-from rsl_rl.utils import resolve_class, resolve_obs_groups
+from rsl_rl.utils import resolve_class
 from tensordict import TensorDict
 
 from tmp_rsl.models import EncoderMLPModel
+from tmp_rsl.teacher import build_teacher
 
 
 class TSStudent(Distillation):
@@ -92,15 +93,8 @@ class TSStudent(Distillation):
         """Student from ``cfg["student"]``, frozen teacher from ``cfg["teacher"]`` (a teacher run's spec)."""
         alg_class, alg_cfg = resolve_class(cfg["algorithm"])
         student_class, student_cfg = resolve_class(cfg["student"])
-        tcfg = cfg.get("teacher")
-        if not tcfg:
-            raise ValueError("TSStudent needs cfg['teacher'] (a teacher run); see tmp_rsl.teacher.load_teacher_spec")
-        cfg["obs_groups"]["teacher"] = list(tcfg["obs_groups"])
-        cfg["obs_groups"] = resolve_obs_groups(obs, cfg["obs_groups"], ["student", "teacher"])
+        teacher = build_teacher(obs, cfg, ["student"], env.num_actions, device, "TSStudent")
         student = student_class(obs, cfg["obs_groups"], "student", env.num_actions, **student_cfg).to(device)
-        t_class, t_cfg = resolve_class(tcfg["actor"])
-        teacher = t_class(obs, cfg["obs_groups"], "teacher", env.num_actions, **t_cfg).to(device)
-        teacher.load_state_dict(tcfg["state_dict"])
         storage = RolloutStorage("distillation", env.num_envs, cfg["num_steps_per_env"], obs, [env.num_actions], device)
         alg = alg_class(student, teacher, storage, device=device, **alg_cfg, multi_gpu_cfg=cfg["multi_gpu"])
         alg.teacher_loaded = True
