@@ -89,19 +89,22 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
     """The captured step graphs (``env``, ``split``) give the same trajectory as the eager path.
 
     Randomization, noise and pushes off, the same small action sequence on every env; also after
-    ``place_envs`` (eager work between replays). Returns ``{phase: {scope: max abs differences}}``.
+    ``place_envs`` (eager work between replays). Returns ``{phase: {scope: max abs differences}}``
+    against the eager path; ``eager_twin`` is a second eager env against the same reference: MuJoCo-
+    Warp on a GPU is not bitwise repeatable (contact sums in atomics), so that row is the noise
+    floor the graph rows are to be read against (it grows with ``steps``: contact dynamics amplify).
     """
     from cfg import teacher_env_cfg
     from envs.locomotion_env import CasbotLocomotionEnv
 
-    scopes = ("env", "split", "physics")  # physics = eager torch work, the reference
+    scopes = ("env", "split", "eager_twin", "physics")  # physics = eager torch work, the reference
     envs = []
     for scope in scopes:
         cfg = teacher_env_cfg()
         cfg.num_envs, cfg.terrain.num_levels = num_envs, levels
         cfg.randomization.enabled = False
         cfg.observations.noise.enabled = False
-        cfg.sim.graph_scope = scope
+        cfg.sim.graph_scope = "physics" if scope == "eager_twin" else scope
         envs.append(CasbotLocomotionEnv(cfg, device))
     g = torch.Generator(device=device).manual_seed(0)
     acts = [0.1 * torch.randn(num_envs, 12, device=device, generator=g) for _ in range(steps)]
@@ -111,6 +114,7 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
             lv = torch.arange(num_envs, device=device) % levels
             cols = torch.arange(num_envs, device=device) % envs[0].cfg.terrain.num_terrains
             for e in envs:
+                torch.manual_seed(1)  # the same spawn poses and commands in every env
                 e.place_envs(lv, cols)
         res = []
         for e in envs:
@@ -124,7 +128,7 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
         for scope, e, (o1, r1, d1, v1, q1) in zip(scopes[:-1], envs[:-1], res[:-1], strict=True):
             alive = ~(d1 | d2)
             out[phase][scope] = {
-                "graph_captured": bool(e._graphs),
+                "graph_captured": bool(e._graphs) or scope == "eager_twin",
                 "done_fraction": float((d1 | d2).float().mean()),
                 "max_abs_policy_obs": float((o1["policy"] - o2["policy"])[alive].abs().max()),
                 "max_abs_critic_obs": float((o1["critic"] - o2["critic"])[alive].abs().max()),
@@ -175,40 +179,127 @@ def time_iteration(runner, env, n: int = 2) -> tuple[float, float]:
     return sum(col[1:]) / n, sum(lrn[1:]) / n
 
 
-def bench_iterations(num_envs: int, device: str, levels: int, profile_path: str | None = None) -> dict:
+VARIANTS = {
+    "default": {},
+    "gp_teacher": {"disc_grad_penalty_on": "teacher"},
+    "bf16": {"use_mixed_precision": True},
+}
+"""Algorithm overrides a ``--student_variants`` / ``--teacher_variants`` name may combine with ``+``."""
+
+
+def variant_overrides(name: str, student: bool) -> dict:
+    out: dict = {}
+    for part in name.split("+"):
+        if part not in VARIANTS:
+            raise SystemExit(f"bench.py: unknown variant {part!r} (known: {', '.join(VARIANTS)})")
+        if part == "gp_teacher" and not student:
+            raise SystemExit("bench.py: gp_teacher is a student (TMPStudent) variant")
+        out.update(VARIANTS[part])
+    return out
+
+
+def bench_iterations(
+    num_envs: int,
+    device: str,
+    levels: int,
+    profile_path: str | None = None,
+    teacher_variants: tuple[str, ...] = ("default",),
+    student_variants: tuple[str, ...] = ("default",),
+) -> dict:
+    """Teacher and student iteration timings; keys ``teacher_*`` / ``student_*`` are the first
+    variants, further variants get ``teacher[<name>]_*`` / ``student[<name>]_*``."""
     from cfg import student_env_cfg, teacher_env_cfg
     from cfg.agents import student_runner_cfg, teacher_runner_cfg
     from envs.locomotion_env import CasbotLocomotionEnv
     from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
 
+    def key(who: str, variant: str, i: int) -> str:
+        return who if i == 0 else f"{who}[{variant}]"
+
     out = {}
     cfg = teacher_env_cfg()
     cfg.num_envs, cfg.terrain.num_levels = num_envs, levels
     env = CasbotLocomotionEnv(cfg, device)
-    tr = AtomicOnPolicyRunner(env, teacher_runner_cfg().to_dict(), log_dir=None, device=device)
-    c, u = time_iteration(tr, env)
-    out.update(teacher_collect_s=c, teacher_learn_s=u, teacher_iter_s=c + u)
-    if profile_path:
-        profile_update(tr, env, profile_path, f"teacher iteration, {num_envs} envs")
-    spec = {
-        "actor": teacher_runner_cfg().to_dict()["actor"],
-        "obs_groups": ["policy", "privileged"],
-        "state_dict": tr.alg.get_policy().state_dict(),
-        "path": None,
-    }
-    del tr, env
+    spec = None
+    for i, v in enumerate(teacher_variants):
+        tcfg = teacher_runner_cfg().to_dict()
+        tcfg["algorithm"].update(variant_overrides(v, student=False))
+        tr = AtomicOnPolicyRunner(env, tcfg, log_dir=None, device=device)
+        c, u = time_iteration(tr, env)
+        k = key("teacher", v, i)
+        out.update({f"{k}_collect_s": c, f"{k}_learn_s": u, f"{k}_iter_s": c + u})
+        if profile_path and i == 0:
+            profile_update(tr, env, profile_path, f"teacher iteration, {num_envs} envs")
+        if spec is None:
+            spec = {
+                "actor": teacher_runner_cfg().to_dict()["actor"],
+                "obs_groups": ["policy", "privileged"],
+                "state_dict": tr.alg.get_policy().state_dict(),
+                "path": None,
+            }
+        del tr
+    del env
     cfg = student_env_cfg()
     cfg.num_envs, cfg.terrain.num_levels = num_envs, levels
     env = CasbotLocomotionEnv(cfg, device)
-    scfg = student_runner_cfg().to_dict()
-    scfg["teacher"] = spec
-    sr = TMPRunner(env, scfg, log_dir=None, device=device)
-    c, u = time_iteration(sr, env)
-    out.update(student_collect_s=c, student_learn_s=u, student_iter_s=c + u)
-    if profile_path:
-        profile_update(sr, env, profile_path, f"student iteration, {num_envs} envs")
+    for i, v in enumerate(student_variants):
+        scfg = student_runner_cfg().to_dict()
+        scfg["teacher"] = spec
+        scfg["algorithm"].update(variant_overrides(v, student=True))
+        sr = TMPRunner(env, scfg, log_dir=None, device=device)
+        c, u = time_iteration(sr, env)
+        k = key("student", v, i)
+        out.update({f"{k}_collect_s": c, f"{k}_learn_s": u, f"{k}_iter_s": c + u})
+        out[f"{k}_over_teacher"] = (c + u) / out["teacher_iter_s"]
+        if profile_path and i == 0:
+            profile_update(sr, env, profile_path, f"student iteration, {num_envs} envs")
+        del sr
     out["student_over_teacher"] = out["student_iter_s"] / out["teacher_iter_s"]
     return out
+
+
+def profile_env(num_envs: int, device: str, levels: int, path: str, steps: int = 10) -> dict:
+    """GPU time per env phase (the ``env/...`` ranges), eager torch + physics graph, ``steps`` steps.
+
+    Kernel time is what a captured graph replays (minus launch gaps), so the split shows where the
+    env step's device time goes. Appends the tables to ``path``; returns ``{range: ms per step}``.
+    """
+    from torch.profiler import ProfilerActivity, profile
+
+    from cfg import teacher_env_cfg
+    from envs.locomotion_env import CasbotLocomotionEnv
+
+    cfg = teacher_env_cfg()
+    cfg.num_envs, cfg.terrain.num_levels = num_envs, levels
+    cfg.sim.graph_scope = "physics"
+    env = CasbotLocomotionEnv(cfg, device)
+    a = torch.zeros(num_envs, env.num_actions, device=device)
+    for _ in range(env.GRAPH_WARMUP_STEPS + 3):
+        env.step(a)
+    _sync(device)
+    acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if device.startswith("cuda") else [])
+    with profile(activities=acts) as prof:
+        for _ in range(steps):
+            env.step(torch.randn_like(a) * 0.3)
+        _sync(device)
+    events = prof.key_averages()
+
+    def dev_us(e) -> float:
+        return float(getattr(e, "device_time_total", getattr(e, "cuda_time_total", 0.0)))
+
+    def cpu_us(e) -> float:
+        return float(e.cpu_time_total)
+
+    t = dev_us if device.startswith("cuda") else cpu_us
+    ranges = {e.key: t(e) / steps / 1e3 for e in events if e.key.startswith("env/")}
+    with open(path, "a") as f:
+        kind = "device" if t is dev_us else "cpu"
+        f.write(f"\n===== env step phases, {num_envs} envs, ms per step ({kind} time) =====\n")
+        for k, v in sorted(ranges.items()):
+            f.write(f"{k:40s} {v:8.3f}\n")
+        sort = "cuda_time_total" if device.startswith("cuda") else "cpu_time_total"
+        f.write(events.table(sort_by=sort, row_limit=40))
+    return ranges
 
 
 def main() -> int:
@@ -224,11 +315,27 @@ def main() -> int:
     p.add_argument("--check_graph", action="store_true", help="compare the env-step graph with the eager path")
     p.add_argument("--profile", default=None, help="append torch.profiler tables of the iterations here")
     p.add_argument("--tf32", nargs="+", type=int, default=[1], help="TF32 matmuls for the iterations (1/0; both: 1 0)")
+    p.add_argument("--profile_env", default=None, help="append the env step's time per phase (profiler) here")
+    p.add_argument(
+        "--teacher_variants", nargs="+", default=["default"], help=f"teacher iteration variants ({', '.join(VARIANTS)})"
+    )
+    p.add_argument(
+        "--student_variants",
+        nargs="+",
+        default=["default"],
+        help="student iteration variants, names joined by + (e.g. default gp_teacher bf16 gp_teacher+bf16)",
+    )
     args = p.parse_args()
     cuda = args.device.startswith("cuda")
     name = torch.cuda.get_device_name(0) if cuda else "cpu"
     scopes = args.graph_scope or (["env", "physics"] if cuda else ["env"])
     result: dict = {"device": name}
+    for v in [*args.teacher_variants, *args.student_variants]:
+        variant_overrides(v, student=v in args.student_variants)  # fail before any work
+    if args.profile_env:
+        ph = profile_env(args.iter_envs or args.num_envs[-1], args.device, args.levels, args.profile_env)
+        print(json.dumps({"env_phases_ms": ph}), flush=True)
+        result["env_phases_ms"] = ph
     if args.check_graph and cuda:
         chk = check_graph(args.num_envs[0], args.device, args.levels)
         print(json.dumps({"check_graph": chk}), flush=True)
@@ -254,7 +361,14 @@ def main() -> int:
         for tf32 in args.tf32:
             set_tf32(bool(tf32))
             prof = args.profile if tf32 == args.tf32[0] else None
-            it = bench_iterations(args.iter_envs or args.num_envs[-1], args.device, args.levels, prof)
+            it = bench_iterations(
+                args.iter_envs or args.num_envs[-1],
+                args.device,
+                args.levels,
+                prof,
+                tuple(args.teacher_variants),
+                tuple(args.student_variants),
+            )
             it["tf32"] = bool(tf32) and cuda
             print(json.dumps(it), flush=True)
             result["iterations"][f"tf32={tf32}"] = it

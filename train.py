@@ -211,7 +211,7 @@ def build(args: argparse.Namespace):
     runner = runner_cls(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device)
     if resume_ckpt is not None:
         try:
-            runner.load(str(resume_ckpt))
+            runner.load(str(resume_ckpt), restore_env=True)
         except Exception as e:
             raise CliError(f"cannot resume from {resume_ckpt}: {type(e).__name__}: {e}") from e
         runner.current_learning_iteration += 1
@@ -239,7 +239,9 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"training {args.task} for {iterations} iterations, logging to {log_dir}")
     limit = args.time_limit_min * 60.0 if args.time_limit_min else None
-    ran = runner.learn_for(iterations, time_limit_s=limit, init_at_random_ep_len=not args.resume)
+    # random episode lengths also on resume: the env restarts every world, and synchronised episodes
+    # would time out together and bias the first iterations' episode statistics
+    ran = runner.learn_for(iterations, time_limit_s=limit, init_at_random_ep_len=True)
     writer = runner.logger.writer
     if writer is not None and hasattr(writer, "close"):
         writer.close()  # flush the last TensorBoard events before the process ends

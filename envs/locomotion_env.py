@@ -23,6 +23,7 @@ import torch
 import warp as wp
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
+from torch.profiler import record_function
 
 from cfg.casbot import EnvCfg
 from envs.mdp import gait
@@ -227,7 +228,8 @@ class CasbotLocomotionEnv(VecEnv):
         else:
             inline = self.graph_mode and self.graph_scope == "env"
             self._pre_physics()
-            self.sim.step(inline=inline)
+            with record_function("env/physics"):
+                self.sim.step(inline=inline)
             self._post_physics()
             self._eager_steps += 1
             if self.graph_mode and self._eager_steps >= self.GRAPH_WARMUP_STEPS:
@@ -302,6 +304,10 @@ class CasbotLocomotionEnv(VecEnv):
 
     def _pre_physics(self) -> None:
         """Actions in, action lag resolved per physics substep, pushes."""
+        with record_function("env/actions_lag_pushes"):
+            self._pre_physics_body()
+
+    def _pre_physics_body(self) -> None:
         c = self.cfg
         clip = c.control.clip_actions
         self.last_last_actions.copy_(self.last_actions)
@@ -319,24 +325,34 @@ class CasbotLocomotionEnv(VecEnv):
         self._apply_pushes()
 
     def _post_physics(self) -> None:
-        """State, rewards, terminations, resets, observations into the persistent outputs."""
-        c = self.cfg
-        self._episode_length_buf += 1
-        self._compute_state()
-        self.motor_hist.push(
-            torch.cat([self.sim.snap_qpos[:, :, self.leg_qpos_ids], self.sim.snap_qvel[:, :, self.leg_dof_ids]], dim=-1)
-        )
-        self.imu_hist.push(torch.cat([self.sim.snap_qpos[:, :, 3:7], self.sim.snap_qvel[:, :, 3:6]], dim=-1))
+        """State, rewards, terminations, resets, observations into the persistent outputs.
 
-        rewards = self._compute_rewards()
-        terminated, time_outs, faults = self._check_termination()
-        rewards = torch.where(faults, torch.zeros_like(rewards), rewards)
-        dones = terminated | time_outs | faults
-        self._update_episode_logs(dones)
-        self._reset(dones, curriculum=c.terrain.curriculum)
-        self._compute_state(only=dones)
-        self._resample_commands_on_timer()
-        self.obs = self._compute_observations(dones)
+        The ``env/...`` ranges label the phases in a torch.profiler trace (``bench.py --profile_env``);
+        they cost nothing in graph replay.
+        """
+        c = self.cfg
+        with record_function("env/state"):
+            self._episode_length_buf += 1
+            self._compute_state()
+            self.motor_hist.push(
+                torch.cat(
+                    [self.sim.snap_qpos[:, :, self.leg_qpos_ids], self.sim.snap_qvel[:, :, self.leg_dof_ids]], dim=-1
+                )
+            )
+            self.imu_hist.push(torch.cat([self.sim.snap_qpos[:, :, 3:7], self.sim.snap_qvel[:, :, 3:6]], dim=-1))
+        with record_function("env/rewards"):
+            rewards = self._compute_rewards()
+        with record_function("env/terminations"):
+            terminated, time_outs, faults = self._check_termination()
+            rewards = torch.where(faults, torch.zeros_like(rewards), rewards)
+            dones = terminated | time_outs | faults
+            self._update_episode_logs(dones)
+        with record_function("env/reset"):
+            self._reset(dones, curriculum=c.terrain.curriculum)
+            self._compute_state(only=dones)
+            self._resample_commands_on_timer()
+        with record_function("env/observations"):
+            self.obs = self._compute_observations(dones)
         self._rewards.copy_(rewards)
         self._dones.copy_(dones)
         self._time_outs.copy_(time_outs)
@@ -442,8 +458,13 @@ class CasbotLocomotionEnv(VecEnv):
         self.env_origins.copy_(
             torch.where(mask[:, None], self.tterrain.origins[self.terrain_levels, self.terrain_cols], self.env_origins)
         )
-        dr.sample(self, mask)
-        self.sim.reset_worlds(mask)
+        with record_function("env/reset/randomization"):
+            dr.sample(self, mask)
+        with record_function("env/reset/sim_reset_worlds"):
+            # on the CPU a host branch is free and mujoco_warp's reset_data costs milliseconds of
+            # Python per call (it defines its kernels on every call); on CUDA it runs in the graph
+            if self.device.type == "cuda" or bool(mask.any()):
+                self.sim.reset_worlds(mask)
 
         # pose: block centre + random xy offset, random yaw, default joints
         r = self.cfg.spawn_xy_range
@@ -549,6 +570,10 @@ class CasbotLocomotionEnv(VecEnv):
         o = self.cfg.observations
         return (self.base_pos[:, 2:3] - h - o.height_map_offset).clamp(-1.0, 1.0)
 
+    def _height_map_ranged(self) -> torch.Tensor:
+        with record_function("env/observations/height_map"):
+            return self._height_map()
+
     def _compute_observations(self, reset: torch.Tensor) -> TensorDict:
         """Build every observation group; ``reset (N,)`` envs get their frame stacks refilled."""
         o = self.cfg.observations
@@ -599,7 +624,7 @@ class CasbotLocomotionEnv(VecEnv):
                 torque,
                 self.stance_mask,
                 weight,
-                self._height_map(),
+                self._height_map_ranged(),
             ],
             dim=-1,
         )
@@ -644,6 +669,37 @@ class CasbotLocomotionEnv(VecEnv):
         self._reset(all_envs, curriculum=False)
         self._compute_state()
         self.obs = self._compute_observations(all_envs)
+
+    def curriculum_state(self) -> dict[str, torch.Tensor]:
+        """The training state a checkpoint must carry to resume the curricula (CPU copies).
+
+        ``terrain_levels``/``terrain_cols`` ``(N,)`` and the command ranges ``cmd_lin_range``,
+        ``cmd_yaw_range`` (scalars). The physics state itself is not saved: resumed worlds restart
+        at their block origins.
+        """
+        return {
+            "terrain_levels": self.terrain_levels.cpu().clone(),
+            "terrain_cols": self.terrain_cols.cpu().clone(),
+            "cmd_lin_range": self.cmd_lin_range.cpu().clone(),
+            "cmd_yaw_range": self.cmd_yaw_range.cpu().clone(),
+        }
+
+    def load_curriculum_state(self, state: dict[str, torch.Tensor]) -> None:
+        """Restore :meth:`curriculum_state` and reset every world onto its restored block.
+
+        Terrain levels and command ranges are restored; columns stay this env's own assignment
+        (fixed by env index and ``env_id_offset``, so each rank of a multi-GPU run keeps its own).
+        With a different env count the saved levels are resampled with replacement, which keeps
+        their distribution.
+        """
+        levels = state["terrain_levels"].to(self.device).long()
+        if levels.shape[0] != self.num_envs:
+            levels = levels[torch.randint(0, levels.shape[0], (self.num_envs,), device=self.device)]
+        levels = levels.clamp(0, self.cfg.terrain.num_levels - 1)
+        cols = self.terrain_cols.clone()
+        self.cmd_lin_range.copy_(state["cmd_lin_range"].to(self.device))
+        self.cmd_yaw_range.copy_(state["cmd_yaw_range"].to(self.device))
+        self.place_envs(levels, cols)
 
     def terrain_type_of_envs(self) -> torch.Tensor:
         """Terrain type (``envs.terrain.TerrainType``) of each env ``(N,)``."""

@@ -246,6 +246,60 @@ def test_discriminator_loss_against_hand_computation():
     assert info["disc_acc_teacher"] == ((l_t > 0).float().mean())
 
 
+def test_factorised_discriminator_equals_the_plain_mlp_on_the_concatenated_input():
+    """Shared state projection + Gram-matrix penalty == mlp(cat(s_n, a)) + autograd input penalty,
+    in value and in every parameter gradient of L_disc."""
+    from tmp_rsl.algorithms.tmp_student import TMPStudent
+
+    torch.manual_seed(0)
+    d = Discriminator(6, 2, [16, 8])
+    d.state_normalizer.update(torch.randn(64, 6) * 3.0 + 1.0)  # non-trivial mean / std
+    s, a_t, a_s = torch.randn(32, 6), torch.randn(32, 2), torch.randn(32, 2)
+    alg = TMPStudent.__new__(TMPStudent)
+    alg.discriminator = d
+    alg.disc_pred_coef, alg.disc_grad_penalty_coef, alg.disc_weight_decay_coef = 0.5, 0.05, 0.5
+    for on in ("both", "teacher"):
+        alg.disc_grad_penalty_on = on
+        d.zero_grad()
+        loss, info = alg.discriminator_loss(s, a_t, a_s)
+        loss.backward()
+        fast = [p.grad.clone() for p in d.mlp.parameters()]
+
+        # reference: the plain MLP on the concatenated normalised input, penalty by autograd
+        d.zero_grad()
+        x_t = d.normalized_input(s, a_t).requires_grad_(True)
+        x_s = d.normalized_input(s, a_s).requires_grad_(True)
+        l_t, l_s = d.logits_from_input(x_t), d.logits_from_input(x_s)
+        assert torch.allclose(d(s, a_t), l_t, atol=1e-6)
+        pred = F.binary_cross_entropy_with_logits(l_t, torch.ones_like(l_t)) + F.binary_cross_entropy_with_logits(
+            l_s, torch.zeros_like(l_s)
+        )
+        xs = [x_t, x_s] if on == "both" else [x_t]
+        ls = [l_t, l_s] if on == "both" else [l_t]
+        grads = torch.autograd.grad(sum(lg.sum() for lg in ls), xs, create_graph=True)
+        pen = torch.cat([g.square().sum(-1) for g in grads]).mean()
+        ref = 0.5 * pred + 0.05 * pen + 0.5 * d.weight_sq_mean()
+        ref.backward()
+        assert torch.allclose(info["disc_grad_pen"], pen.detach(), rtol=1e-5)
+        assert torch.allclose(loss.detach(), ref.detach(), rtol=1e-5)
+        for g_fast, p in zip(fast, d.mlp.parameters(), strict=True):
+            assert torch.allclose(g_fast, p.grad, rtol=1e-4, atol=1e-6)
+
+
+def test_adversarial_term_reaches_the_actions_but_not_the_discriminator():
+    torch.manual_seed(0)
+    d = Discriminator(6, 2, [16, 8])
+    s, a = torch.randn(8, 6), torch.randn(8, 2, requires_grad=True)
+    logit, _ = d.logits_from_projection(d.state_projection(s).detach(), a, detach_params=True)
+    F.softplus(-logit).mean().backward()
+    assert a.grad is not None and a.grad.abs().sum() > 0
+    assert all(p.grad is None for p in d.parameters())
+    # the same gradient as through the plain discriminator
+    a2 = a.detach().clone().requires_grad_(True)
+    F.softplus(-d.logits_from_input(d.normalized_input(s, a2))).mean().backward()
+    assert torch.allclose(a.grad, a2.grad, atol=1e-6)
+
+
 def test_gradient_penalty_on_teacher_samples_ignores_student_actions():
     from tmp_rsl.algorithms.tmp_student import TMPStudent
 
@@ -280,6 +334,37 @@ def test_learn_for_stops_at_the_time_limit_with_a_checkpoint(tmp_path, teacher_e
     assert len(list(tmp_path.glob("events.out.tfevents*"))) == 1
 
 
+def test_checkpoints_carry_the_curriculum_and_resume_restores_it(tmp_path):
+    """Terrain levels and command ranges are saved with the model; ``restore_env`` puts every
+    world back on its saved block (and only then); another env count resamples the saved levels."""
+    from cfg.agents import teacher_runner_cfg
+    from tmp_rsl.runners import AtomicOnPolicyRunner
+
+    cfg = small(teacher_env_cfg(), num_envs=4, levels=3)
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    rcfg = teacher_runner_cfg().to_dict()
+    runner = AtomicOnPolicyRunner(env, rcfg, log_dir=None, device="cpu")
+    env.terrain_levels.copy_(torch.tensor([2, 0, 1, 2]))
+    env.cmd_lin_range.fill_(0.9)
+    runner.save(str(tmp_path / "model_5.pt"))
+    saved = torch.load(tmp_path / "model_5.pt", weights_only=False)["env_state"]
+    assert saved["terrain_levels"].tolist() == [2, 0, 1, 2] and float(saved["cmd_lin_range"]) == pytest.approx(0.9)
+
+    env.terrain_levels.zero_()
+    env.cmd_lin_range.fill_(0.5)
+    runner.load(str(tmp_path / "model_5.pt"))  # evaluation / play: the env is left alone
+    assert env.terrain_levels.tolist() == [0, 0, 0, 0] and float(env.cmd_lin_range) == pytest.approx(0.5)
+    runner.load(str(tmp_path / "model_5.pt"), restore_env=True)
+    assert env.terrain_levels.tolist() == [2, 0, 1, 2] and float(env.cmd_lin_range) == pytest.approx(0.9)
+    origins = env.tterrain.origins[env.terrain_levels, env.terrain_cols]
+    assert torch.allclose(env.env_origins, origins)
+    assert torch.allclose(env.sim.qpos[:, :2], origins[:, :2], atol=cfg.spawn_xy_range + 1e-6)
+
+    env8 = CasbotLocomotionEnv(small(teacher_env_cfg(), num_envs=8, levels=3), "cpu")
+    env8.load_curriculum_state({**saved, "terrain_levels": torch.tensor([2, 2, 1, 2])})
+    assert set(env8.terrain_levels.tolist()) <= {1, 2} and float(env8.cmd_lin_range) == pytest.approx(0.9)
+
+
 def test_student_feature_reusing_forward_equals_the_actor_forward(student_env):
     """TMPStudent's split forward (features kept for the aux head) = rsl-rl's MLPModel forward."""
     from cfg.agents import student_runner_cfg
@@ -301,6 +386,46 @@ def test_student_feature_reusing_forward_equals_the_actor_forward(student_env):
     alg._actor_forward_keep_features(obs)
     assert torch.allclose(alg.actor.output_mean, mean_ref) and torch.allclose(alg.actor.output_std, std_ref)
     assert torch.allclose(alg.aux_head.head(alg._shared_features), alg.aux_head(obs))
+
+
+def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_env, tmp_path):
+    """``python -m tmp_rsl.teacher RUN OUT [--half]``: actor-only folders that are valid --teacher
+    arguments; float32 acts identically, float16 weights within half precision, normaliser kept."""
+    from rsl_rl.utils import resolve_class
+
+    from tmp_rsl.teacher import load_teacher_spec, pack_teacher, resolve_teacher
+
+    root, run = teacher_run
+    dims = train.env_dims(student_env)
+    obs = student_env.get_observations()
+
+    def actions(folder):
+        run_dir, ckpt = resolve_teacher(str(folder), folder.parent)
+        spec = load_teacher_spec(run_dir, ckpt, dims, student_env.num_actions)
+        cls, kw = resolve_class(spec["actor"])
+        actor = cls(obs, {"teacher": spec["obs_groups"]}, "teacher", student_env.num_actions, **kw)
+        actor.load_state_dict(spec["state_dict"])
+        with torch.no_grad():
+            return actor(obs), spec["state_dict"]
+
+    full, full_sd = actions(run)
+    f32 = pack_teacher(run, tmp_path / "f32")
+    f16 = pack_teacher(run, tmp_path / "f16", half=True)
+    a32, _ = actions(tmp_path / "f32")
+    a16, sd16 = actions(tmp_path / "f16")
+    assert torch.equal(a32, full)
+    assert torch.allclose(a16, full, rtol=1e-2, atol=1e-2) and not torch.equal(a16, full)
+    assert sd16["mlp.0.weight"].dtype == torch.float16 and sd16["obs_normalizer._mean"].dtype == torch.float32
+    assert torch.equal(sd16["obs_normalizer._std"], full_sd["obs_normalizer._std"])
+    assert f16.stat().st_size < 0.6 * f32.stat().st_size
+    assert "critic_state_dict" not in torch.load(f32, weights_only=False)
+    # the half-precision pack starts a student run
+    rc = train.main(
+        ["--task", "casbot_student", "--teacher", str(tmp_path / "f16"), "--max_iterations", "1"]
+        + ["--run_name", "from_f16", "--log_root", str(root)]
+        + ARGS
+    )
+    assert rc == 0 and (root / "casbot_student" / "from_f16" / "model_0.pt").is_file()
 
 
 def test_shipped_teacher_loads_and_acts(student_env):

@@ -56,19 +56,37 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
             done += n
         return done
 
-    def load(self, path: str, load_cfg: dict | None = None, strict: bool = True, map_location: str | None = None):
-        """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.teacher.pack_teacher``) loads the actor alone."""
+    def load(
+        self,
+        path: str,
+        load_cfg: dict | None = None,
+        strict: bool = True,
+        map_location: str | None = None,
+        restore_env: bool = False,
+    ):
+        """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.teacher.pack_teacher``) loads the actor alone.
+
+        ``restore_env`` (resuming training) also hands the checkpoint's ``env_state`` to the env's
+        ``load_curriculum_state`` when both exist, so terrain levels and command ranges carry on.
+        """
         loaded = torch.load(path, weights_only=False, map_location=map_location)  # read once
         if load_cfg is None and "actor_state_dict" in loaded and "critic_state_dict" not in loaded:
             load_cfg = {"actor": True, "iteration": False, "aux": False, "discriminator": False}
         if self.alg.load(loaded, load_cfg, strict):
             self.current_learning_iteration = loaded["iter"]
+        restore = getattr(self.env, "load_curriculum_state", None)
+        if restore_env and loaded.get("env_state") is not None and restore is not None:
+            restore(loaded["env_state"])
         return loaded.get("infos")
 
     def save(self, path: str, infos: dict | None = None) -> None:
+        """Atomic checkpoint: rsl-rl's content plus ``env_state`` (the env's ``curriculum_state()``,
+        when it has one; the env is duck-typed, ``tmp_rsl`` does not import ``envs``)."""
         saved = self.alg.save()
         saved["iter"] = self.current_learning_iteration
         saved["infos"] = infos
+        state = getattr(self.env, "curriculum_state", None)
+        saved["env_state"] = state() if state is not None else None
         atomic_torch_save(saved, path)
         self.logger.save_model(path, self.current_learning_iteration)
 

@@ -98,11 +98,14 @@ def build_teacher(obs, cfg: dict, sets: list[str], num_actions: int, device: str
     return teacher
 
 
-def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None) -> Path:
+def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half: bool = False) -> Path:
     """Copy a teacher run's ``config.json`` and an actor-only checkpoint into ``out_dir``.
 
     The packed folder is a valid ``--teacher`` argument (the student needs only the actor; the
-    critic and optimiser state are dropped, ~4x smaller). Returns the written checkpoint path.
+    critic and optimiser state are dropped, ~4x smaller). ``half`` stores the network weights as
+    float16 (half the size again; ``load_state_dict`` casts them back into the float32 model) and
+    keeps the observation normaliser's statistics in float32 (a float16 mean can be off by a
+    large fraction of a small std). Returns the written checkpoint path.
     """
     run_dir, ckpt = resolve_teacher(str(run_dir), run_dir.parent, checkpoint)
     try:
@@ -112,7 +115,13 @@ def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None) ->
     if not isinstance(data, dict) or "actor_state_dict" not in data:
         raise TeacherError(f"teacher checkpoint {ckpt} has no actor_state_dict")
     out_dir.mkdir(parents=True, exist_ok=True)
-    slim = {"actor_state_dict": data["actor_state_dict"], "iter": data.get("iter"), "infos": data.get("infos")}
+    actor = data["actor_state_dict"]
+    if half:
+        actor = {
+            k: v.half() if v.is_floating_point() and not k.startswith("obs_normalizer.") else v
+            for k, v in actor.items()
+        }
+    slim = {"actor_state_dict": actor, "iter": data.get("iter"), "infos": data.get("infos")}
     dst = out_dir / ckpt.name
     tmp = dst.with_suffix(".pt.tmp")
     torch.save(slim, tmp)
@@ -131,9 +140,10 @@ if __name__ == "__main__":
     ap.add_argument("run_dir", type=Path)
     ap.add_argument("out_dir", type=Path)
     ap.add_argument("--checkpoint", default=None)
+    ap.add_argument("--half", action="store_true", help="float16 network weights (normaliser stays float32)")
     a = ap.parse_args()
     try:
-        print(pack_teacher(a.run_dir, a.out_dir, a.checkpoint))
+        print(pack_teacher(a.run_dir, a.out_dir, a.checkpoint, a.half))
     except TeacherError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)

@@ -36,6 +36,11 @@ def autocast(alg):
     )
 
 
+def adam(params, lr: float, device) -> torch.optim.Adam:
+    """Adam as rsl-rl builds it, with the fused (single-kernel) step on CUDA."""
+    return torch.optim.Adam(params, lr=lr, fused=torch.device(device).type == "cuda")
+
+
 def adapt_learning_rate(alg: PPO, old_params, new_params) -> None:
     """rsl-rl's KL-adaptive learning rate (rank-averaged KL, rank 0 decides, broadcast)."""
     with torch.no_grad():

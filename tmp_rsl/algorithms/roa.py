@@ -26,7 +26,7 @@ import torch
 import torch.nn as nn
 from rsl_rl.algorithms import PPO
 
-from tmp_rsl.algorithms.ppo_loss import autocast, ppo_minibatch_losses
+from tmp_rsl.algorithms.ppo_loss import adam, autocast, ppo_minibatch_losses
 from tmp_rsl.models import ROAActor
 
 
@@ -66,8 +66,8 @@ class ROA(PPO):
         self.dagger_update_freq = dagger_update_freq
         adapt = set(map(id, self.actor.adaptation.parameters()))
         policy_params = [p for p in self.actor.parameters() if id(p) not in adapt]
-        self.optimizer = torch.optim.Adam(chain(policy_params, self.critic.parameters()), lr=self.learning_rate)
-        self.adapt_optimizer = torch.optim.Adam(self.actor.adaptation.parameters(), lr=adaptation_learning_rate)
+        self.optimizer = adam(chain(policy_params, self.critic.parameters()), self.learning_rate, self.device)
+        self.adapt_optimizer = adam(self.actor.adaptation.parameters(), adaptation_learning_rate, self.device)
         self.num_updates = 0
         self._set_rollout_latent()
 

@@ -12,8 +12,14 @@ Discriminator (its own optimiser, updated on every mini-batch right after the st
            + lambda_weight * sum_layers mean(W^2)
 
 (``disc_grad_penalty_on="teacher"`` takes the penalty's expectation over the teacher samples only,
-as AMP does with its reference data: one double-backward pass less per mini-batch, ~1/3 of the
-discriminator step. The paper does not say which samples; the default keeps both.)
+as AMP does with its reference data. The paper does not say which samples; the default keeps both.)
+
+Cost: the discriminator's input is 2612 wide (10 x 260 state + 12 action) and nearly all of its
+FLOPs sit in the state part of the first layer. The update evaluates it once per mini-batch
+(``Discriminator.state_projection``) and shares it between the teacher's and the student's
+action and the student's adversarial term, and takes the penalty through the first layer's Gram
+matrix (``||W1^T g||^2 = g^T W1 W1^T g``) instead of forming the 2612-wide input gradient and its
+double backward. Both are exact rewrites (tested against the plain formulation).
 
 The paper writes ``lambda_weight ||theta_D||^2``; with lambda_weight = 0.5 the raw sum of squares of
 ~0.7M weights (hundreds) would swamp the BCE term (~0.7), so the L2 term uses each layer's mean
@@ -48,7 +54,7 @@ from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class
 from tensordict import TensorDict
 
-from tmp_rsl.algorithms.ppo_loss import autocast, ppo_minibatch_losses
+from tmp_rsl.algorithms.ppo_loss import adam, autocast, ppo_minibatch_losses
 from tmp_rsl.modules import AuxHead, Discriminator
 from tmp_rsl.teacher import build_teacher
 
@@ -64,12 +70,18 @@ class TMPStorage(RolloutStorage):
         self.teacher_actions[self.step].copy_(transition.teacher_actions)
         super().add_transition(transition)
 
-    def mini_batch_generator(self, num_mini_batches: int, num_epochs: int = 8):
-        """rsl-rl's flat mini-batches plus ``batch.teacher_actions``."""
+    def mini_batch_generator(self, num_mini_batches: int, num_epochs: int = 8, keys: list[str] | None = None):
+        """rsl-rl's flat mini-batches plus ``batch.teacher_actions``.
+
+        ``keys``: the observation groups to gather into ``batch.observations`` (all when None); the
+        update needs neither the teacher's privileged group nor any other group that only the
+        rollout reads, and gathering it costs a copy per mini-batch.
+        """
         batch_size = self.num_envs * self.num_transitions_per_env
         mini = batch_size // num_mini_batches
         indices = torch.randperm(num_mini_batches * mini, device=self.device)
-        obs = self.observations.flatten(0, 1)
+        obs = self.observations if keys is None else self.observations.select(*keys)
+        obs = obs.flatten(0, 1)
         flat = {
             "actions": self.actions.flatten(0, 1),
             "values": self.values.flatten(0, 1),
@@ -136,11 +148,12 @@ class TMPStudent(PPO):
         self.adversarial_actor_loss = adversarial_actor_loss
         self.use_disc_reward = disc_reward
         # one optimiser for the student (actor + critic + aux head), one for the discriminator
-        self.optimizer = torch.optim.Adam(
+        self.optimizer = adam(
             chain(self.actor.parameters(), self.critic.parameters(), self.aux_head.head.parameters()),
-            lr=self.learning_rate,
+            self.learning_rate,
+            self.device,
         )
-        self.disc_optimizer = torch.optim.Adam(self.discriminator.mlp.parameters(), lr=disc_learning_rate)
+        self.disc_optimizer = adam(self.discriminator.mlp.parameters(), disc_learning_rate, self.device)
         self.last_disc_reward = torch.zeros((), device=self.device)
 
     # ------------------------------------------------------------------ rollout
@@ -176,23 +189,30 @@ class TMPStudent(PPO):
         self._shared_features = f
 
     def discriminator_loss(
-        self, state: torch.Tensor, teacher_actions: torch.Tensor, student_actions: torch.Tensor
+        self,
+        state: torch.Tensor,
+        teacher_actions: torch.Tensor,
+        student_actions: torch.Tensor,
+        proj: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """``L_disc`` on one batch (inputs are detached data). Returns the loss and diagnostics."""
+        """``L_disc`` on one batch (inputs are detached data). Returns the loss and diagnostics.
+
+        ``proj`` = ``discriminator.state_projection(state)`` when the caller has it already (the
+        update computes it once per mini-batch for this loss and the student's adversarial term).
+        """
         d = self.discriminator
         both = getattr(self, "disc_grad_penalty_on", "both") == "both"
-        x_t = d.normalized_input(state, teacher_actions).detach().requires_grad_(True)
-        x_s = d.normalized_input(state, student_actions).detach().requires_grad_(both)
-        l_t = d.logits_from_input(x_t)
-        l_s = d.logits_from_input(x_s)
+        if proj is None:
+            proj = d.state_projection(state)
+        l_t, z_t = d.logits_from_projection(proj, teacher_actions)
+        l_s, z_s = d.logits_from_projection(proj, student_actions)
         pred = F.binary_cross_entropy_with_logits(l_t, torch.ones_like(l_t)) + F.binary_cross_entropy_with_logits(
             l_s, torch.zeros_like(l_s)
         )
         if both:
-            grads = torch.autograd.grad(l_t.sum() + l_s.sum(), [x_t, x_s], create_graph=True)
+            grad_pen = d.input_grad_sq_norm([l_t, l_s], [z_t, z_s]).mean()
         else:  # AMP's practice: penalise the gradient at the reference (teacher) samples only
-            grads = torch.autograd.grad(l_t.sum(), [x_t], create_graph=True)
-        grad_pen = torch.cat([g.square().sum(dim=-1) for g in grads]).mean()
+            grad_pen = d.input_grad_sq_norm([l_t], [z_t]).mean()
         weight = d.weight_sq_mean()
         loss = (
             self.disc_pred_coef * pred + self.disc_grad_penalty_coef * grad_pen + self.disc_weight_decay_coef * weight
@@ -214,7 +234,8 @@ class TMPStudent(PPO):
         def add(k: str, v: torch.Tensor) -> None:
             sums[k] = sums.get(k, 0.0) + v.detach()
 
-        for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs):
+        keys = sorted({*self.actor.obs_groups, *self.critic.obs_groups, self.aux_obs_group, self.disc_obs_group})
+        for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs, keys=keys):
             obs = batch.observations
             with autocast(self):
                 ppo = ppo_minibatch_losses(self, batch, actor_forward=self._actor_forward_keep_features)
@@ -227,8 +248,14 @@ class TMPStudent(PPO):
                 aux_pred = self.aux_head.head(self._shared_features)  # the actor's own first-layer output
                 aux_loss = F.mse_loss(aux_pred.float(), obs[self.aux_obs_group])
                 state = obs[self.disc_obs_group]
+                # the state part of the discriminator's first layer, shared by the adversarial term
+                # (detached: no discriminator gradients from the student loss) and the disc step
+                proj = self.discriminator.state_projection(state)
                 if self.adversarial_actor_loss:
-                    adv_loss = F.softplus(-self.discriminator(state, mean_actions).float()).mean()
+                    adv_logit, _ = self.discriminator.logits_from_projection(
+                        proj.detach(), mean_actions, detach_params=True
+                    )
+                    adv_loss = F.softplus(-adv_logit.float()).mean()
                 else:
                     adv_loss = torch.zeros((), device=self.device)
                 loss = ppo.loss(self) + self.aux_loss_coef * aux_loss + self.disc_loss_coef * adv_loss
@@ -244,7 +271,9 @@ class TMPStudent(PPO):
 
             # discriminator step on the same mini-batch (Algorithm 2)
             with autocast(self):
-                d_loss, info = self.discriminator_loss(state, batch.teacher_actions, mean_actions.detach().float())
+                d_loss, info = self.discriminator_loss(
+                    state, batch.teacher_actions, mean_actions.detach().float(), proj=proj
+                )
             self.disc_optimizer.zero_grad()
             d_loss.backward()
             if self.is_multi_gpu:
