@@ -94,17 +94,18 @@ class Discriminator(nn.Module):
                 x = m(x)
         return x.squeeze(-1), z1
 
-    def input_grad_sq_norm(self, logits: list[torch.Tensor], z1s: list[torch.Tensor]) -> torch.Tensor:
-        """``||d l / d x||^2`` per sample, ``x = [s_n, a]``, concatenated over the given batches.
+    def input_grad_sq_norm(self, logits: torch.Tensor, z1: torch.Tensor) -> torch.Tensor:
+        """``||d logits.sum() / d x_i||^2`` per row ``i`` of ``z1 (B, H1)``, ``x = [s_n, a]``: ``(B,)``.
 
         With ``g = d l / d z1``, ``d l / d x = W1^T g`` and ``||W1^T g||^2 = g^T (W1 W1^T) g``
         (``(H1, H1)`` instead of ``(H1, state_dim + action_dim)`` per sample). Differentiable
-        (``create_graph``) in the discriminator's parameters. Returns ``(sum_i B_i,)``.
+        (``create_graph``) in the discriminator's parameters. Rows that ``logits`` does not depend on
+        get 0.
         """
-        grads = torch.autograd.grad(sum(lg.sum() for lg in logits), z1s, create_graph=True)
-        with torch.autocast(device_type=grads[0].device.type, enabled=False):  # float32 under bf16 autocast
+        (g,) = torch.autograd.grad(logits.sum(), z1, create_graph=True)
+        with torch.autocast(device_type=g.device.type, enabled=False):  # float32 under bf16 autocast
             w = self.mlp[0].weight.float()
-            g = torch.cat(grads).float()
+            g = g.float()
             return ((g @ (w @ w.T)) * g).sum(dim=-1)
 
     def logits_from_input(self, x: torch.Tensor) -> torch.Tensor:

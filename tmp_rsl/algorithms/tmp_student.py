@@ -17,9 +17,10 @@ as AMP does with its reference data. The paper does not say which samples; the d
 Cost: the discriminator's input is 2612 wide (10 x 260 state + 12 action) and nearly all of its
 FLOPs sit in the state part of the first layer. The update evaluates it once per mini-batch
 (``Discriminator.state_projection``) and shares it between the teacher's and the student's
-action and the student's adversarial term, and takes the penalty through the first layer's Gram
-matrix (``||W1^T g||^2 = g^T W1 W1^T g``) instead of forming the 2612-wide input gradient and its
-double backward. Both are exact rewrites (tested against the plain formulation).
+action (one batched pass for both) and the student's adversarial term, and takes the penalty
+through the first layer's Gram matrix (``||W1^T g||^2 = g^T W1 W1^T g``) instead of forming the
+2612-wide input gradient and its double backward. Both are exact rewrites (tested against the
+plain formulation).
 
 The paper writes ``lambda_weight ||theta_D||^2``; with lambda_weight = 0.5 the raw sum of squares of
 ~0.7M weights (hundreds) would swamp the BCE term (~0.7), so the L2 term uses each layer's mean
@@ -204,15 +205,17 @@ class TMPStudent(PPO):
         both = getattr(self, "disc_grad_penalty_on", "both") == "both"
         if proj is None:
             proj = d.state_projection(state)
-        l_t, z_t = d.logits_from_projection(proj, teacher_actions)
-        l_s, z_s = d.logits_from_projection(proj, student_actions)
+        # teacher and student actions in one pass through the discriminator (same state, same weights)
+        n = teacher_actions.shape[0]
+        logits, z1 = d.logits_from_projection(torch.cat([proj, proj]), torch.cat([teacher_actions, student_actions]))
+        l_t, l_s = logits[:n], logits[n:]
         pred = F.binary_cross_entropy_with_logits(l_t, torch.ones_like(l_t)) + F.binary_cross_entropy_with_logits(
             l_s, torch.zeros_like(l_s)
         )
         if both:
-            grad_pen = d.input_grad_sq_norm([l_t, l_s], [z_t, z_s]).mean()
+            grad_pen = d.input_grad_sq_norm(logits, z1).mean()
         else:  # AMP's practice: penalise the gradient at the reference (teacher) samples only
-            grad_pen = d.input_grad_sq_norm([l_t], [z_t]).mean()
+            grad_pen = d.input_grad_sq_norm(l_t, z1)[:n].mean()
         weight = d.weight_sq_mean()
         loss = (
             self.disc_pred_coef * pred + self.disc_grad_penalty_coef * grad_pen + self.disc_weight_decay_coef * weight
@@ -229,10 +232,8 @@ class TMPStudent(PPO):
         return loss, info
 
     def update(self) -> dict[str, float]:
-        sums: dict[str, torch.Tensor] = {}
-
-        def add(k: str, v: torch.Tensor) -> None:
-            sums[k] = sums.get(k, 0.0) + v.detach()
+        names: list[str] = []
+        sums: torch.Tensor | None = None  # running sums of the logged terms, one stacked tensor
 
         keys = sorted({*self.actor.obs_groups, *self.critic.obs_groups, self.aux_obs_group, self.disc_obs_group})
         for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs, keys=keys):
@@ -281,22 +282,28 @@ class TMPStudent(PPO):
             nn.utils.clip_grad_norm_(self.discriminator.mlp.parameters(), self.max_grad_norm)
             self.disc_optimizer.step()
 
-            add("value", value_loss)
-            add("surrogate", surrogate)
-            add("entropy", entropy)
-            add("aux", aux_loss)
-            add("adversarial", adv_loss)
-            add("disc", d_loss)
-            add("action_gap", torch.linalg.vector_norm(mean_actions - batch.teacher_actions, dim=-1).mean())
-            for k, v in info.items():
-                add(k, v)
+            with torch.no_grad():
+                terms = {
+                    "value": value_loss,
+                    "surrogate": surrogate,
+                    "entropy": entropy,
+                    "aux": aux_loss,
+                    "adversarial": adv_loss,
+                    "disc": d_loss,
+                    "action_gap": torch.linalg.vector_norm(mean_actions - batch.teacher_actions, dim=-1).mean(),
+                    **info,
+                }
+                names = list(terms)
+                step = torch.stack([v.float() for v in terms.values()])
+                sums = step if sums is None else sums + step
 
         flat_obs = self.storage.observations.flatten(0, 1)
         self.actor.update_normalization(flat_obs)
         self.critic.update_normalization(flat_obs)
         self.discriminator.state_normalizer.update(flat_obs[self.disc_obs_group])
         n = self.num_learning_epochs * self.num_mini_batches
-        out = {k: float(v / n) for k, v in sums.items()}
+        means = (sums / n).tolist() if sums is not None else []  # one host sync for all terms
+        out = dict(zip(names, means, strict=True))
         out["disc_reward"] = float(self.last_disc_reward)
         self.storage.clear()
         return out
