@@ -348,7 +348,7 @@ class CasbotLocomotionEnv(VecEnv):
             dones = terminated | time_outs | faults
             self._update_episode_logs(dones)
         with record_function("env/reset"):
-            self._reset(dones, curriculum=c.terrain.curriculum)
+            self._reset(dones, curriculum=c.terrain.curriculum, faults=faults)
             self._compute_state(only=dones)
             self._resample_commands_on_timer()
         with record_function("env/observations"):
@@ -449,12 +449,17 @@ class CasbotLocomotionEnv(VecEnv):
         return terminated, time_outs, faults
 
     # ------------------------------------------------------------------ resets
-    def _reset(self, mask: torch.Tensor, curriculum: bool) -> None:
-        """Reset the worlds in ``mask (N,)`` bool: curriculum, randomization, pose, buffers."""
+    def _reset(self, mask: torch.Tensor, curriculum: bool, faults: torch.Tensor | None = None) -> None:
+        """Reset the worlds in ``mask (N,)`` bool: curriculum, randomization, pose, buffers.
+
+        ``faults (N,)``: worlds reset for a physics fault; they make no curriculum move (their
+        displacement is a blow-up, not a walk) and keep their level and the command ranges.
+        """
         n, dev = self.num_envs, self.device
         if curriculum:
-            self._update_terrain_curriculum(mask)
-            self._update_command_curriculum(mask)
+            moved = mask if faults is None else mask & ~faults
+            self._update_terrain_curriculum(moved)
+            self._update_command_curriculum(moved)
         self.env_origins.copy_(
             torch.where(mask[:, None], self.tterrain.origins[self.terrain_levels, self.terrain_cols], self.env_origins)
         )

@@ -91,6 +91,14 @@ class TerrainCfg:
     """Game-inspired promote/demote on reset (legged_gym)."""
     seed: int = 0
     """Seed of the terrain generator (the same seed gives the same terrain)."""
+    hfield_tile_blocks: int = 2
+    """The grid goes to MuJoCo as square heightfield tiles of this many blocks per side (edge
+    samples shared, so the surface is continuous); 0 = one heightfield for the whole grid.
+    MuJoCo-Warp's float32 heightfield collision degrades with the distance from the heightfield's
+    frame: on the 168 m grid of 20 x 20 blocks, robots at level 0 (76 m from the centre) blew up
+    (non-finite or |qvel| > 100) in 0.5 % of world-steps under random actions, near the centre in
+    0.03 %; with 16 m tiles every robot is within ~11 m of its tile's frame (measurements in
+    docs/results.md)."""
 
 
 _TYPE_ORDER = {
@@ -213,21 +221,36 @@ class Terrain:
             + fx * fy * h[y0 + 1, x0 + 1]
         )
 
-    def mujoco_hfield(self) -> tuple[np.ndarray, list[float], list[float]]:
-        """Normalised heightfield data, MuJoCo ``size`` and geom position.
+    def mujoco_hfields(self) -> list[tuple[np.ndarray, list[float], list[float], int, int]]:
+        """The grid as MuJoCo heightfield tiles (``cfg.hfield_tile_blocks``; 0 = one tile).
 
-        Returns:
-            data ``(ny*nx,)`` in [0, 1] row-major with row 0 at minimum y, ``size`` =
-            ``[rx, ry, elevation_range, base_thickness]`` and the geom ``pos`` that puts the
-            heightfield's corner sample (0, 0) at world (0, 0).
+        Returns per tile ``(data, size, pos, nrow, ncol)``: normalised data ``(nrow*ncol,)`` in
+        [0, 1] row-major with row 0 at minimum y, ``size = [rx, ry, elevation_range,
+        base_thickness]`` and the geom ``pos`` (tile centre, z = the tile's minimum height).
+        Neighbouring tiles share their edge samples.
         """
-        hmin = float(self.heights.min())
-        hmax = float(self.heights.max())
-        rng = max(hmax - hmin, 1e-3)
-        data = ((self.heights - hmin) / rng).reshape(-1)
-        size = [self.size_x / 2.0, self.size_y / 2.0, rng, 1.0]
-        pos = [self.size_x / 2.0, self.size_y / 2.0, hmin]
-        return data, size, pos
+        ny, nx = self.heights.shape
+        hs = self.cfg.horizontal_scale
+        k = self.cfg.hfield_tile_blocks * int(round(self.cfg.block_size / hs))
+
+        def bounds(n: int) -> list[int]:
+            if k <= 0:
+                return [0, n - 1]
+            tiles = max(1, int(np.ceil((n - 1) / k)))
+            return [int(round(b)) for b in np.linspace(0, n - 1, tiles + 1)]
+
+        out = []
+        by, bx = bounds(ny), bounds(nx)
+        for y0, y1 in zip(by[:-1], by[1:], strict=True):
+            for x0, x1 in zip(bx[:-1], bx[1:], strict=True):
+                h = self.heights[y0 : y1 + 1, x0 : x1 + 1]
+                hmin, hmax = float(h.min()), float(h.max())
+                rng = max(hmax - hmin, 1e-3)
+                data = ((h - hmin) / rng).reshape(-1)
+                size = [(x1 - x0) * hs / 2.0, (y1 - y0) * hs / 2.0, rng, 1.0]
+                pos = [(x0 + x1) * hs / 2.0, (y0 + y1) * hs / 2.0, hmin]
+                out.append((data, size, pos, y1 - y0 + 1, x1 - x0 + 1))
+        return out
 
 
 class TorchTerrain:

@@ -167,6 +167,24 @@ def test_terrain_curriculum_promotes_and_demotes():
     assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]
 
 
+def test_physics_faults_do_not_move_the_terrain_curriculum():
+    """A world reset for a physics fault (non-finite state or |qvel| > limit) keeps its level: its
+    displacement is a blow-up, not a walk (it would otherwise be promoted for flying off)."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=3))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.step(torch.zeros(2, 12))
+    env.terrain_levels[:] = 1
+    env.env_origins.copy_(env.tterrain.origins[env.terrain_levels, env.terrain_cols])
+    # both worlds 6 m from their block centre (> half a block); world 0 also blows up
+    env.sim.qpos[:, 0] = env.env_origins[:, 0] + 6.0
+    env.sim.qvel[0, 6:] = 1e4
+    _, _, dones, _ = env.step(torch.zeros(2, 12))
+    assert int(env.fault_count) == 1 and dones[0]
+    assert int(env.terrain_levels[0]) == 1  # fault: no curriculum move
+    if dones[1]:  # world 1 was teleported too; if that ended its episode it is a genuine move
+        assert int(env.terrain_levels[1]) == 2
+
+
 def test_domain_randomization_ranges_and_spread():
     cfg = small(teacher_env_cfg(), num_envs=16)
     env = CasbotLocomotionEnv(cfg, "cpu")

@@ -66,3 +66,42 @@ def test_heightfield_in_mujoco_matches_torch_lookup():
     lookup = tt.height_at(torch.as_tensor(pts, dtype=torch.float32)).numpy()
     err = np.abs(ray - lookup)
     assert np.median(err) < 1e-4 and np.percentile(err, 95) < 0.03
+
+
+def test_heightfield_tiles_cover_the_grid_and_share_their_edges():
+    ter = Terrain(TerrainCfg(num_levels=3, num_terrains=4))
+    tiles = ter.mujoco_hfields()
+    hs = ter.cfg.horizontal_scale
+    ny, nx = ter.heights.shape
+    covered = np.zeros((ny, nx), dtype=int)
+    for data, size, pos, nrow, ncol in tiles:
+        assert nrow * ncol == data.size and 0.0 <= data.min() and data.max() <= 1.0
+        assert 2 * size[0] <= 2 * ter.cfg.hfield_tile_blocks * ter.cfg.block_size + 1e-6  # tile edge bound
+        x0 = int(round((pos[0] - size[0]) / hs))
+        y0 = int(round((pos[1] - size[1]) / hs))
+        h = data.reshape(nrow, ncol) * size[2] + pos[2]
+        assert np.allclose(h, ter.heights[y0 : y0 + nrow, x0 : x0 + ncol], atol=1e-5)
+        covered[y0 : y0 + nrow, x0 : x0 + ncol] += 1
+    assert covered.min() >= 1  # every sample is in a tile; shared edges are counted twice
+    assert len(ter.mujoco_hfields()) > 1
+    single = Terrain(TerrainCfg(num_levels=3, num_terrains=4, hfield_tile_blocks=0)).mujoco_hfields()
+    assert len(single) == 1 and single[0][3:] == (ny, nx)
+
+
+def test_no_physics_blowups_at_the_grid_edge_under_random_actions():
+    """Robots at level 0 of the full 20-level grid sit ~76 m from the grid centre; with one
+    heightfield MuJoCo-Warp's float32 collision there blew up ~0.5 % of world-steps under random
+    actions (~30 worlds here). The tiled heightfield keeps every robot near its tile's frame."""
+    import torch
+
+    from cfg import teacher_env_cfg
+    from envs.locomotion_env import CasbotLocomotionEnv
+
+    cfg = teacher_env_cfg()
+    cfg.num_envs, cfg.terrain.num_levels = 48, 20
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    assert float(env.env_origins[:, 0].max()) < 10.0  # all at level 0
+    g = torch.Generator().manual_seed(0)
+    for _ in range(120):
+        env.step(torch.randn(48, 12, generator=g))
+    assert int(env.fault_count) <= 2, int(env.fault_count)

@@ -57,21 +57,28 @@ def build_model(terrain: Terrain, static_friction: float = 0.6) -> mujoco.MjMode
         g.type = mujoco.mjtGeom.mjGEOM_PLANE
         g.size = [0, 0, 0.05]
         g.pos = [terrain.size_x / 2, terrain.size_y / 2, 0.0]
-    else:
-        data, size, pos = terrain.mujoco_hfield()
+        _terrain_contact(g, static_friction)
+        return spec.compile()
+    tiles = terrain.mujoco_hfields()  # see TerrainCfg.hfield_tile_blocks
+    for i, (data, size, pos, nrow, ncol) in enumerate(tiles):
+        name = "terrain" if len(tiles) == 1 else f"terrain_{i}"
         hf = spec.add_hfield()
-        hf.name = "terrain"
-        hf.nrow, hf.ncol = terrain.heights.shape
+        hf.name = name
+        hf.nrow, hf.ncol = nrow, ncol
         hf.size = size
         hf.userdata = data.astype(np.float32).tolist()
         g = world.add_geom()
-        g.name = "terrain"
+        g.name = name
         g.type = mujoco.mjtGeom.mjGEOM_HFIELD
-        g.hfieldname = "terrain"
+        g.hfieldname = name
         g.pos = pos
+        _terrain_contact(g, static_friction)
+    return spec.compile()
+
+
+def _terrain_contact(g, static_friction: float) -> None:
     g.contype = 0
     g.conaffinity = 1
     g.condim = 3
     g.friction = [static_friction, 0.005, 0.0001]
     g.rgba = [0.55, 0.6, 0.65, 1.0]
-    return spec.compile()
