@@ -183,6 +183,7 @@ VARIANTS = {
     "default": {},
     "gp_teacher": {"disc_grad_penalty_on": "teacher"},
     "bf16": {"use_mixed_precision": True},
+    "graph": {"cuda_graph_update": True},
 }
 """Algorithm overrides a ``--student_variants`` / ``--teacher_variants`` name may combine with ``+``."""
 
@@ -192,8 +193,8 @@ def variant_overrides(name: str, student: bool) -> dict:
     for part in name.split("+"):
         if part not in VARIANTS:
             raise SystemExit(f"bench.py: unknown variant {part!r} (known: {', '.join(VARIANTS)})")
-        if part == "gp_teacher" and not student:
-            raise SystemExit("bench.py: gp_teacher is a student (TMPStudent) variant")
+        if part in ("gp_teacher", "graph") and not student:
+            raise SystemExit(f"bench.py: {part} is a student (TMPStudent) variant")
         out.update(VARIANTS[part])
     return out
 

@@ -67,6 +67,12 @@ class TMPStudentCfg(PPOCfg):
     """Student gets lambda_disc * softplus(-D(s, a_student)) through its deterministic action."""
     disc_reward: bool = True
     """Add disc_reward_coef * softplus(-D) ... see TMPStudent for the exact form."""
+    cuda_graph_update: bool = False
+    """Experimental: capture the mini-batch step (student + discriminator, fused capturable Adam) as
+    one CUDA graph and replay it over static mini-batch buffers (CUDA, one GPU, fixed learning rate
+    only; elsewhere ignored). The eager update is host-bound on an H100 (docs/results.md); the
+    static-buffer path is tested equal to the eager one on the CPU, the capture itself has not run
+    on a GPU yet."""
 
 
 @dataclass

@@ -365,6 +365,70 @@ def test_checkpoints_carry_the_curriculum_and_resume_restores_it(tmp_path):
     assert set(env8.terrain_levels.tolist()) <= {1, 2} and float(env8.cmd_lin_range) == pytest.approx(0.9)
 
 
+def test_static_buffer_update_path_equals_the_regular_update():
+    """``_update_static`` (what ``cuda_graph_update`` captures on CUDA) run eagerly gives the same
+    parameters and logged terms as the regular mini-batch loop, and the observation normalisers
+    keep their ``_std`` tensors (a captured step reads them by address)."""
+    import copy
+    import types
+
+    from rsl_rl.utils import resolve_class
+    from tensordict import TensorDict
+
+    from cfg.agents import student_runner_cfg
+    from tmp_rsl.algorithms.tmp_student import TMPStudent
+
+    torch.manual_seed(0)
+    n, dims = 8, {"policy": 705, "privileged": 639, "critic": 780, "aux": 48, "disc_state": 2600}
+
+    def obs() -> TensorDict:
+        return TensorDict({k: torch.randn(n, d) for k, d in dims.items()}, batch_size=[n])
+
+    o = obs()
+    cfg = student_runner_cfg().to_dict()
+    cfg["multi_gpu"] = None
+    tcls, tcfg = resolve_class(teacher_runner_cfg().to_dict()["actor"])
+    teacher = tcls(o, {"actor": ["policy", "privileged"]}, "actor", 12, **tcfg)
+    cfg["teacher"] = {
+        "actor": teacher_runner_cfg().to_dict()["actor"],
+        "obs_groups": ["policy", "privileged"],
+        "state_dict": teacher.state_dict(),
+    }
+    steps = [(obs(), torch.randn(n)) for _ in range(cfg["num_steps_per_env"])]
+
+    def build() -> TMPStudent:
+        torch.manual_seed(2)  # identical initial parameters
+        alg = TMPStudent.construct_algorithm(
+            o, types.SimpleNamespace(num_envs=n, num_actions=12), copy.deepcopy(cfg), "cpu"
+        )
+        alg.train_mode()
+        torch.manual_seed(3)  # identical sampled actions
+        for ob, rew in steps:
+            alg.act(ob)
+            alg.process_env_step(ob, rew, torch.zeros(n, dtype=torch.long), {})
+        alg.compute_returns(steps[-1][0])
+        return alg
+
+    a, b = build(), build()
+    b.cuda_graph_update_eager = True
+    assert not b.graph_update_active  # CPU: never captured
+    std_before = b.actor.obs_normalizer._std
+    torch.manual_seed(1)
+    out_a = a.update()
+    torch.manual_seed(1)
+    out_b = b.update()
+    assert out_a.keys() == out_b.keys()
+    for k in out_a:
+        assert out_a[k] == pytest.approx(out_b[k], rel=1e-5, abs=1e-6), k
+    for pa, pb in zip(a.discriminator.parameters(), b.discriminator.parameters(), strict=True):
+        assert torch.allclose(pa, pb, atol=1e-6)
+    for pa, pb in zip(a.actor.parameters(), b.actor.parameters(), strict=True):
+        assert torch.allclose(pa, pb, atol=1e-6)
+    assert b.actor.obs_normalizer._std is std_before
+    assert torch.allclose(b.actor.obs_normalizer._std, a.actor.obs_normalizer._std)
+    assert not torch.equal(std_before, torch.ones_like(std_before))  # the statistics did update
+
+
 def test_student_feature_reusing_forward_equals_the_actor_forward(student_env):
     """TMPStudent's split forward (features kept for the aux head) = rsl-rl's MLPModel forward."""
     from cfg.agents import student_runner_cfg

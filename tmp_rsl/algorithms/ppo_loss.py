@@ -33,12 +33,15 @@ def autocast(alg):
         device_type=torch.device(alg.device).type,
         enabled=bool(getattr(alg, "use_mixed_precision", False)),
         dtype=torch.bfloat16,
+        cache_enabled=not getattr(alg, "graph_update_active", False),  # no cast cache inside CUDA graphs
     )
 
 
-def adam(params, lr: float, device) -> torch.optim.Adam:
-    """Adam as rsl-rl builds it, with the fused (single-kernel) step on CUDA."""
-    return torch.optim.Adam(params, lr=lr, fused=torch.device(device).type == "cuda")
+def adam(params, lr: float, device, capturable: bool = False) -> torch.optim.Adam:
+    """Adam as rsl-rl builds it, with the fused (single-kernel) step on CUDA; ``capturable`` keeps
+    its step counters on the device so the step can be captured in a CUDA graph."""
+    cuda = torch.device(device).type == "cuda"
+    return torch.optim.Adam(params, lr=lr, fused=cuda, capturable=capturable and cuda)
 
 
 def adapt_learning_rate(alg: PPO, old_params, new_params) -> None:

@@ -127,6 +127,7 @@ class TMPStudent(PPO):
         disc_grad_penalty_on: str = "both",
         adversarial_actor_loss: bool = True,
         disc_reward: bool = True,
+        cuda_graph_update: bool = False,
         **ppo_kwargs,
     ) -> None:
         if disc_grad_penalty_on not in ("both", "teacher"):
@@ -148,13 +149,21 @@ class TMPStudent(PPO):
         self.disc_reward_coef = disc_reward_coef
         self.adversarial_actor_loss = adversarial_actor_loss
         self.use_disc_reward = disc_reward
+        self.cuda_graph_update = cuda_graph_update
+        self.cuda_graph_update_eager = False
+        """Tests: run the static-buffer update path eagerly (what ``cuda_graph_update`` captures)."""
+        self._static: dict | None = None
+        self._graph = None
+        self._graph_warm = 0
+        capturable = self.graph_update_active
         # one optimiser for the student (actor + critic + aux head), one for the discriminator
         self.optimizer = adam(
             chain(self.actor.parameters(), self.critic.parameters(), self.aux_head.head.parameters()),
             self.learning_rate,
             self.device,
+            capturable,
         )
-        self.disc_optimizer = adam(self.discriminator.mlp.parameters(), disc_learning_rate, self.device)
+        self.disc_optimizer = adam(self.discriminator.mlp.parameters(), disc_learning_rate, self.device, capturable)
         self.last_disc_reward = torch.zeros((), device=self.device)
 
     # ------------------------------------------------------------------ rollout
@@ -231,76 +240,181 @@ class TMPStudent(PPO):
         }
         return loss, info
 
-    def update(self) -> dict[str, float]:
-        names: list[str] = []
-        sums: torch.Tensor | None = None  # running sums of the logged terms, one stacked tensor
+    def _minibatch_step(self, batch) -> tuple[list[str], torch.Tensor]:
+        """One student step and one discriminator step on ``batch`` (Algorithm 2).
 
-        keys = sorted({*self.actor.obs_groups, *self.critic.obs_groups, self.aux_obs_group, self.disc_obs_group})
-        for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs, keys=keys):
-            obs = batch.observations
-            with autocast(self):
-                ppo = ppo_minibatch_losses(self, batch, actor_forward=self._actor_forward_keep_features)
-                mean_actions, value_loss, surrogate, entropy = (
-                    ppo.mean_actions,
-                    ppo.value_loss,
-                    ppo.surrogate,
-                    ppo.entropy,
+        Returns the names and the stacked values ``(K,)`` of the logged terms. No host syncs, so the
+        whole step can be captured as a CUDA graph (``cuda_graph_update``).
+        """
+        obs = batch.observations
+        with autocast(self):
+            ppo = ppo_minibatch_losses(self, batch, actor_forward=self._actor_forward_keep_features)
+            mean_actions, value_loss, surrogate, entropy = ppo.mean_actions, ppo.value_loss, ppo.surrogate, ppo.entropy
+            aux_pred = self.aux_head.head(self._shared_features)  # the actor's own first-layer output
+            aux_loss = F.mse_loss(aux_pred.float(), obs[self.aux_obs_group])
+            state = obs[self.disc_obs_group]
+            # the state part of the discriminator's first layer, shared by the adversarial term
+            # (detached: no discriminator gradients from the student loss) and the disc step
+            proj = self.discriminator.state_projection(state)
+            if self.adversarial_actor_loss:
+                adv_logit, _ = self.discriminator.logits_from_projection(
+                    proj.detach(), mean_actions, detach_params=True
                 )
-                aux_pred = self.aux_head.head(self._shared_features)  # the actor's own first-layer output
-                aux_loss = F.mse_loss(aux_pred.float(), obs[self.aux_obs_group])
-                state = obs[self.disc_obs_group]
-                # the state part of the discriminator's first layer, shared by the adversarial term
-                # (detached: no discriminator gradients from the student loss) and the disc step
-                proj = self.discriminator.state_projection(state)
-                if self.adversarial_actor_loss:
-                    adv_logit, _ = self.discriminator.logits_from_projection(
-                        proj.detach(), mean_actions, detach_params=True
-                    )
-                    adv_loss = F.softplus(-adv_logit.float()).mean()
-                else:
-                    adv_loss = torch.zeros((), device=self.device)
-                loss = ppo.loss(self) + self.aux_loss_coef * aux_loss + self.disc_loss_coef * adv_loss
-            self.optimizer.zero_grad()
-            loss.backward()
-            if self.is_multi_gpu:
-                self.reduce_parameters()
-            nn.utils.clip_grad_norm_(
-                chain(self.actor.parameters(), self.aux_head.head.parameters()), self.max_grad_norm
+                adv_loss = F.softplus(-adv_logit.float()).mean()
+            else:
+                adv_loss = torch.zeros((), device=self.device)
+            loss = ppo.loss(self) + self.aux_loss_coef * aux_loss + self.disc_loss_coef * adv_loss
+        self.optimizer.zero_grad()
+        loss.backward()
+        if self.is_multi_gpu:
+            self.reduce_parameters()
+        nn.utils.clip_grad_norm_(chain(self.actor.parameters(), self.aux_head.head.parameters()), self.max_grad_norm)
+        nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
+        self.optimizer.step()
+
+        # discriminator step on the same mini-batch
+        with autocast(self):
+            d_loss, info = self.discriminator_loss(
+                state, batch.teacher_actions, mean_actions.detach().float(), proj=proj
             )
-            nn.utils.clip_grad_norm_(self.critic.parameters(), self.max_grad_norm)
-            self.optimizer.step()
+        self.disc_optimizer.zero_grad()
+        d_loss.backward()
+        if self.is_multi_gpu:
+            self.reduce_discriminator()
+        nn.utils.clip_grad_norm_(self.discriminator.mlp.parameters(), self.max_grad_norm)
+        self.disc_optimizer.step()
 
-            # discriminator step on the same mini-batch (Algorithm 2)
-            with autocast(self):
-                d_loss, info = self.discriminator_loss(
-                    state, batch.teacher_actions, mean_actions.detach().float(), proj=proj
-                )
-            self.disc_optimizer.zero_grad()
-            d_loss.backward()
-            if self.is_multi_gpu:
-                self.reduce_discriminator()
-            nn.utils.clip_grad_norm_(self.discriminator.mlp.parameters(), self.max_grad_norm)
-            self.disc_optimizer.step()
+        with torch.no_grad():
+            terms = {
+                "value": value_loss,
+                "surrogate": surrogate,
+                "entropy": entropy,
+                "aux": aux_loss,
+                "adversarial": adv_loss,
+                "disc": d_loss,
+                "action_gap": torch.linalg.vector_norm(mean_actions - batch.teacher_actions, dim=-1).mean(),
+                **info,
+            }
+            return list(terms), torch.stack([v.float() for v in terms.values()])
 
-            with torch.no_grad():
-                terms = {
-                    "value": value_loss,
-                    "surrogate": surrogate,
-                    "entropy": entropy,
-                    "aux": aux_loss,
-                    "adversarial": adv_loss,
-                    "disc": d_loss,
-                    "action_gap": torch.linalg.vector_norm(mean_actions - batch.teacher_actions, dim=-1).mean(),
-                    **info,
-                }
-                names = list(terms)
-                step = torch.stack([v.float() for v in terms.values()])
+    def _update_keys(self) -> list[str]:
+        """Observation groups the update reads (the mini-batches gather only these)."""
+        return sorted({*self.actor.obs_groups, *self.critic.obs_groups, self.aux_obs_group, self.disc_obs_group})
+
+    @property
+    def graph_update_active(self) -> bool:
+        """``cuda_graph_update`` applies: CUDA, one process, fixed learning rate."""
+        return (
+            self.cuda_graph_update
+            and torch.device(self.device).type == "cuda"
+            and not self.is_multi_gpu
+            and self.schedule != "adaptive"
+        )
+
+    GRAPH_WARMUP_STEPS = 3
+    """Eager mini-batch steps (on a side stream) before the update step is captured."""
+
+    def _update_static(self, keys: list[str], capture: bool) -> tuple[list[str], torch.Tensor]:
+        """The update over static mini-batch buffers: rsl-rl's shuffled mini-batches are gathered
+        into the same tensors every time, and ``_minibatch_step`` reads only those, so with
+        ``capture`` (CUDA) the step is recorded once as a CUDA graph and replayed (the host-side
+        cost of ~600 ops per mini-batch goes away); without it the same path runs eagerly.
+        Returns the names and the summed logged terms."""
+        st = self.storage
+        mini = (st.num_envs * st.num_transitions_per_env) // self.num_mini_batches
+        obs = st.observations.select(*keys).flatten(0, 1)
+        src = {
+            "actions": st.actions.flatten(0, 1),
+            "values": st.values.flatten(0, 1),
+            "returns": st.returns.flatten(0, 1),
+            "old_actions_log_prob": st.actions_log_prob.flatten(0, 1),
+            "advantages": st.advantages.flatten(0, 1),
+            "teacher_actions": st.teacher_actions.flatten(0, 1),
+        }
+        old = [p.flatten(0, 1) for p in st.distribution_params]
+        if self._static is None or self._static["mini"] != mini:
+
+            def like(t: torch.Tensor) -> torch.Tensor:
+                return torch.empty((mini, *t.shape[1:]), dtype=t.dtype, device=t.device)
+
+            self._static = {
+                "mini": mini,
+                "obs": {k: like(obs[k]) for k in keys},
+                "src": {k: like(v) for k, v in src.items()},
+                "old": [like(p) for p in old],
+            }
+            self._graph = None
+            self._graph_warm = 0
+        b = self._static
+
+        def step() -> tuple[list[str], torch.Tensor]:
+            batch = RolloutStorage.Batch(
+                observations=TensorDict(b["obs"], batch_size=[mini], device=self.device),
+                old_distribution_params=tuple(b["old"]),
+                **{k: v for k, v in b["src"].items() if k != "teacher_actions"},
+            )
+            batch.teacher_actions = b["src"]["teacher_actions"]
+            return self._minibatch_step(batch)
+
+        indices = torch.randperm(self.num_mini_batches * mini, device=self.device)
+        names: list[str] = []
+        sums: torch.Tensor | None = None
+        for _ in range(self.num_learning_epochs):
+            for i in range(self.num_mini_batches):
+                idx = indices[i * mini : (i + 1) * mini]
+                for k in keys:
+                    torch.index_select(obs[k], 0, idx, out=b["obs"][k])
+                for k, v in src.items():
+                    torch.index_select(v, 0, idx, out=b["src"][k])
+                for p, buf in zip(old, b["old"], strict=True):
+                    torch.index_select(p, 0, idx, out=buf)
+                if not capture:
+                    names, out = step()
+                elif self._graph is None and self._graph_warm < self.GRAPH_WARMUP_STEPS:
+                    side = torch.cuda.Stream(self.device)
+                    side.wait_stream(torch.cuda.current_stream(self.device))
+                    with torch.cuda.stream(side):
+                        names, out = step()
+                    torch.cuda.current_stream(self.device).wait_stream(side)
+                    self._graph_warm += 1
+                else:
+                    if self._graph is None:  # capture records without running: replay below runs it
+                        self.optimizer.zero_grad(set_to_none=True)
+                        self.disc_optimizer.zero_grad(set_to_none=True)
+                        graph = torch.cuda.CUDAGraph()
+                        with torch.cuda.graph(graph):
+                            self._graph_names, self._graph_out = step()
+                        self._graph = graph
+                    self._graph.replay()
+                    names, out = self._graph_names, self._graph_out
+                sums = out.clone() if sums is None else sums + out
+        return names, sums
+
+    def _normalizers(self) -> list[nn.Module]:
+        mods = [self.actor.obs_normalizer, self.critic.obs_normalizer, self.discriminator.state_normalizer]
+        return [m for m in mods if hasattr(m, "_std")]
+
+    def update(self) -> dict[str, float]:
+        keys = self._update_keys()
+        if self.graph_update_active or self.cuda_graph_update_eager:
+            names, sums = self._update_static(keys, capture=self.graph_update_active)
+        else:
+            names, sums = [], None
+            for batch in self.storage.mini_batch_generator(self.num_mini_batches, self.num_learning_epochs, keys=keys):
+                names, step = self._minibatch_step(batch)
                 sums = step if sums is None else sums + step
 
+        # rsl-rl's normalisers assign a new ``_std`` tensor on update; a captured step reads the
+        # old one, so the new values are copied into it (and it stays the buffer)
+        std_before = [(m, m._std) for m in self._normalizers()]
         flat_obs = self.storage.observations.flatten(0, 1)
         self.actor.update_normalization(flat_obs)
         self.critic.update_normalization(flat_obs)
         self.discriminator.state_normalizer.update(flat_obs[self.disc_obs_group])
+        for m, t in std_before:
+            if m._std is not t:
+                t.copy_(m._std)
+                m._std = t
         n = self.num_learning_epochs * self.num_mini_batches
         means = (sums / n).tolist() if sums is not None else []  # one host sync for all terms
         out = dict(zip(names, means, strict=True))
@@ -328,6 +442,7 @@ class TMPStudent(PPO):
         return d
 
     def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
+        self._static, self._graph = None, None  # optimiser state tensors are replaced: capture again
         it = super().load(loaded_dict, load_cfg, strict)
         if "aux_head_state_dict" in loaded_dict and (load_cfg is None or load_cfg.get("aux", True)):
             self.aux_head.head.load_state_dict(loaded_dict["aux_head_state_dict"], strict=strict)
