@@ -260,7 +260,7 @@ def bench_iterations(
 
 
 def profile_env(num_envs: int, device: str, levels: int, path: str, steps: int = 10) -> dict:
-    """GPU time per env phase (the ``env/...`` ranges), eager torch + physics graph, ``steps`` steps.
+    """Kernel time per env phase (the ``env/...`` ranges), eager torch + physics graph, ``steps`` steps.
 
     Kernel time is what a captured graph replays (minus launch gaps), so the split shows where the
     env step's device time goes. Appends the tables to ``path``; returns ``{range: ms per step}``.
@@ -292,9 +292,12 @@ def profile_env(num_envs: int, device: str, levels: int, path: str, steps: int =
         return float(e.cpu_time_total)
 
     t = dev_us if device.startswith("cuda") else cpu_us
-    ranges = {e.key: t(e) / steps / 1e3 for e in events if e.key.startswith("env/")}
+    # the CPU-side range rows: their device time is the sum of the kernels launched inside (the
+    # GPU-side rows of the same name are spans on the GPU timeline, idle gaps included)
+    cpu_rows = [e for e in events if e.key.startswith("env/") and e.device_type == torch.autograd.DeviceType.CPU]
+    ranges = {e.key: t(e) / steps / 1e3 for e in cpu_rows}
     with open(path, "a") as f:
-        kind = "device" if t is dev_us else "cpu"
+        kind = "kernel" if t is dev_us else "cpu"
         f.write(f"\n===== env step phases, {num_envs} envs, ms per step ({kind} time) =====\n")
         for k, v in sorted(ranges.items()):
             f.write(f"{k:40s} {v:8.3f}\n")

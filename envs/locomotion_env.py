@@ -305,24 +305,21 @@ class CasbotLocomotionEnv(VecEnv):
     def _pre_physics(self) -> None:
         """Actions in, action lag resolved per physics substep, pushes."""
         with record_function("env/actions_lag_pushes"):
-            self._pre_physics_body()
+            c = self.cfg
+            clip = c.control.clip_actions
+            self.last_last_actions.copy_(self.last_actions)
+            self.last_actions.copy_(self.actions)
+            self.actions.copy_(self._actions_in.clamp(-clip, clip))
+            self.last_dof_vel.copy_(self.sim.qvel[:, self.leg_dof_ids])
 
-    def _pre_physics_body(self) -> None:
-        c = self.cfg
-        clip = c.control.clip_actions
-        self.last_last_actions.copy_(self.last_actions)
-        self.last_actions.copy_(self.actions)
-        self.actions.copy_(self._actions_in.clamp(-clip, clip))
-        self.last_dof_vel.copy_(self.sim.qvel[:, self.leg_dof_ids])
-
-        # action lag at physics resolution: substep k uses the action issued ceil((L - k) / dec) steps ago
-        self.action_hist.push(self.actions)
-        self.obs_action_hist.push(self.actions)
-        for k in range(self._dec):
-            delay = torch.div(self.action_lag - k + self._dec - 1, self._dec, rounding_mode="floor").clamp(min=0)
-            a = self.action_hist.get(delay)
-            self.sim.ctrl_sub[k] = self.default_dof_pos + c.control.action_scale * a + self.motor_offset
-        self._apply_pushes()
+            # action lag at physics resolution: substep k uses the action issued ceil((L - k) / dec) steps ago
+            self.action_hist.push(self.actions)
+            self.obs_action_hist.push(self.actions)
+            for k in range(self._dec):
+                delay = torch.div(self.action_lag - k + self._dec - 1, self._dec, rounding_mode="floor").clamp(min=0)
+                a = self.action_hist.get(delay)
+                self.sim.ctrl_sub[k] = self.default_dof_pos + c.control.action_scale * a + self.motor_offset
+            self._apply_pushes()
 
     def _post_physics(self) -> None:
         """State, rewards, terminations, resets, observations into the persistent outputs.
@@ -569,15 +566,13 @@ class CasbotLocomotionEnv(VecEnv):
 
     # ------------------------------------------------------------------ observations
     def _height_map(self) -> torch.Tensor:
-        yaw = self.euler[:, 2]
-        pts = rotate_xy_by_yaw(self.height_points.expand(self.num_envs, -1, -1), yaw) + self.base_pos[:, None, :2]
-        h = self.tterrain.height_at(pts)
-        o = self.cfg.observations
-        return (self.base_pos[:, 2:3] - h - o.height_map_offset).clamp(-1.0, 1.0)
-
-    def _height_map_ranged(self) -> torch.Tensor:
+        """The 187-point height scan around the base (yaw-aligned), ``(N, 187)``."""
         with record_function("env/observations/height_map"):
-            return self._height_map()
+            yaw = self.euler[:, 2]
+            pts = rotate_xy_by_yaw(self.height_points.expand(self.num_envs, -1, -1), yaw) + self.base_pos[:, None, :2]
+            h = self.tterrain.height_at(pts)
+            o = self.cfg.observations
+            return (self.base_pos[:, 2:3] - h - o.height_map_offset).clamp(-1.0, 1.0)
 
     def _compute_observations(self, reset: torch.Tensor) -> TensorDict:
         """Build every observation group; ``reset (N,)`` envs get their frame stacks refilled."""
@@ -629,7 +624,7 @@ class CasbotLocomotionEnv(VecEnv):
                 torque,
                 self.stance_mask,
                 weight,
-                self._height_map_ranged(),
+                self._height_map(),
             ],
             dim=-1,
         )
