@@ -121,6 +121,7 @@ class CasbotLocomotionEnv(VecEnv):
         self._dones = torch.zeros(n, dtype=torch.bool, device=dev)
         self._time_outs = torch.zeros(n, dtype=torch.bool, device=dev)
         self._log: dict[str, torch.Tensor] = {}
+        self._log_values = torch.zeros(0, device=dev)
         self._graphs: list = []
         self._graph_streams: list = []
         self._graph_attrs: dict = {}
@@ -162,10 +163,20 @@ class CasbotLocomotionEnv(VecEnv):
         assert self.height_points.shape[0] == 187, "height map must have 187 points (17 x 11)"
 
         # rewards
+        # one (terms, N) tensor each for the episode sums and the last episodes' means (a few kernels
+        # per step for all terms); the dicts hold row views of them by term name
         self.reward_terms = cfg.rewards.terms()
-        self.episode_sums = {k: torch.zeros(n, device=dev) for k in self.reward_terms}
-        self.last_episode_means = {k: torch.zeros(n, device=dev) for k in self.reward_terms}
+        names = list(self.reward_terms)
+        self._episode_sums = torch.zeros(len(names), n, device=dev)
+        self._last_episode_means = torch.zeros(len(names), n, device=dev)
+        self.episode_sums = {k: self._episode_sums[i] for i, k in enumerate(names)}
+        self.last_episode_means = {k: self._last_episode_means[i] for i, k in enumerate(names)}
         self.has_finished_episode = torch.zeros(n, dtype=torch.bool, device=dev)
+        scale = self.dt if cfg.rewards.scale_by_dt else 1.0
+        active = [(i, t) for i, t in enumerate(self.reward_terms.values()) if t.weight != 0.0]
+        self._active_terms = [t for _, t in active]
+        self._active_rows = torch.tensor([i for i, _ in active], dtype=torch.long, device=dev)
+        self._active_weights = torch.tensor([t.weight * scale for t in self._active_terms], device=dev)
 
         # reset everything and build the first observation
         self.extras: dict = {}
@@ -246,7 +257,7 @@ class CasbotLocomotionEnv(VecEnv):
                     self._eager_steps = 0
         extras = {
             "time_outs": self._time_outs.clone(),
-            "log": {k: v.clone() for k, v in self._log.items()},
+            "log": dict(zip(self._log, self._log_values.clone().unbind(0), strict=True)),
         }
         self.extras = extras
         return self.obs.clone(), self._rewards.clone(), self._dones.clone(), extras
@@ -396,37 +407,41 @@ class CasbotLocomotionEnv(VecEnv):
 
     # ------------------------------------------------------------------ rewards
     def _compute_rewards(self) -> torch.Tensor:
-        rc = self.cfg.rewards
-        scale = self.dt if rc.scale_by_dt else 1.0
-        total = torch.zeros(self.num_envs, device=self.device)
-        for name, term in self.reward_terms.items():
-            if term.weight == 0.0:
-                continue
-            r = term.func(self, **term.params) * (term.weight * scale)
-            r = torch.nan_to_num(r, nan=0.0, posinf=0.0, neginf=0.0)
-            self.episode_sums[name] += r
-            total += r
-        if rc.only_positive:
+        """Weighted sum of the reward terms ``(N,)``; adds each term to its episode sum."""
+        if not self._active_terms:
+            return torch.zeros(self.num_envs, device=self.device)
+        r = torch.stack([t.func(self, **t.params) for t in self._active_terms])  # (K, N)
+        r = torch.nan_to_num(r * self._active_weights[:, None], nan=0.0, posinf=0.0, neginf=0.0)
+        self._episode_sums.index_add_(0, self._active_rows, r)
+        total = r.sum(dim=0)
+        if self.cfg.rewards.only_positive:
             total = total.clamp(min=0.0)
         return total
 
     def _update_episode_logs(self, dones: torch.Tensor) -> None:
         secs = (self.episode_length_buf.float() * self.dt).clamp(min=self.dt)
-        for k, v in self.episode_sums.items():
-            self.last_episode_means[k].copy_(torch.where(dones, v / secs, self.last_episode_means[k]))
-            v.masked_fill_(dones, 0.0)
+        self._last_episode_means.copy_(torch.where(dones, self._episode_sums / secs, self._last_episode_means))
+        self._episode_sums.masked_fill_(dones, 0.0)
         self.has_finished_episode |= dones
 
     def _log_dict(self) -> dict[str, torch.Tensor]:
+        """Logged scalars as row views of one tensor (``step`` copies it once for ``extras``)."""
         # per-second episode sums of each term, averaged over envs that finished an episode
         done = self.has_finished_episode.float()
         count = done.sum().clamp(min=1.0)
-        log = {f"/rew/{k}": (v * done).sum() / count for k, v in self.last_episode_means.items()}
-        log["/terrain/level"] = self.terrain_levels.float().mean()
-        log["/commands/lin_vel_range"] = self.cmd_lin_range
-        log["/faults/count"] = self.fault_count.float()
-        log["/faults/overflow"] = self.overflow_count.float()
-        return log
+        per_term = (self._last_episode_means * done).sum(dim=1) / count
+        other = torch.stack(
+            [
+                self.terrain_levels.float().mean(),
+                self.cmd_lin_range.float(),
+                self.fault_count.float(),
+                self.overflow_count.float(),
+            ]
+        )
+        self._log_values = torch.cat([per_term, other])
+        names = [f"/rew/{k}" for k in self.reward_terms]
+        names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
+        return dict(zip(names, self._log_values.unbind(0), strict=True))
 
     # ------------------------------------------------------------------ terminations
     def _check_termination(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
