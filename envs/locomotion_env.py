@@ -193,6 +193,9 @@ class CasbotLocomotionEnv(VecEnv):
         vadr = [m.jnt_dofadr[m.joint(j).id] for j in robot.LEG_JOINTS]
         self.leg_qpos_ids = torch.tensor(qadr, device=dev)
         self.leg_dof_ids = torch.tensor(vadr, device=dev)
+        contiguous = [int(v) for v in vadr] == list(range(int(vadr[0]), int(vadr[0]) + len(vadr)))
+        self.leg_dof_slice = slice(int(vadr[0]), int(vadr[0]) + len(vadr)) if contiguous else None
+        """The leg dofs as a slice when they are contiguous (views instead of gathers)."""
         self.base_body_id = m.body(robot.BASE_BODY).id
         self.foot_site_ids = torch.tensor([m.site(s).id for s in robot.FOOT_SITES], device=dev)
         adr = lambda name: int(m.sensor_adr[m.sensor(name).id])  # noqa: E731

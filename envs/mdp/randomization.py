@@ -24,13 +24,32 @@ def restitution_to_damping_ratio(e: torch.Tensor) -> torch.Tensor:
     return torch.where(e <= 1e-6, torch.ones_like(zeta), zeta).clamp(max=1.0)
 
 
-def _where(mask: torch.Tensor, new: torch.Tensor, old: torch.Tensor) -> torch.Tensor:
-    m = mask.view(-1, *([1] * (old.dim() - 1)))
-    return torch.where(m, new, old)
+def _put(field: torch.Tensor, mask: torch.Tensor, value: torch.Tensor) -> None:
+    """``field[w] = value[w]`` for the worlds ``w`` in ``mask`` (``(N,)`` bool), in one kernel.
+
+    ``value`` broadcasts against ``field``; ``field`` may be a strided view (one column of a
+    model field) and is written in place, so the model field keeps its storage (graph replay).
+    """
+    m = mask.view(-1, *([1] * (field.dim() - 1)))
+    torch.where(m, value, field, out=field)
+
+
+def _selector(env, name: str, shape: tuple[int, ...], index: tuple) -> torch.Tensor:
+    """A cached boolean mask of ``shape`` that is True at ``index`` (which entries a field draws)."""
+    cache = env.__dict__.setdefault("_dr_selectors", {})
+    if name not in cache:
+        sel = torch.zeros(shape, dtype=torch.bool, device=env.device)
+        sel[index] = True
+        cache[name] = sel
+    return cache[name]
 
 
 def sample(env, mask: torch.Tensor) -> None:
-    """Resample every randomized quantity of the worlds in ``mask``."""
+    """Resample every randomized quantity of the worlds in ``mask``.
+
+    Each quantity is drawn for all worlds and written into the worlds in ``mask`` only, entry by
+    entry (entries a field does not randomise are never written and keep the MJCF's values).
+    """
     cfg = env.cfg.randomization
     n, dev = env.num_envs, env.device
     f = env.sim.model_fields
@@ -49,67 +68,53 @@ def sample(env, mask: torch.Tensor) -> None:
         return torch.randint(rng[0], rng[1] + 1, (n,), device=dev)
 
     # --- contact: friction and restitution on the robot's collision geoms and the terrain
-    mu = u(cfg.friction, nominal=env.cfg.static_friction)
     geoms = env.contact_geom_ids
-    fr = f0["geom_friction"].clone()
-    fr[:, geoms, 0] = mu[:, None]
-    f["geom_friction"].copy_(_where(mask, fr, f["geom_friction"]))
-    env.friction.copy_(_where(mask, mu, env.friction))
+    mu = u(cfg.friction, nominal=env.cfg.static_friction)
+    sel = _selector(env, "geom_friction", tuple(f["geom_friction"].shape[1:]), (geoms, 0))
+    _put(f["geom_friction"], mask, torch.where(sel, mu[:, None, None], f["geom_friction"]))
+    _put(env.friction, mask, mu)
     zeta = restitution_to_damping_ratio(u(cfg.restitution, nominal=0.0))
-    sr = f0["geom_solref"].clone()
-    sr[:, geoms, 1] = zeta[:, None]
-    f["geom_solref"].copy_(_where(mask, sr, f["geom_solref"]))
+    sel = _selector(env, "geom_solref", tuple(f["geom_solref"].shape[1:]), (geoms, 1))
+    _put(f["geom_solref"], mask, torch.where(sel, zeta[:, None, None], f["geom_solref"]))
 
     # --- masses: base additive, links multiplicative (inertia scaled with the mass), COM shift
     base = env.base_body_id
-    mass = f0["body_mass"].clone()
-    inertia = f0["body_inertia"].clone()
-    link_scale = u(cfg.link_mass, shape=(n, mass.shape[1]), nominal=1.0)
+    link_scale = u(cfg.link_mass, shape=(n, f0["body_mass"].shape[1]), nominal=1.0)
     link_scale[:, 0] = 1.0  # world body
     link_scale[:, base] = 1.0
-    mass = mass * link_scale
-    inertia = inertia * link_scale[..., None]
+    mass = f0["body_mass"] * link_scale
+    inertia = f0["body_inertia"] * link_scale[..., None]
     mass[:, base] = mass[:, base] + u(cfg.base_mass, nominal=0.0)
-    f["body_mass"].copy_(_where(mask, mass, f["body_mass"]))
-    f["body_inertia"].copy_(_where(mask, inertia, f["body_inertia"]))
-    ipos = f0["body_ipos"].clone()
-    ipos[:, base] = ipos[:, base] + u(cfg.com_displacement, shape=(n, 3), nominal=0.0)
-    f["body_ipos"].copy_(_where(mask, ipos, f["body_ipos"]))
-    env.total_mass.copy_(_where(mask, mass.sum(dim=1), env.total_mass))
+    _put(f["body_mass"], mask, mass)
+    _put(f["body_inertia"], mask, inertia)
+    _put(f["body_ipos"][:, base], mask, f0["body_ipos"][:, base] + u(cfg.com_displacement, shape=(n, 3), nominal=0.0))
+    _put(env.total_mass, mask, mass.sum(dim=1))
 
     # --- PD gains and torque limits
     kp_s = u(cfg.stiffness, shape=(n, nu), nominal=1.0)
     kd_s = u(cfg.damping, shape=(n, nu), nominal=1.0)
     tau_s = u(cfg.torque, shape=(n, nu), nominal=1.0)
-    gain = f0["actuator_gainprm"].clone()
-    bias = f0["actuator_biasprm"].clone()
-    gain[..., 0] = gain[..., 0] * kp_s * tau_s
-    bias[..., 1] = bias[..., 1] * kp_s * tau_s
-    bias[..., 2] = bias[..., 2] * kd_s * tau_s
-    frange = f0["actuator_forcerange"] * tau_s[..., None]
-    f["actuator_gainprm"].copy_(_where(mask, gain, f["actuator_gainprm"]))
-    f["actuator_biasprm"].copy_(_where(mask, bias, f["actuator_biasprm"]))
-    f["actuator_forcerange"].copy_(_where(mask, frange, f["actuator_forcerange"]))
+    _put(f["actuator_gainprm"][..., 0], mask, f0["actuator_gainprm"][..., 0] * kp_s * tau_s)
+    _put(f["actuator_biasprm"][..., 1], mask, f0["actuator_biasprm"][..., 1] * kp_s * tau_s)
+    _put(f["actuator_biasprm"][..., 2], mask, f0["actuator_biasprm"][..., 2] * kd_s * tau_s)
+    _put(f["actuator_forcerange"], mask, f0["actuator_forcerange"] * tau_s[..., None])
 
     # --- joint friction, damping, armature (leg dofs)
-    dofs = env.leg_dof_ids
     if on:
         coul = u(cfg.coulomb_friction, shape=(n, nu)) * u(cfg.joint_friction, shape=(n, nu))
         visc = u(cfg.viscous_friction, shape=(n, nu)) * u(cfg.joint_damping, shape=(n, nu))
         arm = u(cfg.joint_armature, shape=(n, nu))
-        fl = f0["dof_frictionloss"].clone()
-        dm = f0["dof_damping"].clone()
-        am = f0["dof_armature"].clone()
-        fl[:, dofs] = coul
-        dm[:, dofs] = visc
-        am[:, dofs] = arm
-        f["dof_frictionloss"].copy_(_where(mask, fl, f["dof_frictionloss"]))
-        f["dof_damping"].copy_(_where(mask, dm, f["dof_damping"]))
-        f["dof_armature"].copy_(_where(mask, am, f["dof_armature"]))
+        for key, val in (("dof_frictionloss", coul), ("dof_damping", visc), ("dof_armature", arm)):
+            if env.leg_dof_slice is not None:  # a view: one masked write
+                _put(f[key][:, env.leg_dof_slice], mask, val)
+            else:
+                full = f[key].clone()
+                full[:, env.leg_dof_ids] = val
+                _put(f[key], mask, full)
 
     # --- motor offsets and lags (env-side buffers)
-    env.motor_offset.copy_(_where(mask, u(cfg.motor_offset, shape=(n, nu), nominal=0.0), env.motor_offset))
-    env.action_lag.copy_(_where(mask, ui(cfg.action_lag), env.action_lag))
-    env.obs_motor_lag.copy_(_where(mask, ui(cfg.obs_motor_lag), env.obs_motor_lag))
-    env.obs_action_lag.copy_(_where(mask, ui(cfg.obs_action_lag), env.obs_action_lag))
-    env.obs_imu_lag.copy_(_where(mask, ui(cfg.obs_imu_lag), env.obs_imu_lag))
+    _put(env.motor_offset, mask, u(cfg.motor_offset, shape=(n, nu), nominal=0.0))
+    _put(env.action_lag, mask, ui(cfg.action_lag))
+    _put(env.obs_motor_lag, mask, ui(cfg.obs_motor_lag))
+    _put(env.obs_action_lag, mask, ui(cfg.obs_action_lag))
+    _put(env.obs_imu_lag, mask, ui(cfg.obs_imu_lag))
