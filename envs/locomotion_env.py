@@ -177,6 +177,8 @@ class CasbotLocomotionEnv(VecEnv):
         self._active_terms = [t for _, t in active]
         self._active_rows = torch.tensor([i for i, _ in active], dtype=torch.long, device=dev)
         self._active_weights = torch.tensor([t.weight * scale for t in self._active_terms], device=dev)
+        self._log_names = [f"/rew/{k}" for k in names]
+        self._log_names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
 
         # reset everything and build the first observation
         self.extras: dict = {}
@@ -442,9 +444,7 @@ class CasbotLocomotionEnv(VecEnv):
             ]
         )
         self._log_values = torch.cat([per_term, other])
-        names = [f"/rew/{k}" for k in self.reward_terms]
-        names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
-        return dict(zip(names, self._log_values.unbind(0), strict=True))
+        return dict(zip(self._log_names, self._log_values.unbind(0), strict=True))
 
     # ------------------------------------------------------------------ terminations
     def _check_termination(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -691,13 +691,12 @@ class CasbotLocomotionEnv(VecEnv):
     def curriculum_state(self) -> dict[str, torch.Tensor]:
         """The training state a checkpoint must carry to resume the curricula (CPU copies).
 
-        ``terrain_levels``/``terrain_cols`` ``(N,)`` and the command ranges ``cmd_lin_range``,
-        ``cmd_yaw_range`` (scalars). The physics state itself is not saved: resumed worlds restart
-        at their block origins.
+        ``terrain_levels`` ``(N,)`` and the command ranges ``cmd_lin_range``, ``cmd_yaw_range``
+        (scalars). Columns are not saved (fixed by env index and ``env_id_offset``), nor is the
+        physics state: resumed worlds restart at their block origins.
         """
         return {
             "terrain_levels": self.terrain_levels.cpu().clone(),
-            "terrain_cols": self.terrain_cols.cpu().clone(),
             "cmd_lin_range": self.cmd_lin_range.cpu().clone(),
             "cmd_yaw_range": self.cmd_yaw_range.cpu().clone(),
         }
@@ -706,7 +705,7 @@ class CasbotLocomotionEnv(VecEnv):
         """Restore :meth:`curriculum_state` and reset every world onto its restored block.
 
         Terrain levels and command ranges are restored; columns stay this env's own assignment
-        (fixed by env index and ``env_id_offset``, so each rank of a multi-GPU run keeps its own).
+        (so each rank of a multi-GPU run keeps its own).
         With a different env count the saved levels are resampled with replacement, which keeps
         their distribution.
         """
@@ -714,10 +713,9 @@ class CasbotLocomotionEnv(VecEnv):
         if levels.shape[0] != self.num_envs:
             levels = levels[torch.randint(0, levels.shape[0], (self.num_envs,), device=self.device)]
         levels = levels.clamp(0, self.cfg.terrain.num_levels - 1)
-        cols = self.terrain_cols.clone()
         self.cmd_lin_range.copy_(state["cmd_lin_range"].to(self.device))
         self.cmd_yaw_range.copy_(state["cmd_yaw_range"].to(self.device))
-        self.place_envs(levels, cols)
+        self.place_envs(levels, self.terrain_cols.clone())
 
     def terrain_type_of_envs(self) -> torch.Tensor:
         """Terrain type (``envs.terrain.TerrainType``) of each env ``(N,)``."""

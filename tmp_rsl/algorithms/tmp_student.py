@@ -71,6 +71,21 @@ class TMPStorage(RolloutStorage):
         self.teacher_actions[self.step].copy_(transition.teacher_actions)
         super().add_transition(transition)
 
+    def flat(self, keys: list[str] | None = None) -> tuple[TensorDict, dict[str, torch.Tensor], list[torch.Tensor]]:
+        """The rollout flattened to ``(T * N, ...)``: observations (the groups ``keys``, all when
+        None), the per-sample fields of ``RolloutStorage.Batch`` plus ``teacher_actions``, and the
+        old distribution parameters."""
+        obs = self.observations if keys is None else self.observations.select(*keys)
+        fields = {
+            "actions": self.actions.flatten(0, 1),
+            "values": self.values.flatten(0, 1),
+            "returns": self.returns.flatten(0, 1),
+            "old_actions_log_prob": self.actions_log_prob.flatten(0, 1),
+            "advantages": self.advantages.flatten(0, 1),
+            "teacher_actions": self.teacher_actions.flatten(0, 1),
+        }
+        return obs.flatten(0, 1), fields, [p.flatten(0, 1) for p in self.distribution_params]
+
     def mini_batch_generator(self, num_mini_batches: int, num_epochs: int = 8, keys: list[str] | None = None):
         """rsl-rl's flat mini-batches plus ``batch.teacher_actions``.
 
@@ -81,27 +96,22 @@ class TMPStorage(RolloutStorage):
         batch_size = self.num_envs * self.num_transitions_per_env
         mini = batch_size // num_mini_batches
         indices = torch.randperm(num_mini_batches * mini, device=self.device)
-        obs = self.observations if keys is None else self.observations.select(*keys)
-        obs = obs.flatten(0, 1)
-        flat = {
-            "actions": self.actions.flatten(0, 1),
-            "values": self.values.flatten(0, 1),
-            "returns": self.returns.flatten(0, 1),
-            "old_actions_log_prob": self.actions_log_prob.flatten(0, 1),
-            "advantages": self.advantages.flatten(0, 1),
-        }
-        teacher = self.teacher_actions.flatten(0, 1)
-        old_params = tuple(p.flatten(0, 1) for p in self.distribution_params)
+        obs, fields, old_params = self.flat(keys)
         for _ in range(num_epochs):
             for i in range(num_mini_batches):
                 idx = indices[i * mini : (i + 1) * mini]
-                batch = RolloutStorage.Batch(
-                    observations=obs[idx],
-                    old_distribution_params=tuple(p[idx] for p in old_params),
-                    **{k: v[idx] for k, v in flat.items()},
-                )
-                batch.teacher_actions = teacher[idx]
-                yield batch
+                yield make_batch(obs[idx], {k: v[idx] for k, v in fields.items()}, [p[idx] for p in old_params])
+
+
+def make_batch(obs: TensorDict, fields: dict[str, torch.Tensor], old_params: list[torch.Tensor]):
+    """``RolloutStorage.Batch`` of ``TMPStorage.flat``-style pieces, with ``batch.teacher_actions``."""
+    batch = RolloutStorage.Batch(
+        observations=obs,
+        old_distribution_params=tuple(old_params),
+        **{k: v for k, v in fields.items() if k != "teacher_actions"},
+    )
+    batch.teacher_actions = fields["teacher_actions"]
+    return batch
 
 
 class TMPStudent(PPO):
@@ -322,16 +332,7 @@ class TMPStudent(PPO):
         Returns the names and the summed logged terms."""
         st = self.storage
         mini = (st.num_envs * st.num_transitions_per_env) // self.num_mini_batches
-        obs = st.observations.select(*keys).flatten(0, 1)
-        src = {
-            "actions": st.actions.flatten(0, 1),
-            "values": st.values.flatten(0, 1),
-            "returns": st.returns.flatten(0, 1),
-            "old_actions_log_prob": st.actions_log_prob.flatten(0, 1),
-            "advantages": st.advantages.flatten(0, 1),
-            "teacher_actions": st.teacher_actions.flatten(0, 1),
-        }
-        old = [p.flatten(0, 1) for p in st.distribution_params]
+        obs, src, old = st.flat(keys)
         if self._static is None or self._static["mini"] != mini:
 
             def like(t: torch.Tensor) -> torch.Tensor:
@@ -348,13 +349,8 @@ class TMPStudent(PPO):
         b = self._static
 
         def step() -> tuple[list[str], torch.Tensor]:
-            batch = RolloutStorage.Batch(
-                observations=TensorDict(b["obs"], batch_size=[mini], device=self.device),
-                old_distribution_params=tuple(b["old"]),
-                **{k: v for k, v in b["src"].items() if k != "teacher_actions"},
-            )
-            batch.teacher_actions = b["src"]["teacher_actions"]
-            return self._minibatch_step(batch)
+            static_obs = TensorDict(b["obs"], batch_size=[mini], device=self.device)
+            return self._minibatch_step(make_batch(static_obs, b["src"], b["old"]))
 
         indices = torch.randperm(self.num_mini_batches * mini, device=self.device)
         names: list[str] = []
