@@ -35,7 +35,9 @@ def set_tf32(on: bool) -> None:
     torch.backends.cudnn.allow_tf32 = on
 
 
-def bench_env(num_envs: int, device: str, steps: int, levels: int, scope: str = "env") -> tuple[dict, object]:
+def bench_env(
+    num_envs: int, device: str, steps: int, levels: int, scope: str = "env", tile_blocks: int | None = None
+) -> tuple[dict, object]:
     from cfg import teacher_env_cfg
     from envs.locomotion_env import CasbotLocomotionEnv
     from envs.sim import Simulation
@@ -44,6 +46,8 @@ def bench_env(num_envs: int, device: str, steps: int, levels: int, scope: str = 
     cfg.num_envs = num_envs
     cfg.terrain.num_levels = levels
     cfg.sim.graph_scope = scope
+    if tile_blocks is not None:
+        cfg.terrain.hfield_tile_blocks = tile_blocks
     env = CasbotLocomotionEnv(cfg, device)
     dec = cfg.sim.decimation
 
@@ -75,6 +79,8 @@ def bench_env(num_envs: int, device: str, steps: int, levels: int, scope: str = 
         "num_envs": num_envs,
         "graph_scope": env.graph_scope if (env._graphs or scope == "physics") else "eager",
         "requested_scope": scope,
+        "hfield_tile_blocks": cfg.terrain.hfield_tile_blocks,
+        "hfield_tiles": env.mjm.nhfield,
         "raw_physics_steps_per_s": raw,
         "env_steps_per_s": env_steps,
         "env_physics_steps_per_s": env_steps * dec,
@@ -247,9 +253,18 @@ def bench_iterations(
         scfg = student_runner_cfg().to_dict()
         scfg["teacher"] = spec
         scfg["algorithm"].update(variant_overrides(v, student=True))
-        sr = TMPRunner(env, scfg, log_dir=None, device=device)
-        c, u = time_iteration(sr, env)
         k = key("student", v, i)
+        try:
+            sr = TMPRunner(env, scfg, log_dir=None, device=device)
+            c, u = time_iteration(sr, env)
+        except Exception as e:  # a failing variant is reported, the other rows still run
+            if i == 0:
+                raise
+            import traceback
+
+            traceback.print_exc()
+            out[f"{k}_error"] = f"{type(e).__name__}: {e}"
+            continue
         out.update({f"{k}_collect_s": c, f"{k}_learn_s": u, f"{k}_iter_s": c + u})
         out[f"{k}_over_teacher"] = (c + u) / out["teacher_iter_s"]
         if profile_path and i == 0:
@@ -319,6 +334,13 @@ def main() -> int:
     p.add_argument("--check_graph", action="store_true", help="compare the env-step graph with the eager path")
     p.add_argument("--profile", default=None, help="append torch.profiler tables of the iterations here")
     p.add_argument("--tf32", nargs="+", type=int, default=[1], help="TF32 matmuls for the iterations (1/0; both: 1 0)")
+    p.add_argument(
+        "--tile_blocks",
+        type=int,
+        nargs="+",
+        default=None,
+        help="heightfield tile sizes in blocks for the env rows (0 = one heightfield; default: the config's)",
+    )
     p.add_argument("--profile_env", default=None, help="append the env step's time per phase (profiler) here")
     p.add_argument(
         "--teacher_variants", nargs="+", default=["default"], help=f"teacher iteration variants ({', '.join(VARIANTS)})"
@@ -347,17 +369,19 @@ def main() -> int:
     rows = []
     for n in args.num_envs:
         for scope in scopes:
-            r, env = bench_env(n, args.device, args.steps, args.levels, scope)
-            del env
-            rows.append(r)
-            print(json.dumps(r), flush=True)
+            for tb in args.tile_blocks or [None]:
+                r, env = bench_env(n, args.device, args.steps, args.levels, scope, tb)
+                del env
+                rows.append(r)
+                print(json.dumps(r), flush=True)
     print(f"\ndevice: {name}, terrain levels: {args.levels}, decimation 4")
-    print("| envs | graph | raw physics steps/s | env steps/s | physics steps/s in env | env/raw |")
-    print("|---|---|---|---|---|---|")
+    print("| envs | graph | tiles | raw physics steps/s | env steps/s | physics steps/s in env | env/raw | faults |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(
-            f"| {r['num_envs']} | {r['graph_scope']} | {r['raw_physics_steps_per_s']:,.0f} |"
+            f"| {r['num_envs']} | {r['graph_scope']} | {r['hfield_tiles']} | {r['raw_physics_steps_per_s']:,.0f} |"
             f" {r['env_steps_per_s']:,.0f} | {r['env_physics_steps_per_s']:,.0f} | {r['env_over_raw']:.2f} |"
+            f" {r['faults']} |"
         )
     result["env"] = rows
     if args.iterations:

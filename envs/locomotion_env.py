@@ -139,6 +139,7 @@ class CasbotLocomotionEnv(VecEnv):
         r = cfg.randomization
         dec = cfg.sim.decimation
         self._dec = dec
+        self._substeps = torch.arange(dec, device=dev)
         self.action_hist = LagBuffer(math.ceil(r.action_lag[1] / dec) + 2, n, self.num_actions, dev)
         self.obs_action_hist = LagBuffer(math.ceil(r.obs_action_lag[1] / dec) + 2, n, self.num_actions, dev)
         snap_len = max(r.obs_motor_lag[1], r.obs_imu_lag[1]) + dec + 1
@@ -179,6 +180,20 @@ class CasbotLocomotionEnv(VecEnv):
         self._active_weights = torch.tensor([t.weight * scale for t in self._active_terms], device=dev)
         self._log_names = [f"/rew/{k}" for k in names]
         self._log_names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
+
+        # gait clock as a table over the episode step (it depends on nothing else): one gather per
+        # state update instead of ~40 small kernels; rows [phase, stance (2), swing target (2), clock (2)]
+        g = cfg.gait
+        phase = gait.gait_phase(torch.arange(self.max_episode_length + 1, device=dev).float() * self.dt, g.cycle_time)
+        self._gait_table = torch.cat(
+            [
+                phase[:, None],
+                gait.stance_mask(phase, g.ds_fraction),
+                gait.swing_height_target(phase, g.ds_fraction, g.swing_height),
+                gait.clock(phase),
+            ],
+            dim=-1,
+        )  # (max_episode_length + 1, 7)
 
         # reset everything and build the first observation
         self.extras: dict = {}
@@ -331,10 +346,11 @@ class CasbotLocomotionEnv(VecEnv):
             # action lag at physics resolution: substep k uses the action issued ceil((L - k) / dec) steps ago
             self.action_hist.push(self.actions)
             self.obs_action_hist.push(self.actions)
-            for k in range(self._dec):
-                delay = torch.div(self.action_lag - k + self._dec - 1, self._dec, rounding_mode="floor").clamp(min=0)
-                a = self.action_hist.get(delay)
-                self.sim.ctrl_sub[k] = self.default_dof_pos + c.control.action_scale * a + self.motor_offset
+            # all substeps at once: delays (dec, N), actions (dec, N, 12)
+            lag = self.action_lag[None, :] - self._substeps[:, None] + self._dec - 1
+            delay = torch.div(lag, self._dec, rounding_mode="floor").clamp(min=0)
+            a = self.action_hist.get_many(delay)
+            self.sim.ctrl_sub.copy_(self.default_dof_pos + c.control.action_scale * a + self.motor_offset)
             self._apply_pushes()
 
     def _post_physics(self) -> None:
@@ -361,9 +377,9 @@ class CasbotLocomotionEnv(VecEnv):
             dones = terminated | time_outs | faults
             self._update_episode_logs(dones)
         with record_function("env/reset"):
-            self._reset(dones, curriculum=c.terrain.curriculum, faults=faults)
+            # commands due on the timer are drawn with the reset worlds' (one draw for both)
+            self._reset(dones, curriculum=c.terrain.curriculum, faults=faults, resample=self._commands_due())
             self._compute_state(only=dones)
-            self._resample_commands_on_timer()
         with record_function("env/observations"):
             self.obs = self._compute_observations(dones)
         self._rewards.copy_(rewards)
@@ -393,11 +409,12 @@ class CasbotLocomotionEnv(VecEnv):
         self.dof_pos = qpos[:, self.leg_qpos_ids]
         self.dof_vel = qvel[:, self.leg_dof_ids]
         self.base_height = self.base_pos[:, 2] - self.tterrain.height_at(self.base_pos[:, :2])
-        g = self.cfg.gait
-        t = self.episode_length_buf.float() * self.dt
-        self.phase = gait.gait_phase(t, g.cycle_time)
-        self.stance_mask = gait.stance_mask(self.phase, g.ds_fraction)
-        self.swing_target = gait.swing_height_target(self.phase, g.ds_fraction, g.swing_height)
+        # the step keeps episode_length_buf <= max_episode_length (time-out); the clamp guards assignments
+        row = self._gait_table[self.episode_length_buf.clamp(0, self.max_episode_length)]
+        self.phase = row[:, 0]
+        self.stance_mask = row[:, 1:3]
+        self.swing_target = row[:, 3:5]
+        self.gait_clock = row[:, 5:7]
         if only is not None:
             return
         self.dof_acc = (self.dof_vel - self.last_dof_vel) / self.dt
@@ -464,11 +481,18 @@ class CasbotLocomotionEnv(VecEnv):
         return terminated, time_outs, faults
 
     # ------------------------------------------------------------------ resets
-    def _reset(self, mask: torch.Tensor, curriculum: bool, faults: torch.Tensor | None = None) -> None:
+    def _reset(
+        self,
+        mask: torch.Tensor,
+        curriculum: bool,
+        faults: torch.Tensor | None = None,
+        resample: torch.Tensor | None = None,
+    ) -> None:
         """Reset the worlds in ``mask (N,)`` bool: curriculum, randomization, pose, buffers.
 
         ``faults (N,)``: worlds reset for a physics fault; they make no curriculum move (their
         displacement is a blow-up, not a walk) and keep their level and the command ranges.
+        ``resample (N,)``: further worlds that draw new commands (the resampling timer).
         """
         n, dev = self.num_envs, self.device
         if curriculum:
@@ -506,7 +530,7 @@ class CasbotLocomotionEnv(VecEnv):
         self.push_timer.masked_fill_(mask, 0.0)
         self.push_remaining.masked_fill_(mask, 0.0)
         self.push_wrench.masked_fill_(m1, 0.0)
-        self._resample_commands(mask)
+        self._resample_commands(mask if resample is None else mask | resample)
         zeros_a = torch.zeros(n, self.num_actions, device=dev)
         self.action_hist.fill(mask, zeros_a)
         self.obs_action_hist.fill(mask, zeros_a)
@@ -555,10 +579,10 @@ class CasbotLocomotionEnv(VecEnv):
         cmd[:, :2] = cmd[:, :2] * (~small)[:, None]
         self.commands.copy_(torch.where(mask[:, None], cmd, self.commands))
 
-    def _resample_commands_on_timer(self) -> None:
+    def _commands_due(self) -> torch.Tensor:
+        """Worlds whose command is due for resampling (every ``resample_time_s`` of an episode) ``(N,)``."""
         every = max(1, int(round(self.cfg.commands.resample_time_s / self.dt)))
-        due = (self.episode_length_buf % every == 0) & (self.episode_length_buf > 0)
-        self._resample_commands(due)
+        return (self.episode_length_buf % every == 0) & (self.episode_length_buf > 0)
 
     def _apply_pushes(self) -> None:
         """Pushes as a base wrench held for ``push_duration_s`` (velocity change / duration)."""
@@ -597,7 +621,7 @@ class CasbotLocomotionEnv(VecEnv):
         o = self.cfg.observations
         nz = o.noise
         n, dev = self.num_envs, self.device
-        clock = gait.clock(self.phase)
+        clock = self.gait_clock
         cmd = self.commands * self._command_scale
         q0 = self.default_dof_pos
 

@@ -261,21 +261,25 @@ class TorchTerrain:
         self.heights = torch.as_tensor(terrain.heights, device=device)
         self.hs = terrain.cfg.horizontal_scale
         self.ny, self.nx = self.heights.shape
+        self._flat = self.heights.reshape(-1)
+        self._lower = torch.zeros(2, device=device)
+        self._upper = torch.tensor([self.nx - 1.001, self.ny - 1.001], device=device)
+        self._corners = torch.tensor([0, 1, self.nx, self.nx + 1], device=device)  # flat offsets
         self.origins = torch.as_tensor(terrain.origins, dtype=torch.float32, device=device)
         self.types = torch.as_tensor(terrain.types, dtype=torch.long, device=device)
 
     def height_at(self, xy: torch.Tensor) -> torch.Tensor:
-        """Terrain height below points ``xy`` ``(..., 2)`` -> ``(...)`` (bilinear; clamped to the grid)."""
+        """Terrain height below points ``xy`` ``(..., 2)`` -> ``(...)`` (bilinear; clamped to the grid).
+
+        12 kernels per call (the env calls it 5 times per step): one gather of the 4 corner samples
+        from the flat grid, two lerps.
+        """
         xy = torch.nan_to_num(xy, nan=0.0)  # a diverged world must not break the lookup of the others
-        ix = (xy[..., 0] / self.hs).clamp(0.0, self.nx - 1.001)
-        iy = (xy[..., 1] / self.hs).clamp(0.0, self.ny - 1.001)
-        x0 = ix.floor().long()
-        y0 = iy.floor().long()
-        fx = ix - x0
-        fy = iy - y0
-        h = self.heights
-        h00 = h[y0, x0]
-        h01 = h[y0, x0 + 1]
-        h10 = h[y0 + 1, x0]
-        h11 = h[y0 + 1, x0 + 1]
-        return (1 - fx) * (1 - fy) * h00 + fx * (1 - fy) * h01 + (1 - fx) * fy * h10 + fx * fy * h11
+        g = torch.clamp(xy / self.hs, self._lower, self._upper)  # grid coordinates (x, y)
+        g0 = g.floor()
+        f = g - g0
+        i = g0.long()
+        idx = i[..., 1] * self.nx + i[..., 0]
+        h = self._flat[idx[..., None] + self._corners]  # (..., 4): h00, h01, h10, h11
+        hx = torch.lerp(h[..., 0::2], h[..., 1::2], f[..., 0:1])  # along x at y0 and y0 + 1
+        return torch.lerp(hx[..., 0], hx[..., 1], f[..., 1])

@@ -267,3 +267,30 @@ def test_bad_config_values_fail_clearly():
     cfg.terrain.kind = "lava"
     with pytest.raises(ValueError, match="lava"):
         CasbotLocomotionEnv(cfg, "cpu")
+
+
+def test_commands_resample_on_the_timer_and_on_reset_only():
+    env = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=4)), "cpu")
+    every = round(env.cfg.commands.resample_time_s / env.dt)
+    env.episode_length_buf = torch.tensor([every - 1, 5, every - 1, 7])  # worlds 0, 2 are due next step
+    before = env.commands.clone()
+    _, _, dones, _ = env.step(torch.zeros(4, 12))
+    assert not dones.any()
+    changed = (env.commands != before).any(dim=1)
+    assert changed.tolist() == [True, False, True, False]
+    assert (env.commands[:, 2].abs() <= env.cmd_yaw_range).all()
+
+
+def test_gait_table_gives_the_gait_functions_of_the_episode_time():
+    from envs.mdp import gait
+
+    env = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=5)), "cpu")
+    g = env.cfg.gait
+    steps = torch.tensor([0, 1, 17, 333, env.max_episode_length])
+    env.episode_length_buf = steps
+    env._compute_state()
+    phase = gait.gait_phase(steps.float() * env.dt, g.cycle_time)
+    assert torch.equal(env.phase, phase)
+    assert torch.equal(env.stance_mask, gait.stance_mask(phase, g.ds_fraction))
+    assert torch.equal(env.swing_target, gait.swing_height_target(phase, g.ds_fraction, g.swing_height))
+    assert torch.equal(env.gait_clock, gait.clock(phase))

@@ -54,3 +54,15 @@ def test_frame_stack_order_and_reset():
     out = s.push(torch.full((2, 2), 3.0), torch.tensor([False, True]))
     assert out[0].tolist() == [1, 1, 2, 2, 3, 3]  # oldest first
     assert out[1].tolist() == [3, 3, 3, 3, 3, 3]  # reset env: all frames = current
+
+
+def test_lag_buffer_get_many_equals_get_per_delay_row():
+    buf = LagBuffer(5, 3, 2, "cpu")
+    for i in range(7):
+        buf.push(torch.full((3, 2), float(i)) + torch.arange(3.0)[:, None] * 10)
+    delays = torch.tensor([[0, 1, 4], [2, 3, 0]])
+    many = buf.get_many(delays)
+    assert many.shape == (2, 3, 2)
+    for k in range(2):
+        assert torch.equal(many[k], buf.get(delays[k]))
+    assert many[0, 2, 0].item() == 20 + 6 - 4  # world 2, 4 pushes ago

@@ -36,6 +36,11 @@ class LagBuffer:
         idx = torch.remainder(self.head - delay, self.length)
         return self.buf[idx, self._rows]
 
+    def get_many(self, delays: torch.Tensor) -> torch.Tensor:
+        """Samples ``(K, N, D)`` delayed by ``delays (K, N)`` long pushes (``get`` for K delays at once)."""
+        idx = torch.remainder(self.head - delays, self.length)
+        return self.buf[idx, self._rows]
+
     def fill(self, mask: torch.Tensor, x: torch.Tensor) -> None:
         """Set the whole history of envs in ``mask (N,)`` to ``x (N, D)``."""
         self.buf.copy_(torch.where(mask[None, :, None], x[None], self.buf))
