@@ -3,6 +3,7 @@
     python train.py --task casbot_teacher                      # small CPU default / full scale on CUDA
     python train.py --task casbot_student --teacher RUN        # RUN: name under logs/casbot_teacher/, folder or .pt
     python train.py --task casbot_teacher --resume --load_run RUN [--checkpoint model_100.pt]
+    python train.py --task casbot_teacher --init_from RUN_OR_PT --critic_warmup 20   # new run from trained weights
     torchrun --nproc_per_node=N train.py --task casbot_teacher --distributed --run_name RUN   # N GPUs
 
 Logs go to ``logs/<task>/<run>/``: TensorBoard events, ``config.json`` (resolved env + agent
@@ -17,6 +18,7 @@ import datetime as _dt
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
@@ -42,6 +44,18 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--resume", action="store_true", help="continue a run (--load_run) from its checkpoint")
     p.add_argument("--load_run", default=None)
     p.add_argument("--checkpoint", default=None, help="checkpoint file name inside the run (default: latest)")
+    p.add_argument(
+        "--init_from",
+        default=None,
+        help="start a new run from the weights of a run folder or checkpoint (full, or actor-only from "
+        "python -m tmp_rsl.teacher); iteration count, optimiser and curriculum start fresh",
+    )
+    p.add_argument(
+        "--critic_warmup",
+        type=int,
+        default=0,
+        help="first N iterations update only the critic (for --init_from an actor without its critic)",
+    )
     p.add_argument("--headless", action="store_true", help="accepted for legged_gym parity; training never renders")
     p.add_argument("--teacher", default=None, help="teacher run (student tasks)")
     p.add_argument("--teacher_checkpoint", default=None)
@@ -137,6 +151,21 @@ def build(args: argparse.Namespace):
         raise CliError(f"--max_iterations must be >= 1, got {iterations}")
     if args.time_limit_min is not None and args.time_limit_min <= 0:
         raise CliError(f"--time_limit_min must be > 0, got {args.time_limit_min}")
+    if args.critic_warmup < 0:
+        raise CliError(f"--critic_warmup must be >= 0, got {args.critic_warmup}")
+    if args.init_from and args.resume:
+        raise CliError("--init_from starts a new run; --resume continues one: use one of them")
+    init_ckpt = None
+    if args.init_from:
+        from tmp_rsl.teacher import TeacherError, latest_checkpoint
+
+        p = Path(args.init_from)
+        if not p.exists():
+            raise CliError(f"--init_from {args.init_from}: no such run folder or checkpoint")
+        try:
+            init_ckpt = latest_checkpoint(p) if p.is_dir() else p
+        except TeacherError as e:
+            raise CliError(str(e).replace("teacher run", "--init_from run")) from e
     if args.save_interval:
         agent_cfg.save_interval = args.save_interval
     if task.needs_teacher and not args.teacher:
@@ -209,6 +238,15 @@ def build(args: argparse.Namespace):
         os.replace(tmp, log_dir / "config.json")
     # rank 0 alone writes logs and checkpoints (rsl-rl also disables the logger on the other ranks)
     runner = runner_cls(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device)
+    if init_ckpt is not None:
+        try:
+            loaded = torch.load(init_ckpt, weights_only=False, map_location=device)
+            runner.alg.get_policy().load_state_dict(loaded["actor_state_dict"])
+            if "critic_state_dict" in loaded:
+                runner.alg.critic.load_state_dict(loaded["critic_state_dict"])
+        except Exception as e:
+            raise CliError(f"cannot start from {init_ckpt}: {type(e).__name__}: {e}") from e
+        print(f"weights from {init_ckpt} (actor{' + critic' if 'critic_state_dict' in loaded else ''})")
     if resume_ckpt is not None:
         try:
             runner.load(str(resume_ckpt), restore_env=True)
@@ -241,7 +279,17 @@ def main(argv: list[str] | None = None) -> int:
     limit = args.time_limit_min * 60.0 if args.time_limit_min else None
     # random episode lengths also on resume: the env restarts every world, and synchronised episodes
     # would time out together and bias the first iterations' episode statistics
-    ran = runner.learn_for(iterations, time_limit_s=limit, init_at_random_ep_len=True)
+    ran = 0
+    t0 = time.monotonic()
+    if args.critic_warmup:
+        from tmp_rsl.runners import frozen_actor
+
+        with frozen_actor(runner.alg):
+            ran = runner.learn_for(min(args.critic_warmup, iterations), time_limit_s=limit, init_at_random_ep_len=True)
+        print(f"critic warm-up: {ran} iterations with the actor frozen")
+    if ran < iterations and (limit is None or time.monotonic() - t0 < limit):
+        rest = None if limit is None else limit - (time.monotonic() - t0)
+        ran += runner.learn_for(iterations - ran, time_limit_s=rest, init_at_random_ep_len=ran == 0)
     writer = runner.logger.writer
     if writer is not None and hasattr(writer, "close"):
         writer.close()  # flush the last TensorBoard events before the process ends

@@ -61,6 +61,35 @@ def test_teacher_training_writes_run_and_resumes(teacher_run):
     assert torch.load(run / "model_2.pt", weights_only=False)["iter"] == 2
 
 
+def test_init_from_a_packed_actor_with_critic_warmup(tmp_path, capsys):
+    """A new run from the shipped (actor-only, float16) teacher: the critic-only warm-up iteration
+    leaves the actor exactly at the pack's weights; the next iteration trains it."""
+    from pathlib import Path
+
+    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher_h100"
+    rc = train.main(
+        ["--task", "casbot_teacher", "--init_from", str(pack), "--critic_warmup", "1", "--max_iterations", "2"]
+        + ["--run_name", "w", "--log_root", str(tmp_path)]
+        + ARGS
+    )
+    assert rc == 0
+    assert "critic warm-up: 1 iterations" in capsys.readouterr().out
+    src = torch.load(next(pack.glob("model_*.pt")), weights_only=False)["actor_state_dict"]
+    run = tmp_path / "casbot_teacher" / "w"
+    a0 = torch.load(run / "model_0.pt", weights_only=False)
+    a1 = torch.load(run / "model_1.pt", weights_only=False)
+    assert a0["iter"] == 0 and a1["iter"] == 1
+    for k, v in src.items():
+        if "normalizer" not in k:  # the normaliser keeps collecting statistics during the warm-up
+            assert torch.equal(a0["actor_state_dict"][k], v.float()), k
+    assert any(not torch.equal(a1["actor_state_dict"][k], v.float()) for k, v in src.items())
+    # bad inputs
+    assert train.main(["--task", "casbot_teacher", "--init_from", str(tmp_path / "nope")] + ARGS) == 2
+    assert "no such run folder" in capsys.readouterr().err
+    assert train.main(["--task", "casbot_teacher", "--critic_warmup", "-1"] + ARGS) == 2
+    assert "--critic_warmup must be >= 0" in capsys.readouterr().err
+
+
 def test_unknown_task_and_bad_values_fail_clearly(capsys, tmp_path):
     assert train.main(["--task", "nope", "--log_root", str(tmp_path)]) == 2
     assert "unknown task 'nope'" in capsys.readouterr().err

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import torch
 from rsl_rl.runners import OnPolicyRunner
@@ -14,6 +16,27 @@ def atomic_torch_save(obj, path: str) -> None:
     tmp = f"{path}.tmp"
     torch.save(obj, tmp)
     os.replace(tmp, path)
+
+
+@contextmanager
+def frozen_actor(alg) -> Iterator[None]:
+    """Critic warm-up: inside, PPO updates leave the actor's parameters alone (no gradients) and the
+    learning rate fixed (the KL-adaptive schedule would raise it while the policy cannot move).
+
+    For a run started from a trained actor with a fresh critic (``train.py --init_from ...
+    --critic_warmup N``): the first advantages come from an untrained value function.
+    """
+    params = [p for p in alg.actor.parameters() if p.requires_grad]
+    schedule = alg.schedule
+    for p in params:
+        p.requires_grad_(False)
+    alg.schedule = "fixed"
+    try:
+        yield
+    finally:
+        for p in params:
+            p.requires_grad_(True)
+        alg.schedule = schedule
 
 
 class AtomicOnPolicyRunner(OnPolicyRunner):
