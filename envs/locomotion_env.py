@@ -157,6 +157,18 @@ class CasbotLocomotionEnv(VecEnv):
         self.stack_critic = FrameStack(o.critic_frames, n, STATE_DIM, dev)
         self.stack_disc = FrameStack(o.disc_frames, n, STATE_DIM, dev) if "disc_state" in self._groups else None
         self._command_scale = torch.tensor(o.command_scale, dtype=torch.float32, device=dev)
+        # sensor noise std per proprioceptive entry in observation units (cfg.observations.noise, read here)
+        nz = o.noise
+        noise = torch.zeros(PROPRIO_DIM)
+        for key, std in (
+            ("dof_pos", nz.dof_pos * o.dof_pos_scale),
+            ("dof_vel", nz.dof_vel * o.dof_vel_scale),
+            ("base_ang_vel", nz.ang_vel * o.ang_vel_scale),
+            ("euler", nz.euler),
+        ):
+            a, b = PROPRIO_LAYOUT[key]
+            noise[a:b] = std * nz.level
+        self._proprio_noise_std = noise.to(dev)
         gx = torch.linspace(*o.height_map_x[:2], o.height_map_x[2], device=dev)
         gy = torch.linspace(*o.height_map_y[:2], o.height_map_y[2], device=dev)
         mx, my = torch.meshgrid(gx, gy, indexing="ij")
@@ -639,15 +651,9 @@ class CasbotLocomotionEnv(VecEnv):
                 [clock, cmd, a, (q - q0) * o.dof_pos_scale, qd * o.dof_vel_scale, w * o.ang_vel_scale, eul], dim=-1
             )
 
-        if nz.enabled:
-            lvl = nz.level
-            q_n = q_lag + torch.randn_like(q_lag) * nz.dof_pos * lvl
-            qd_n = qd_lag + torch.randn_like(qd_lag) * nz.dof_vel * lvl
-            w_n = w_lag + torch.randn_like(w_lag) * nz.ang_vel * lvl
-            e_n = euler_lag + torch.randn_like(euler_lag) * nz.euler * lvl
-        else:
-            q_n, qd_n, w_n, e_n = q_lag, qd_lag, w_lag, euler_lag
-        obs_policy = proprio(q_n, qd_n, w_n, e_n, last_act)
+        obs_policy = proprio(q_lag, qd_lag, w_lag, euler_lag, last_act)
+        if nz.enabled:  # sensor noise, in observation units (one draw for the whole frame)
+            obs_policy = obs_policy + torch.randn_like(obs_policy) * self._proprio_noise_std
         obs_clean = proprio(self.dof_pos, self.dof_vel, self.base_ang_vel, self.euler, self.actions)
 
         action_diff = self.actions - self.last_actions

@@ -61,6 +61,32 @@ def test_clean_policy_frame_equals_critic_proprio_without_noise_or_lag():
     assert torch.allclose(last_state[:, 47 + a : 47 + b], env.base_lin_vel * 2.0, atol=1e-5)
 
 
+def test_policy_noise_has_the_configured_std_in_observation_units():
+    cfg = quiet(small(teacher_env_cfg(), num_envs=64))
+    cfg.observations.noise.enabled = True
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    obs, *_ = env.step(torch.zeros(64, 12))
+    diff = obs["policy"][:, -47:] - obs["critic"][:, -260:-213]  # no lags: noise is the only difference
+    o, nz = cfg.observations, cfg.observations.noise
+    expect = {
+        "clock": 0.0,
+        "command": 0.0,
+        "last_actions": 0.0,
+        "dof_pos": nz.dof_pos * o.dof_pos_scale,
+        "dof_vel": nz.dof_vel * o.dof_vel_scale,
+        "base_ang_vel": nz.ang_vel * o.ang_vel_scale,
+        "euler": nz.euler,
+    }
+    for key, std in expect.items():
+        a, b = PROPRIO_LAYOUT[key]
+        d = diff[:, a:b]
+        if std == 0.0:
+            assert torch.equal(d, torch.zeros_like(d)), key
+        else:
+            assert abs(d.std().item() / std - 1.0) < 0.2, (key, d.std().item(), std)
+            assert d.mean().abs() < 4 * std / d.numel() ** 0.5, key
+
+
 def test_standing_under_pd_keeps_base_height():
     """Robot sanity: at the default pose under PD, 2 s of standing keeps the base within 5 cm."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=2))

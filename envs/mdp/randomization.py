@@ -44,6 +44,33 @@ def _selector(env, name: str, shape: tuple[int, ...], index: tuple) -> torch.Ten
     return cache[name]
 
 
+def _uniform_block(env, on: bool, spec: list[tuple[str, tuple[float, float], int, float | None]]) -> dict:
+    """Draw ``U(lo, hi)`` for every ``(name, (lo, hi), width, nominal)`` of ``spec`` in one kernel.
+
+    Returns ``{name: (N, width)}`` views of one ``(N, sum of widths)`` draw. With ``on`` False each
+    entry is its ``nominal`` value (``None``: the range's midpoint). The bounds are cached on the env.
+    """
+    key = ("_dr_uniform", on)
+    cache = env.__dict__.setdefault("_dr_blocks", {})
+    if key not in cache:
+        lo, hi, cols, at = [], [], {}, 0
+        for name, (a, b), width, nominal in spec:
+            if not on:
+                a = b = 0.5 * (a + b) if nominal is None else nominal
+            lo += [a] * width
+            hi += [b] * width
+            cols[name] = (at, at + width)
+            at += width
+        lo_t = torch.tensor(lo, dtype=torch.float32, device=env.device)
+        cache[key] = (lo_t, torch.tensor(hi, dtype=torch.float32, device=env.device) - lo_t, cols)
+    lo_t, span, cols = cache[key]
+    if on:
+        r = torch.addcmul(lo_t, span, torch.rand(env.num_envs, lo_t.shape[0], device=env.device))
+    else:
+        r = lo_t.expand(env.num_envs, -1)
+    return {name: r[:, a:b] for name, (a, b) in cols.items()}
+
+
 def sample(env, mask: torch.Tensor) -> None:
     """Resample every randomized quantity of the worlds in ``mask``.
 
@@ -57,10 +84,29 @@ def sample(env, mask: torch.Tensor) -> None:
     nu = env.num_actions
     on = cfg.enabled
 
-    def u(rng: tuple[float, float], shape=(n,), nominal: float | None = None) -> torch.Tensor:
-        if not on:
-            return torch.full(shape, nominal if nominal is not None else 0.5 * (rng[0] + rng[1]), device=dev)
-        return uniform(rng[0], rng[1], shape, dev)
+    # every uniform quantity of the table in one draw (one kernel instead of three per quantity);
+    # with randomization off each takes its nominal value
+    nb = f0["body_mass"].shape[1]
+    d = _uniform_block(
+        env,
+        on,
+        [
+            ("mu", cfg.friction, 1, env.cfg.static_friction),
+            ("restitution", cfg.restitution, 1, 0.0),
+            ("link_mass", cfg.link_mass, nb, 1.0),
+            ("base_mass", cfg.base_mass, 1, 0.0),
+            ("com", cfg.com_displacement, 3, 0.0),
+            ("kp", cfg.stiffness, nu, 1.0),
+            ("kd", cfg.damping, nu, 1.0),
+            ("tau", cfg.torque, nu, 1.0),
+            ("coulomb", cfg.coulomb_friction, nu, None),
+            ("joint_friction", cfg.joint_friction, nu, None),
+            ("viscous", cfg.viscous_friction, nu, None),
+            ("joint_damping", cfg.joint_damping, nu, None),
+            ("armature", cfg.joint_armature, nu, None),
+            ("motor_offset", cfg.motor_offset, nu, 0.0),
+        ],
+    )
 
     def ui(rng: tuple[int, int]) -> torch.Tensor:
         if not on:
@@ -69,31 +115,28 @@ def sample(env, mask: torch.Tensor) -> None:
 
     # --- contact: friction and restitution on the robot's collision geoms and the terrain
     geoms = env.contact_geom_ids
-    mu = u(cfg.friction, nominal=env.cfg.static_friction)
+    mu = d["mu"][:, 0]
     sel = _selector(env, "geom_friction", tuple(f["geom_friction"].shape[1:]), (geoms, 0))
     _put(f["geom_friction"], mask, torch.where(sel, mu[:, None, None], f["geom_friction"]))
     _put(env.friction, mask, mu)
-    zeta = restitution_to_damping_ratio(u(cfg.restitution, nominal=0.0))
+    zeta = restitution_to_damping_ratio(d["restitution"][:, 0])
     sel = _selector(env, "geom_solref", tuple(f["geom_solref"].shape[1:]), (geoms, 1))
     _put(f["geom_solref"], mask, torch.where(sel, zeta[:, None, None], f["geom_solref"]))
 
     # --- masses: base additive, links multiplicative (inertia scaled with the mass), COM shift
     base = env.base_body_id
-    link_scale = u(cfg.link_mass, shape=(n, f0["body_mass"].shape[1]), nominal=1.0)
-    link_scale[:, 0] = 1.0  # world body
-    link_scale[:, base] = 1.0
+    fixed = _selector(env, "unscaled_links", (nb,), ([0, base],))  # the world body and the base
+    link_scale = torch.where(fixed, 1.0, d["link_mass"])
     mass = f0["body_mass"] * link_scale
     inertia = f0["body_inertia"] * link_scale[..., None]
-    mass[:, base] = mass[:, base] + u(cfg.base_mass, nominal=0.0)
+    mass = mass + d["base_mass"] * _selector(env, "base_body", (nb,), (base,))
     _put(f["body_mass"], mask, mass)
     _put(f["body_inertia"], mask, inertia)
-    _put(f["body_ipos"][:, base], mask, f0["body_ipos"][:, base] + u(cfg.com_displacement, shape=(n, 3), nominal=0.0))
+    _put(f["body_ipos"][:, base], mask, f0["body_ipos"][:, base] + d["com"])
     _put(env.total_mass, mask, mass.sum(dim=1))
 
     # --- PD gains and torque limits
-    kp_s = u(cfg.stiffness, shape=(n, nu), nominal=1.0)
-    kd_s = u(cfg.damping, shape=(n, nu), nominal=1.0)
-    tau_s = u(cfg.torque, shape=(n, nu), nominal=1.0)
+    kp_s, kd_s, tau_s = d["kp"], d["kd"], d["tau"]
     _put(f["actuator_gainprm"][..., 0], mask, f0["actuator_gainprm"][..., 0] * kp_s * tau_s)
     _put(f["actuator_biasprm"][..., 1], mask, f0["actuator_biasprm"][..., 1] * kp_s * tau_s)
     _put(f["actuator_biasprm"][..., 2], mask, f0["actuator_biasprm"][..., 2] * kd_s * tau_s)
@@ -101,9 +144,9 @@ def sample(env, mask: torch.Tensor) -> None:
 
     # --- joint friction, damping, armature (leg dofs)
     if on:
-        coul = u(cfg.coulomb_friction, shape=(n, nu)) * u(cfg.joint_friction, shape=(n, nu))
-        visc = u(cfg.viscous_friction, shape=(n, nu)) * u(cfg.joint_damping, shape=(n, nu))
-        arm = u(cfg.joint_armature, shape=(n, nu))
+        coul = d["coulomb"] * d["joint_friction"]
+        visc = d["viscous"] * d["joint_damping"]
+        arm = d["armature"]
         for key, val in (("dof_frictionloss", coul), ("dof_damping", visc), ("dof_armature", arm)):
             if env.leg_dof_slice is not None:  # a view: one masked write
                 _put(f[key][:, env.leg_dof_slice], mask, val)
@@ -113,7 +156,7 @@ def sample(env, mask: torch.Tensor) -> None:
                 _put(f[key], mask, full)
 
     # --- motor offsets and lags (env-side buffers)
-    _put(env.motor_offset, mask, u(cfg.motor_offset, shape=(n, nu), nominal=0.0))
+    _put(env.motor_offset, mask, d["motor_offset"])
     _put(env.action_lag, mask, ui(cfg.action_lag))
     _put(env.obs_motor_lag, mask, ui(cfg.obs_motor_lag))
     _put(env.obs_action_lag, mask, ui(cfg.obs_action_lag))
