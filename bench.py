@@ -235,6 +235,7 @@ def bench_iterations(
         c, u = time_iteration(tr, env)
         k = key("teacher", v, i)
         out.update({f"{k}_collect_s": c, f"{k}_learn_s": u, f"{k}_iter_s": c + u})
+        print(json.dumps({k: {"collect_s": c, "learn_s": u}}), flush=True)  # partial results survive a kill
         if profile_path and i == 0:
             profile_update(tr, env, profile_path, f"teacher iteration, {num_envs} envs")
         if spec is None:
@@ -267,6 +268,7 @@ def bench_iterations(
             continue
         out.update({f"{k}_collect_s": c, f"{k}_learn_s": u, f"{k}_iter_s": c + u})
         out[f"{k}_over_teacher"] = (c + u) / out["teacher_iter_s"]
+        print(json.dumps({k: {"collect_s": c, "learn_s": u, "over_teacher": out[f"{k}_over_teacher"]}}), flush=True)
         if profile_path and i == 0:
             profile_update(sr, env, profile_path, f"student iteration, {num_envs} envs")
         del sr
