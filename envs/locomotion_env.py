@@ -381,12 +381,12 @@ class CasbotLocomotionEnv(VecEnv):
                 )
             )
             self.imu_hist.push(torch.cat([self.sim.snap_qpos[:, :, 3:7], self.sim.snap_qvel[:, :, 3:6]], dim=-1))
-        with record_function("env/rewards"):
-            rewards = self._compute_rewards()
         with record_function("env/terminations"):
             terminated, time_outs, faults = self._check_termination()
-            rewards = torch.where(faults, torch.zeros_like(rewards), rewards)
             dones = terminated | time_outs | faults
+        with record_function("env/rewards"):
+            # a faulted world's state is garbage: no reward and no contribution to the term logs
+            rewards = self._compute_rewards(exclude=faults)
             self._update_episode_logs(dones)
         with record_function("env/reset"):
             # commands due on the timer are drawn with the reset worlds' (one draw for both)
@@ -440,12 +440,17 @@ class CasbotLocomotionEnv(VecEnv):
         self.foot_height = foot_pos[..., 2] - self.tterrain.height_at(foot_pos[..., :2])
 
     # ------------------------------------------------------------------ rewards
-    def _compute_rewards(self) -> torch.Tensor:
-        """Weighted sum of the reward terms ``(N,)``; adds each term to its episode sum."""
+    def _compute_rewards(self, exclude: torch.Tensor | None = None) -> torch.Tensor:
+        """Weighted sum of the reward terms ``(N,)``; adds each term to its episode sum.
+
+        Worlds in ``exclude (N,)`` (physics faults) get 0 for every term.
+        """
         if not self._active_terms:
             return torch.zeros(self.num_envs, device=self.device)
         r = torch.stack([t.func(self, **t.params) for t in self._active_terms])  # (K, N)
         r = torch.nan_to_num(r * self._active_weights[:, None], nan=0.0, posinf=0.0, neginf=0.0)
+        if exclude is not None:
+            r = r.masked_fill(exclude[None, :], 0.0)
         self._episode_sums.index_add_(0, self._active_rows, r)
         total = r.sum(dim=0)
         if self.cfg.rewards.only_positive:

@@ -163,6 +163,7 @@ def test_nan_in_one_world_is_reset_and_others_untouched():
     ref = CasbotLocomotionEnv(cfg, "cpu")  # same seed, same states
     ref.step(torch.zeros(3, 12))
     env.sim.qvel[1, 8] = float("nan")
+    sums_before = env._episode_sums[:, 1].clone()  # one valid step
     obs, rew, dones, _ = env.step(torch.zeros(3, 12))
     ref_obs, ref_rew, ref_dones, _ = ref.step(torch.zeros(3, 12))
     assert dones[1] and not dones[0] and not dones[2]
@@ -171,6 +172,9 @@ def test_nan_in_one_world_is_reset_and_others_untouched():
         assert torch.isfinite(obs[k]).all()
     assert torch.allclose(env.sim.qpos[[0, 2]], ref.sim.qpos[[0, 2]], atol=1e-6)
     assert torch.isfinite(env.sim.qpos[1]).all() and env.episode_length_buf[1] == 0
+    # the faulted world earns nothing and its garbage state stays out of the per-term logs
+    assert rew[1] == 0
+    assert torch.allclose(env._last_episode_means[:, 1], sums_before / (2 * env.dt))  # 2 steps, 1 counted
 
 
 def test_terrain_curriculum_promotes_and_demotes():
