@@ -72,7 +72,7 @@ class TMPStudentCfg(PPOCfg):
     one CUDA graph and replay it over static mini-batch buffers (CUDA, one GPU, fixed learning rate
     only; elsewhere ignored). The eager update is host-bound on an H100 (docs/results.md); the
     static-buffer path is tested equal to the eager one on the CPU, the capture itself has not run
-    on a GPU yet."""
+    on a GPU yet. A capture that fails warns and the update goes on eagerly (same step, no graph)."""
 
 
 @dataclass

@@ -457,6 +457,20 @@ def test_static_buffer_update_path_equals_the_regular_update():
     assert torch.allclose(b.actor.obs_normalizer._std, a.actor.obs_normalizer._std)
     assert not torch.equal(std_before, torch.ones_like(std_before))  # the statistics did update
 
+    # a failing capture (here: no CUDA) warns, switches the graph off and runs the same step eagerly
+    c, d = build(), build()
+    c.cuda_graph_update, c.GRAPH_WARMUP_STEPS = True, 0
+    keys = c._update_keys()
+    torch.manual_seed(1)
+    with pytest.warns(UserWarning, match="capture of the update failed"):
+        names_c, sums_c = c._update_static(keys, capture=True)
+    torch.manual_seed(1)
+    names_d, sums_d = d._update_static(keys, capture=False)
+    assert names_c == names_d and torch.allclose(sums_c, sums_d, rtol=1e-5, atol=1e-6)
+    assert not c.cuda_graph_update and c._graph is None
+    for pc, pd in zip(c.actor.parameters(), d.actor.parameters(), strict=True):
+        assert torch.allclose(pc, pd, atol=1e-6)
+
 
 def test_student_feature_reusing_forward_equals_the_actor_forward(student_env):
     """TMPStudent's split forward (features kept for the aux head) = rsl-rl's MLPModel forward."""

@@ -44,6 +44,7 @@ softplus(l(s, a^s))``, which grows as the student looks teacher-like (the paper'
 
 from __future__ import annotations
 
+import warnings
 from itertools import chain
 
 import torch
@@ -364,27 +365,49 @@ class TMPStudent(PPO):
                     torch.index_select(v, 0, idx, out=b["src"][k])
                 for p, buf in zip(old, b["old"], strict=True):
                     torch.index_select(p, 0, idx, out=buf)
+                warm = capture and self._graph is None and self._graph_warm < self.GRAPH_WARMUP_STEPS
+                if warm:
+                    self._warm_up(step)
+                elif capture and self._graph is None:
+                    try:
+                        self._capture_step(step)
+                    except Exception as e:  # keep training: the same static-buffer step, eagerly
+                        warnings.warn(
+                            f"TMPStudent: CUDA graph capture of the update failed ({type(e).__name__}: {e}); "
+                            "the update runs eagerly from now on (cuda_graph_update off)",
+                            stacklevel=2,
+                        )
+                        self.cuda_graph_update, capture = False, False
+                        self._graph, self._graph_warm = None, 0
+                        self.optimizer.zero_grad(set_to_none=True)  # drop gradients of the aborted capture
+                        self.disc_optimizer.zero_grad(set_to_none=True)
                 if not capture:
                     names, out = step()
-                elif self._graph is None and self._graph_warm < self.GRAPH_WARMUP_STEPS:
-                    side = torch.cuda.Stream(self.device)
-                    side.wait_stream(torch.cuda.current_stream(self.device))
-                    with torch.cuda.stream(side):
-                        names, out = step()
-                    torch.cuda.current_stream(self.device).wait_stream(side)
-                    self._graph_warm += 1
+                elif warm:
+                    names, out = self._warm_names, self._warm_out
                 else:
-                    if self._graph is None:  # capture records without running: replay below runs it
-                        self.optimizer.zero_grad(set_to_none=True)
-                        self.disc_optimizer.zero_grad(set_to_none=True)
-                        graph = torch.cuda.CUDAGraph()
-                        with torch.cuda.graph(graph):
-                            self._graph_names, self._graph_out = step()
-                        self._graph = graph
                     self._graph.replay()
                     names, out = self._graph_names, self._graph_out
                 sums = out.clone() if sums is None else sums + out
         return names, sums
+
+    def _warm_up(self, step) -> None:
+        """One eager mini-batch step on a side stream before capture (outputs in ``_warm_*``)."""
+        side = torch.cuda.Stream(self.device)
+        side.wait_stream(torch.cuda.current_stream(self.device))
+        with torch.cuda.stream(side):
+            self._warm_names, self._warm_out = step()
+        torch.cuda.current_stream(self.device).wait_stream(side)
+        self._graph_warm += 1
+
+    def _capture_step(self, step) -> None:
+        """Record ``step`` as the update's CUDA graph (``_graph``); capture does not run it."""
+        self.optimizer.zero_grad(set_to_none=True)
+        self.disc_optimizer.zero_grad(set_to_none=True)
+        graph = torch.cuda.CUDAGraph()
+        with torch.cuda.graph(graph):
+            self._graph_names, self._graph_out = step()
+        self._graph = graph
 
     def _normalizers(self) -> list[nn.Module]:
         mods = [self.actor.obs_normalizer, self.critic.obs_normalizer, self.discriminator.state_normalizer]
