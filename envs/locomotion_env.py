@@ -192,6 +192,9 @@ class CasbotLocomotionEnv(VecEnv):
         self._active_weights = torch.tensor([t.weight * scale for t in self._active_terms], device=dev)
         self._log_names = [f"/rew/{k}" for k in names]
         self._log_names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
+        self._log_names += ["/rew/clipped_fraction"]
+        self._clipped_fraction = torch.zeros((), device=dev)
+        """Share of worlds whose summed reward was negative this step and clipped to 0 (``only_positive``)."""
 
         # gait clock as a table over the episode step (it depends on nothing else): one gather per
         # state update instead of ~40 small kernels; rows [phase, stance (2), swing target (2), clock (2)]
@@ -454,6 +457,7 @@ class CasbotLocomotionEnv(VecEnv):
         self._episode_sums.index_add_(0, self._active_rows, r)
         total = r.sum(dim=0)
         if self.cfg.rewards.only_positive:
+            self._clipped_fraction.copy_((total < 0.0).float().mean())
             total = total.clamp(min=0.0)
         return total
 
@@ -475,6 +479,7 @@ class CasbotLocomotionEnv(VecEnv):
                 self.cmd_lin_range.float(),
                 self.fault_count.float(),
                 self.overflow_count.float(),
+                self._clipped_fraction,
             ]
         )
         self._log_values = torch.cat([per_term, other])

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 import torch
 
 from cfg import teacher_env_cfg
@@ -324,3 +325,14 @@ def test_gait_table_gives_the_gait_functions_of_the_episode_time():
     assert torch.equal(env.stance_mask, gait.stance_mask(phase, g.ds_fraction))
     assert torch.equal(env.swing_target, gait.swing_height_target(phase, g.ds_fraction, g.swing_height))
     assert torch.equal(env.gait_clock, gait.clock(phase))
+
+
+def test_clipped_reward_fraction_is_logged():
+    env = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=4)), "cpu")
+    env.step(torch.zeros(4, 12))
+    env.dof_acc[0] = 1e6  # a huge joint-acceleration penalty in world 0 only
+    total = env._compute_rewards()
+    assert total[0] == 0 and (total[1:] > 0).all()
+    assert env._log_dict()["/rew/clipped_fraction"] == pytest.approx(0.25)
+    _, _, _, extras = env.step(torch.zeros(4, 12))
+    assert extras["log"]["/rew/clipped_fraction"] == 0.0  # nominal standing: nothing clipped
