@@ -45,7 +45,7 @@ def _selector(env, name: str, shape: tuple[int, ...], index: tuple) -> torch.Ten
 
 
 def _uniform_block(env, on: bool, spec: list[tuple[str, tuple[float, float], int, float | None]]) -> dict:
-    """Draw ``U(lo, hi)`` for every ``(name, (lo, hi), width, nominal)`` of ``spec`` in one kernel.
+    """Draw ``U(lo, hi)`` for every ``(name, (lo, hi), width, nominal)`` of ``spec`` at once (rand + addcmul).
 
     Returns ``{name: (N, width)}`` views of one ``(N, sum of widths)`` draw. With ``on`` False each
     entry is its ``nominal`` value (``None``: the range's midpoint). The bounds are cached on the env.
