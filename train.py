@@ -29,6 +29,17 @@ GPU_DEFAULTS = {"num_envs": 4096, "max_iterations": None, "levels": 20}
 CPU_DEFAULTS = {"num_envs": 8, "max_iterations": 3, "levels": 2}
 
 
+INIT_FROM_LOAD_CFG = {
+    "actor": True,
+    "critic": True,
+    "optimizer": False,
+    "iteration": False,
+    "aux": False,
+    "discriminator": False,
+}
+"""What ``--init_from`` loads (``AtomicOnPolicyRunner.load`` drops the critic of actor-only packs)."""
+
+
 class CliError(Exception):
     pass
 
@@ -239,14 +250,11 @@ def build(args: argparse.Namespace):
     # rank 0 alone writes logs and checkpoints (rsl-rl also disables the logger on the other ranks)
     runner = runner_cls(env, train_cfg, log_dir=str(log_dir) if rank == 0 else None, device=device)
     if init_ckpt is not None:
-        try:
-            loaded = torch.load(init_ckpt, weights_only=False, map_location=device)
-            runner.alg.get_policy().load_state_dict(loaded["actor_state_dict"])
-            if "critic_state_dict" in loaded:
-                runner.alg.critic.load_state_dict(loaded["critic_state_dict"])
+        try:  # weights only: a new run keeps its own iteration count, optimiser and curricula
+            runner.load(str(init_ckpt), load_cfg=INIT_FROM_LOAD_CFG, map_location=device)
         except Exception as e:
             raise CliError(f"cannot start from {init_ckpt}: {type(e).__name__}: {e}") from e
-        print(f"weights from {init_ckpt} (actor{' + critic' if 'critic_state_dict' in loaded else ''})")
+        print(f"weights from {init_ckpt}")
     if resume_ckpt is not None:
         try:
             runner.load(str(resume_ckpt), restore_env=True)

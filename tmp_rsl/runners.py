@@ -87,14 +87,16 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         map_location: str | None = None,
         restore_env: bool = False,
     ):
-        """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.teacher.pack_teacher``) loads the actor alone.
+        """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.teacher.pack_teacher``) loads the actor
+        alone (by default, or with ``load_cfg``'s other entries for what it lacks turned off).
 
         ``restore_env`` (resuming training) also hands the checkpoint's ``env_state`` to the env's
         ``load_curriculum_state`` when both exist, so terrain levels and command ranges carry on.
         """
         loaded = torch.load(path, weights_only=False, map_location=map_location)  # read once
-        if load_cfg is None and "actor_state_dict" in loaded and "critic_state_dict" not in loaded:
-            load_cfg = {"actor": True, "iteration": False, "aux": False, "discriminator": False}
+        if "actor_state_dict" in loaded and "critic_state_dict" not in loaded:
+            actor_only = {"critic": False, "optimizer": False, "iteration": False, "aux": False, "discriminator": False}
+            load_cfg = {"actor": True, **actor_only} if load_cfg is None else {**load_cfg, **actor_only}
         if self.alg.load(loaded, load_cfg, strict):
             self.current_learning_iteration = loaded["iter"]
         restore = getattr(self.env, "load_curriculum_state", None)
