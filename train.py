@@ -87,6 +87,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=True,
         help="TF32 tensor-core matmuls on CUDA (default on; --no-tf32 for full float32)",
     )
+    p.add_argument(
+        "--cuda_graph_update",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="TMP student: replay the mini-batch update as one CUDA graph (default: the config's "
+        "TMPStudentCfg.cuda_graph_update)",
+    )
     return p.parse_args(argv)
 
 
@@ -179,6 +186,10 @@ def build(args: argparse.Namespace):
             raise CliError(str(e).replace("teacher run", "--init_from run")) from e
     if args.save_interval:
         agent_cfg.save_interval = args.save_interval
+    if args.cuda_graph_update is not None:
+        if not hasattr(agent_cfg.algorithm, "cuda_graph_update"):
+            raise CliError(f"--cuda_graph_update applies to the TMP student's update, not to task {task.name}")
+        agent_cfg.algorithm.cuda_graph_update = args.cuda_graph_update
     if task.needs_teacher and not args.teacher:
         raise CliError(f"task {task.name} needs --teacher RUN (a run of {task.teacher_task})")
 

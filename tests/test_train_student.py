@@ -97,6 +97,8 @@ def test_unknown_task_and_bad_values_fail_clearly(capsys, tmp_path):
         train.main(["--task", "casbot_teacher", "--num_envs", "0", "--log_root", str(tmp_path), "--device", "cpu"]) == 2
     )
     assert "--num_envs" in capsys.readouterr().err
+    assert train.main(["--task", "casbot_teacher", "--cuda_graph_update"] + ARGS + ["--log_root", str(tmp_path)]) == 2
+    assert "applies to the TMP student" in capsys.readouterr().err
 
 
 def test_bad_teacher_inputs_fail_clearly(capsys, teacher_run, tmp_path):
@@ -140,11 +142,13 @@ def test_student_end_to_end_and_export(teacher_run, capsys):
             "s",
             "--log_root",
             str(root),
+            "--cuda_graph_update",  # ignored off CUDA; recorded in the run's config
         ]
         + ARGS
     )
     assert rc == 0
     run = root / "casbot_student" / "s"
+    assert json.loads((run / "config.json").read_text())["agent"]["algorithm"]["cuda_graph_update"] is True
     c0 = torch.load(run / "model_0.pt", weights_only=False)
     c1 = torch.load(run / "model_1.pt", weights_only=False)
     for key in ("actor_state_dict", "discriminator_state_dict", "aux_head_state_dict"):
