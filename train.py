@@ -94,6 +94,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         help="TMP student: replay the mini-batch update as one CUDA graph (default: the config's "
         "TMPStudentCfg.cuda_graph_update)",
     )
+    p.add_argument(
+        "--mixed_precision",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="bfloat16 autocast of the PPO-family update (rsl-rl's use_mixed_precision; default: the config's, off)",
+    )
     return p.parse_args(argv)
 
 
@@ -190,6 +196,10 @@ def build(args: argparse.Namespace):
         if not hasattr(agent_cfg.algorithm, "cuda_graph_update"):
             raise CliError(f"--cuda_graph_update applies to the TMP student's update, not to task {task.name}")
         agent_cfg.algorithm.cuda_graph_update = args.cuda_graph_update
+    if args.mixed_precision is not None:
+        if not hasattr(agent_cfg.algorithm, "use_mixed_precision"):
+            raise CliError(f"--mixed_precision applies to PPO-family updates, not to task {task.name}")
+        agent_cfg.algorithm.use_mixed_precision = args.mixed_precision
     if task.needs_teacher and not args.teacher:
         raise CliError(f"task {task.name} needs --teacher RUN (a run of {task.teacher_task})")
 

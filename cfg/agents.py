@@ -70,9 +70,10 @@ class TMPStudentCfg(PPOCfg):
     cuda_graph_update: bool = False
     """Experimental: capture the mini-batch step (student + discriminator, fused capturable Adam) as
     one CUDA graph and replay it over static mini-batch buffers (CUDA, one GPU, fixed learning rate
-    only; elsewhere ignored). The eager update is host-bound on an H100 (docs/results.md); the
-    static-buffer path is tested equal to the eager one on the CPU, the capture itself has not run
-    on a GPU yet. A capture that fails warns and the update goes on eagerly (same step, no graph)."""
+    only; elsewhere ignored). The static-buffer path is tested equal to the eager one on the CPU;
+    on an H100 (session 6) it captures and saves 5 % of the learning phase alone, and with
+    ``use_mixed_precision`` the student iteration is 1.28x the teacher's (docs/results.md). A capture
+    that fails warns and the update goes on eagerly (same step, no graph)."""
 
 
 @dataclass

@@ -99,6 +99,8 @@ def test_unknown_task_and_bad_values_fail_clearly(capsys, tmp_path):
     assert "--num_envs" in capsys.readouterr().err
     assert train.main(["--task", "casbot_teacher", "--cuda_graph_update"] + ARGS + ["--log_root", str(tmp_path)]) == 2
     assert "applies to the TMP student" in capsys.readouterr().err
+    assert train.main(["--task", "casbot_ts_student", "--mixed_precision"] + ARGS + ["--log_root", str(tmp_path)]) == 2
+    assert "applies to PPO-family updates" in capsys.readouterr().err
 
 
 def test_bad_teacher_inputs_fail_clearly(capsys, teacher_run, tmp_path):
@@ -143,12 +145,14 @@ def test_student_end_to_end_and_export(teacher_run, capsys):
             "--log_root",
             str(root),
             "--cuda_graph_update",  # ignored off CUDA; recorded in the run's config
+            "--mixed_precision",  # bfloat16 autocast (CPU too)
         ]
         + ARGS
     )
     assert rc == 0
     run = root / "casbot_student" / "s"
-    assert json.loads((run / "config.json").read_text())["agent"]["algorithm"]["cuda_graph_update"] is True
+    alg_cfg = json.loads((run / "config.json").read_text())["agent"]["algorithm"]
+    assert alg_cfg["cuda_graph_update"] is True and alg_cfg["use_mixed_precision"] is True
     c0 = torch.load(run / "model_0.pt", weights_only=False)
     c1 = torch.load(run / "model_1.pt", weights_only=False)
     for key in ("actor_state_dict", "discriminator_state_dict", "aux_head_state_dict"):
