@@ -192,14 +192,16 @@ def build(args: argparse.Namespace):
             raise CliError(str(e).replace("teacher run", "--init_from run")) from e
     if args.save_interval:
         agent_cfg.save_interval = args.save_interval
-    if args.cuda_graph_update is not None:
-        if not hasattr(agent_cfg.algorithm, "cuda_graph_update"):
-            raise CliError(f"--cuda_graph_update applies to the TMP student's update, not to task {task.name}")
-        agent_cfg.algorithm.cuda_graph_update = args.cuda_graph_update
-    if args.mixed_precision is not None:
-        if not hasattr(agent_cfg.algorithm, "use_mixed_precision"):
-            raise CliError(f"--mixed_precision applies to PPO-family updates, not to task {task.name}")
-        agent_cfg.algorithm.use_mixed_precision = args.mixed_precision
+    # per-run algorithm switches: (flag value, config field, what the field belongs to)
+    for flag, value, field, owner in (
+        ("--cuda_graph_update", args.cuda_graph_update, "cuda_graph_update", "the TMP student's update"),
+        ("--mixed_precision", args.mixed_precision, "use_mixed_precision", "PPO-family updates"),
+    ):
+        if value is None:
+            continue
+        if not hasattr(agent_cfg.algorithm, field):
+            raise CliError(f"{flag} applies to {owner}, not to task {task.name}")
+        setattr(agent_cfg.algorithm, field, value)
     if task.needs_teacher and not args.teacher:
         raise CliError(f"task {task.name} needs --teacher RUN (a run of {task.teacher_task})")
 
