@@ -100,6 +100,16 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         default=None,
         help="bfloat16 autocast of the PPO-family update (rsl-rl's use_mixed_precision; default: the config's, off)",
     )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config field (repeatable): env.<path> into the task's EnvCfg, agent.<path> into its "
+        "RunnerCfg; VALUE is JSON (e.g. --set env.rewards.only_positive=false --set "
+        "agent.algorithm.learning_rate=5e-4); recorded in config.json, reapplied by --resume and play.py",
+    )
     return p.parse_args(argv)
 
 
@@ -142,6 +152,24 @@ def distributed_setup(args: argparse.Namespace) -> tuple[int, int, int]:
     return rank, world, local
 
 
+def _overrides(args: argparse.Namespace, log_root: Path) -> list[str]:
+    """The ``--set`` items of this run: the command line's for a new run; on ``--resume`` the ones
+    the run's ``config.json`` recorded (a resumed run keeps its settings; new ones are refused)."""
+    if not args.resume:
+        return list(args.overrides)
+    run = Path(args.load_run) if args.load_run and Path(args.load_run).is_dir() else log_root / (args.load_run or "")
+    try:
+        recorded = json.loads((run / "config.json").read_text()).get("overrides", [])
+    except (OSError, ValueError):
+        recorded = []
+    if args.overrides:
+        raise CliError(
+            f"--resume continues {run.name} with the settings its config.json recorded ({recorded or 'no --set'}); "
+            "leave --set out, or start a new run with --init_from"
+        )
+    return list(recorded)
+
+
 def env_dims(env) -> dict[str, int]:
     return {k: int(v.shape[-1]) for k, v in env.get_observations().items()}
 
@@ -161,11 +189,18 @@ def build(args: argparse.Namespace):
     agent_cfg = task.agent_cfg()
     env_cfg.num_envs = args.num_envs if args.num_envs is not None else defaults["num_envs"]
     env_cfg.seed = args.seed + rank
-    env_cfg.env_id_offset = rank * env_cfg.num_envs
     levels = args.terrain_levels or defaults["levels"]
     env_cfg.terrain.num_levels = min(levels, env_cfg.terrain.num_levels) if args.terrain_levels is None else levels
+    from cfg.overrides import OverrideError, apply_overrides
+
+    overrides = _overrides(args, log_root=Path(args.log_root) / task.name)
+    try:
+        overrides = apply_overrides({"env": env_cfg, "agent": agent_cfg}, overrides)
+    except OverrideError as e:
+        raise CliError(str(e)) from e
     if env_cfg.num_envs < 1:
         raise CliError(f"--num_envs must be >= 1, got {env_cfg.num_envs}")
+    env_cfg.env_id_offset = rank * env_cfg.num_envs
     iterations = (
         args.max_iterations
         if args.max_iterations is not None
@@ -236,7 +271,10 @@ def build(args: argparse.Namespace):
     torch.manual_seed(args.seed + rank)
     torch.backends.cuda.matmul.allow_tf32 = args.tf32
     torch.backends.cudnn.allow_tf32 = args.tf32
-    env = CasbotLocomotionEnv(env_cfg, device)
+    try:
+        env = CasbotLocomotionEnv(env_cfg, device)
+    except ValueError as e:  # the env validates its config (terrain proportions, observation groups, ...)
+        raise CliError(f"invalid env config: {e}") from e
     dims = env_dims(env)
     agent_cfg.run_name = log_dir.name
     train_cfg = agent_cfg.to_dict()
@@ -262,6 +300,7 @@ def build(args: argparse.Namespace):
         "env": _jsonable(dataclasses.asdict(env_cfg)),
         "obs_dims": dims,
         "num_actions": env.num_actions,
+        "overrides": overrides,
     }
     config["world_size"] = world
     if rank == 0:

@@ -134,6 +134,13 @@ class CasbotLocomotionEnv(VecEnv):
         self.terrain_levels = torch.randint(0, t.max_init_level + 1, (n,), device=dev)
         self.terrain_cols = (torch.arange(n, device=dev) + cfg.env_id_offset) % t.num_terrains
         self.env_origins = self.tterrain.origins[self.terrain_levels, self.terrain_cols].clone()  # (N, 3)
+        if t.demotion not in ("commanded_path", "legged_gym"):
+            raise ValueError(f"terrain.demotion must be 'commanded_path' or 'legged_gym', got {t.demotion!r}")
+        self.spawn_xy = torch.zeros(n, 2, device=dev)
+        """Where each robot started its episode (world xy) [m], ``(N, 2)``."""
+        self.cmd_path = torch.zeros(n, 2, device=dev)
+        """Commanded planar velocity integrated along the robot's heading since its reset [m], ``(N, 2)``
+        (world frame): where a perfect tracker would be relative to ``spawn_xy``."""
 
         # lags: histories at control rate (actions) and physics rate (motor, IMU snapshots)
         r = cfg.randomization
@@ -378,6 +385,8 @@ class CasbotLocomotionEnv(VecEnv):
         with record_function("env/state"):
             self._episode_length_buf += 1
             self._compute_state()
+            if c.terrain.demotion == "commanded_path":  # the step's command, turned by the robot's own yaw
+                self.cmd_path += self.dt * rotate_xy_by_yaw(self.commands[:, None, :2], self.euler[:, 2])[:, 0]
             self.motor_hist.push(
                 torch.cat(
                     [self.sim.snap_qpos[:, :, self.leg_qpos_ids], self.sim.snap_qvel[:, :, self.leg_dof_ids]], dim=-1
@@ -393,7 +402,9 @@ class CasbotLocomotionEnv(VecEnv):
             self._update_episode_logs(dones)
         with record_function("env/reset"):
             # commands due on the timer are drawn with the reset worlds' (one draw for both)
-            self._reset(dones, curriculum=c.terrain.curriculum, faults=faults, resample=self._commands_due())
+            self._reset(
+                dones, curriculum=c.terrain.curriculum, faults=faults, resample=self._commands_due(), fell=terminated
+            )
             self._compute_state(only=dones)
         with record_function("env/observations"):
             self.obs = self._compute_observations(dones)
@@ -509,17 +520,19 @@ class CasbotLocomotionEnv(VecEnv):
         curriculum: bool,
         faults: torch.Tensor | None = None,
         resample: torch.Tensor | None = None,
+        fell: torch.Tensor | None = None,
     ) -> None:
         """Reset the worlds in ``mask (N,)`` bool: curriculum, randomization, pose, buffers.
 
         ``faults (N,)``: worlds reset for a physics fault; they make no curriculum move (their
         displacement is a blow-up, not a walk) and keep their level and the command ranges.
         ``resample (N,)``: further worlds that draw new commands (the resampling timer).
+        ``fell (N,)``: worlds whose episode ended in a termination (fall, base contact), not a time-out.
         """
         n, dev = self.num_envs, self.device
         if curriculum:
             moved = mask if faults is None else mask & ~faults
-            self._update_terrain_curriculum(moved)
+            self._update_terrain_curriculum(moved, fell)
             self._update_command_curriculum(moved)
         self.env_origins.copy_(
             torch.where(mask[:, None], self.tterrain.origins[self.terrain_levels, self.terrain_cols], self.env_origins)
@@ -541,6 +554,8 @@ class CasbotLocomotionEnv(VecEnv):
         qpos[:, 3:7] = quat_from_yaw(dr.uniform(-math.pi, math.pi, (n,), dev))
         m1 = mask[:, None]
         self.sim.qpos.copy_(torch.where(m1, qpos, self.sim.qpos))
+        self.spawn_xy.copy_(torch.where(m1, qpos[:, 0:2], self.spawn_xy))
+        self.cmd_path.masked_fill_(m1, 0.0)
         self.sim.qvel.masked_fill_(m1, 0.0)
         self.sim.qacc_warmstart.masked_fill_(m1, 0.0)
         self.sim.xfrc_applied.masked_fill_(mask[:, None, None], 0.0)
@@ -561,13 +576,20 @@ class CasbotLocomotionEnv(VecEnv):
         self.motor_hist.fill(mask, torch.cat([q[:, self.leg_qpos_ids], v[:, self.leg_dof_ids]], dim=-1))
         self.imu_hist.fill(mask, torch.cat([q[:, 3:7], v[:, 3:6]], dim=-1))
 
-    def _update_terrain_curriculum(self, mask: torch.Tensor) -> None:
-        """legged_gym's game-inspired curriculum on the envs in ``mask``."""
+    def _update_terrain_curriculum(self, mask: torch.Tensor, fell: torch.Tensor | None = None) -> None:
+        """The game-inspired curriculum on the envs in ``mask (N,)``; ``fell (N,)``: episodes that ended
+        in a termination. Up: out of the block; down: ``TerrainCfg.demotion``'s rule."""
         t = self.cfg.terrain
-        dist = torch.linalg.vector_norm(self.sim.qpos[:, :2] - self.env_origins[:, :2], dim=1)
+        xy = self.sim.qpos[:, :2]
+        dist = torch.linalg.vector_norm(xy - self.env_origins[:, :2], dim=1)
         up = dist > t.block_size / 2
-        commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * self.cfg.episode_length_s * 0.5
-        down = (dist < commanded) & ~up
+        if t.demotion == "legged_gym":
+            commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * self.cfg.episode_length_s * 0.5
+            down = (dist < commanded) & ~up
+        else:
+            walked = torch.linalg.vector_norm(xy - self.spawn_xy, dim=1)
+            short = walked < 0.5 * torch.linalg.vector_norm(self.cmd_path, dim=1)
+            down = (short if fell is None else short | fell) & ~up
         level = self.terrain_levels + up.long() - down.long()
         level = torch.where(level >= t.num_levels, torch.randint_like(level, 0, t.num_levels), level)
         level = level.clamp(min=0)

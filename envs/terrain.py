@@ -85,6 +85,16 @@ class TerrainCfg:
     """Discrete obstacle edge length range [m]."""
     num_obstacles: int = 20
     """Obstacles per discrete block."""
+    demotion: str = "commanded_path"
+    """Who the curriculum demotes on reset (promotion is legged_gym's for both: a robot that walked
+    out of its block, more than ``block_size / 2`` from the block centre, goes one level up).
+    ``"commanded_path"``: robots that fell, and robots that ended the episode less than half as
+    far from their spawn point as their commands asked for (the commanded planar velocity
+    integrated along the robot's own heading over the episode), so a perfect tracker is never
+    demoted. ``"legged_gym"``: robots closer to the block centre than ``|cmd_xy| x
+    episode_length_s / 2`` for the last command (legged_gym, Isaac Lab); with yaw-rate commands
+    resampled every 10 s it demotes 42 % of perfect trackers at the initial 0.5 m/s range
+    (docs/results.md, session 7)."""
     max_init_level: int = 0
     """Robots start at levels ``[0, max_init_level]`` (paper: all start at level 0)."""
     curriculum: bool = True

@@ -178,8 +178,9 @@ def test_nan_in_one_world_is_reset_and_others_untouched():
     assert torch.allclose(env._last_episode_means[:, 1], sums_before / (2 * env.dt))  # 2 steps, 1 counted
 
 
-def test_terrain_curriculum_promotes_and_demotes():
+def test_terrain_curriculum_promotes_and_demotes_legged_gym_rule():
     cfg = quiet(small(teacher_env_cfg(), num_envs=3, levels=3))
+    cfg.terrain.demotion = "legged_gym"
     env = CasbotLocomotionEnv(cfg, "cpu")
     env.terrain_levels[:] = 1
     env.env_origins.copy_(env.tterrain.origins[env.terrain_levels, env.terrain_cols])
@@ -196,6 +197,50 @@ def test_terrain_curriculum_promotes_and_demotes():
     env.sim.qpos[:, 0] = env.env_origins[:, 0] + 5.0
     env._update_terrain_curriculum(torch.tensor([True, False, False]))
     assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]
+
+
+def test_commanded_path_demotion_against_hand_computation():
+    """Default rule: up when out of the block (> 4 m from its centre); down when the robot fell, or
+    when it is less than half as far from its spawn point as its integrated commands asked for."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=5, levels=3))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.terrain_levels[:] = 1
+    env.env_origins.copy_(env.tterrain.origins[env.terrain_levels, env.terrain_cols])
+    env.spawn_xy.copy_(env.env_origins[:, :2])
+    env.cmd_path[:] = torch.tensor([6.0, 0.0])  # every robot was asked to cover 6 m (along x)
+    #                 out of the block | 3.5 m >= 3 m | 2 m < 3 m | fell at 3.5 m | fell out of the block
+    walked = torch.tensor([5.0, 3.5, 2.0, 3.5, 4.5])
+    env.sim.qpos[:, 0] = env.env_origins[:, 0] + walked
+    env.sim.qpos[:, 1] = env.env_origins[:, 1]
+    fell = torch.tensor([False, False, False, True, True])
+    env._update_terrain_curriculum(torch.ones(5, dtype=torch.bool), fell)
+    assert env.terrain_levels.tolist() == [2, 1, 0, 0, 2]
+    # the comparison is with the commanded displacement, not the last command's speed: the same 2 m
+    # with a 3 m commanded path (e.g. a turn, or a resampled command) is enough to stay
+    env.terrain_levels[:] = 1
+    env.cmd_path[:] = torch.tensor([0.0, 3.0])
+    env._update_terrain_curriculum(torch.tensor([False, False, True, False, False]))
+    assert env.terrain_levels.tolist() == [1, 1, 1, 1, 1]
+
+
+def test_commanded_path_integrates_the_commands_along_the_robots_heading():
+    """``cmd_path`` after k steps = sum_t dt * R(yaw_t) cmd_xy (hand computation from the recorded
+    yaws); a reset starts it at 0 and records the new spawn point."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    cmd = torch.tensor([[0.5, 0.2, 0.0], [-0.3, 0.0, 0.4]])
+    env.commands.copy_(cmd)
+    expect = torch.zeros(2, 2)
+    for _ in range(5):
+        env.step(torch.zeros(2, 12))
+        yaw = env.euler[:, 2]
+        c, s = torch.cos(yaw), torch.sin(yaw)
+        expect += env.dt * torch.stack([c * cmd[:, 0] - s * cmd[:, 1], s * cmd[:, 0] + c * cmd[:, 1]], dim=-1)
+    assert env.episode_length_buf.tolist() == [5, 5]  # no reset in between
+    assert torch.allclose(env.cmd_path, expect, atol=1e-6)
+    env._reset(torch.tensor([True, False]), curriculum=False)
+    assert env.cmd_path[0].abs().max() == 0 and torch.allclose(env.cmd_path[1], expect[1])
+    assert torch.allclose(env.spawn_xy[0], env.sim.qpos[0, :2])
 
 
 def test_physics_faults_do_not_move_the_terrain_curriculum():

@@ -562,3 +562,50 @@ def test_shipped_teacher_loads_and_acts(student_env):
         a = actor(obs)
     assert a.shape == (student_env.num_envs, 12) and torch.isfinite(a).all()
     assert int(actor.obs_normalizer.count) > 0  # trained normaliser statistics came along
+
+
+def test_shipped_teacher_stays_up_where_zero_actions_fall():
+    """Behaviour of the shipped teacher against the PD stand (zero actions) under the paper's
+    randomization, 8 robots at level 0 of the curriculum terrain for 250 control steps (5 s),
+    commands from the initial 0.5 m/s range: the teacher falls at most twice, the stand at least 6
+    times (measured: 0 / 1 teacher falls and 11 / 15 stand falls for seeds 0 / 1), and the teacher
+    tracks the commands better."""
+    import types
+    from pathlib import Path
+
+    import play
+
+    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher_h100"
+    args = types.SimpleNamespace(
+        task="casbot_teacher", load_run=str(pack), checkpoint=None, log_root=str(pack.parent), device="cpu",
+        num_envs=8, seed=0, command=None, teacher=None, terrain="any", level=0,
+    )  # fmt: skip
+    results = {}
+    for name in ("teacher", "zero"):
+        env, runner, _, _ = play.load_run(args)
+        play.place(env, args)
+        policy = runner.get_inference_policy(device=env.device)
+        if name == "zero":
+            policy = lambda obs: torch.zeros(env.num_envs, env.num_actions)  # noqa: E731
+        results[name] = play.rollout(env, policy, 250)
+    assert results["teacher"]["falls"] <= 2, results["teacher"]["falls"]
+    assert results["zero"]["falls"] >= 6, results["zero"]["falls"]
+    assert results["teacher"]["mean_tracking_error"] < results["zero"]["mean_tracking_error"]
+
+
+def test_slim_checkpoint_without_optimizer_loads_its_networks(teacher_run, tmp_path):
+    """A checkpoint with the optimiser state dropped (how runs are shared) loads for play, evaluation
+    and --resume: actor and critic come back, the optimiser starts fresh with a warning."""
+    root, run = teacher_run
+    full = torch.load(run / "model_1.pt", weights_only=False)
+    slim = {k: v for k, v in full.items() if "optimizer" not in k}
+    torch.save(slim, tmp_path / "model_1.pt")
+    args = train.parse_args(["--task", "casbot_teacher", "--run_name", "slim", "--log_root", str(tmp_path)] + ARGS)
+    runner, _, _ = train.build(args)
+    with pytest.warns(UserWarning, match="no optimizer state"):
+        runner.load(str(tmp_path / "model_1.pt"))
+    for k, v in runner.alg.actor.state_dict().items():
+        assert torch.equal(v, full["actor_state_dict"][k]), k
+    for k, v in runner.alg.critic.state_dict().items():
+        assert torch.equal(v, full["critic_state_dict"][k]), k
+    assert runner.current_learning_iteration == full["iter"]

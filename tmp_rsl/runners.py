@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 import torch
 from rsl_rl.runners import OnPolicyRunner
+
+_LOAD_ALL = {"actor": True, "critic": True, "optimizer": True, "iteration": True, "rnd": True}
+"""rsl-rl's ``PPO.load`` default (``load_cfg=None``); TMPStudent's aux head and discriminator load by default."""
 
 
 def atomic_torch_save(obj, path: str) -> None:
@@ -88,7 +92,9 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         restore_env: bool = False,
     ):
         """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.teacher.pack_teacher``) loads the actor
-        alone (by default, or with ``load_cfg``'s other entries for what it lacks turned off).
+        alone (by default, or with ``load_cfg``'s other entries for what it lacks turned off); a slim
+        checkpoint without ``optimizer_state_dict`` loads its networks and warns that the optimiser
+        starts fresh.
 
         ``restore_env`` (resuming training) also hands the checkpoint's ``env_state`` to the env's
         ``load_curriculum_state`` when both exist, so terrain levels and command ranges carry on.
@@ -97,6 +103,10 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         if "actor_state_dict" in loaded and "critic_state_dict" not in loaded:
             actor_only = {"critic": False, "optimizer": False, "iteration": False, "aux": False, "discriminator": False}
             load_cfg = {"actor": True, **actor_only} if load_cfg is None else {**load_cfg, **actor_only}
+        elif "optimizer_state_dict" not in loaded and (load_cfg is None or load_cfg.get("optimizer")):
+            # a slim checkpoint (optimiser state dropped to share it): networks load, the optimiser starts fresh
+            warnings.warn(f"{path} has no optimizer state: the optimizer starts fresh", stacklevel=2)
+            load_cfg = {**(load_cfg or _LOAD_ALL), "optimizer": False}
         if self.alg.load(loaded, load_cfg, strict):
             self.current_learning_iteration = loaded["iter"]
         restore = getattr(self.env, "load_curriculum_state", None)

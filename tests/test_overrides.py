@@ -1,0 +1,135 @@
+"""``--set KEY=VALUE`` config overrides: typed edits of the real task configs, clear errors, and the
+train.py / play.py round trip (recorded in config.json, reapplied on resume and in play)."""
+
+from __future__ import annotations
+
+import json
+import types
+
+import pytest
+
+import play
+import train
+from cfg import teacher_env_cfg
+from cfg.agents import teacher_runner_cfg
+from cfg.overrides import OverrideError, apply_overrides, parse_item
+
+ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
+
+
+def roots():
+    return {"env": teacher_env_cfg(), "agent": teacher_runner_cfg()}
+
+
+def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
+    r = roots()
+    done = apply_overrides(
+        r,
+        [
+            "env.rewards.only_positive=false",  # bool
+            "env.rewards.contact_forces.weight=-0.01",  # float field of a reward term
+            "env.rewards.contact_forces.params.threshold=500",  # dict entry, int widened to float
+            "env.commands.resample_time_s=20",  # float from an int
+            "env.terrain.num_levels=5",  # int
+            "env.randomization.friction=[0.3, 1.0]",  # tuple from a list
+            "agent.algorithm.learning_rate=5e-4",
+            "agent.actor.hidden_dims=[256, 128]",  # list in the actor dict
+            "agent.experiment_name=ablation",  # bare string (not JSON)
+        ],
+    )
+    env, agent = r["env"], r["agent"]
+    assert env.rewards.only_positive is False
+    assert env.rewards.contact_forces.weight == -0.01
+    assert env.rewards.contact_forces.params["threshold"] == 500.0
+    assert isinstance(env.rewards.contact_forces.params["threshold"], float)
+    assert env.commands.resample_time_s == 20.0 and isinstance(env.commands.resample_time_s, float)
+    assert env.terrain.num_levels == 5
+    assert env.randomization.friction == (0.3, 1.0)
+    assert agent.algorithm.learning_rate == 5e-4
+    assert agent.actor["hidden_dims"] == [256, 128]
+    assert agent.experiment_name == "ablation"
+    assert (
+        done[0] == "env.rewards.only_positive=false" and done[2] == "env.rewards.contact_forces.params.threshold=500.0"
+    )
+    # the canonical form applies again to the same result
+    again = roots()
+    assert apply_overrides(again, done) == done
+    assert again["env"].randomization.friction == (0.3, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("item", "message"),
+    [
+        ("env.rewards.only_positive", "expected KEY=VALUE"),
+        ("policy.lr=1", "keys start with env. or agent."),
+        ("env=1", "name a field inside env"),
+        ("env.rewards.only_positiv=false", "did you mean only_positive"),
+        ("env.rewards.only_positive=1", "expected a value like true"),
+        ("env.terrain.num_levels=2.5", "expected a value like 20"),
+        ("agent.algorithm.learning_rate=fast", "expected a value like 0.001"),
+        ("agent.algorithm.learning_rate=true", "expected a value like 0.001"),
+        ("env.randomization.friction=[0.3]", "expected 2 values"),
+        ("env.rewards.contact_forces.func=x", "a function cannot be set"),
+        ("agent.actor.nope=1", "no field 'nope'"),
+    ],
+)
+def test_bad_items_name_the_key_and_what_was_expected(item, message):
+    with pytest.raises(OverrideError, match=message):
+        apply_overrides(roots(), [item])
+
+
+def test_parse_item_reads_json_and_falls_back_to_text():
+    assert parse_item("a.b=[1, 2]") == ("a.b", [1, 2])
+    assert parse_item("a.b=null") == ("a.b", None)
+    assert parse_item("a.b=elu") == ("a.b", "elu")
+    assert parse_item("a.b=x=y") == ("a.b", "x=y")
+
+
+def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_env(tmp_path, capsys):
+    root = str(tmp_path)
+    sets = ["--set", "env.rewards.only_positive=false", "--set", "agent.algorithm.learning_rate=5e-4"]
+    sets += ["--set", "env.observations.noise.enabled=false"]
+    args = train.parse_args(["--task", "casbot_teacher", "--run_name", "o", "--log_root", root] + ARGS + sets)
+    runner, log_dir, _ = train.build(args)
+    assert runner.env.cfg.rewards.only_positive is False
+    assert runner.alg.learning_rate == 5e-4
+    cfg = json.loads((log_dir / "config.json").read_text())
+    assert cfg["overrides"] == [
+        "env.rewards.only_positive=false",
+        "agent.algorithm.learning_rate=0.0005",
+        "env.observations.noise.enabled=false",
+    ]
+    assert cfg["env"]["rewards"]["only_positive"] is False
+    assert cfg["agent"]["algorithm"]["learning_rate"] == 5e-4
+    runner.learn_for(1)
+    # a resumed run keeps the recorded settings ...
+    args = train.parse_args(["--task", "casbot_teacher", "--resume", "--load_run", "o", "--log_root", root] + ARGS)
+    resumed, _, _ = train.build(args)
+    assert resumed.env.cfg.rewards.only_positive is False and resumed.env.cfg.observations.noise.enabled is False
+    # ... and refuses new ones with one line
+    rc = train.main(
+        ["--task", "casbot_teacher", "--resume", "--load_run", "o", "--log_root", root]
+        + ARGS
+        + ["--set", "env.rewards.only_positive=true"]
+    )
+    err = capsys.readouterr().err
+    assert rc == 2 and "--resume continues o" in err and "--init_from" in err and len(err.strip().splitlines()) == 1
+    # play.py builds the env the run was trained in
+    pargs = types.SimpleNamespace(
+        task="casbot_teacher", load_run=str(log_dir), checkpoint=None, log_root=root, device="cpu",
+        num_envs=2, seed=0, command=None, teacher=None,
+    )  # fmt: skip
+    env, _, _, _ = play.load_run(pargs)
+    assert env.cfg.rewards.only_positive is False and env.cfg.observations.noise.enabled is False
+
+
+def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):
+    base = ["--task", "casbot_teacher", "--log_root", str(tmp_path)] + ARGS
+    assert train.main(base + ["--set", "env.rewards.only_positiv=false"]) == 2
+    err = capsys.readouterr().err
+    assert "did you mean only_positive" in err and len(err.strip().splitlines()) == 1
+    # a well-typed value the env rejects (negative terrain proportion)
+    assert train.main(base + ["--set", "env.terrain.proportions.rough=-1"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: invalid env config:") and "proportions" in err
+    assert not list(tmp_path.rglob("config.json"))  # nothing written for a run that never started
