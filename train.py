@@ -108,7 +108,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         metavar="KEY=VALUE",
         help="override a config field (repeatable): env.<path> into the task's EnvCfg, agent.<path> into its "
         "RunnerCfg; VALUE is JSON (e.g. --set env.rewards.only_positive=false --set "
-        "agent.algorithm.learning_rate=5e-4); recorded in config.json, reapplied by --resume and play.py",
+        "agent.algorithm.learning_rate=5e-4); recorded in config.json, reapplied by --resume (new items on "
+        "top) and play.py",
     )
     return p.parse_args(argv)
 
@@ -154,7 +155,7 @@ def distributed_setup(args: argparse.Namespace) -> tuple[int, int, int]:
 
 def _overrides(args: argparse.Namespace, log_root: Path) -> list[str]:
     """The ``--set`` items of this run: the command line's for a new run; on ``--resume`` the ones
-    the run's ``config.json`` recorded (a resumed run keeps its settings; new ones are refused)."""
+    the run's ``config.json`` recorded, then the command line's on top (a later item wins)."""
     if not args.resume:
         return list(args.overrides)
     run = Path(args.load_run) if args.load_run and Path(args.load_run).is_dir() else log_root / (args.load_run or "")
@@ -162,12 +163,7 @@ def _overrides(args: argparse.Namespace, log_root: Path) -> list[str]:
         recorded = json.loads((run / "config.json").read_text()).get("overrides", [])
     except (OSError, ValueError):
         recorded = []
-    if args.overrides:
-        raise CliError(
-            f"--resume continues {run.name} with the settings its config.json recorded ({recorded or 'no --set'}); "
-            "leave --set out, or start a new run with --init_from"
-        )
-    return list(recorded)
+    return list(recorded) + list(args.overrides)
 
 
 def env_dims(env) -> dict[str, int]:
@@ -305,7 +301,7 @@ def build(args: argparse.Namespace):
     config["world_size"] = world
     if rank == 0:
         log_dir.mkdir(parents=True, exist_ok=True)
-    if not args.resume and rank == 0:
+    if (not args.resume or args.overrides) and rank == 0:  # a resume with new --set items records them
         tmp = log_dir / "config.json.tmp"
         tmp.write_text(json.dumps(config, indent=2, default=str))
         os.replace(tmp, log_dir / "config.json")

@@ -1,5 +1,5 @@
 """``--set KEY=VALUE`` config overrides: typed edits of the real task configs, clear errors, and the
-train.py / play.py round trip (recorded in config.json, reapplied on resume and in play)."""
+train.py / play.py round trip (recorded in config.json, reapplied on resume, new ones on top, and in play)."""
 
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ def test_parse_item_reads_json_and_falls_back_to_text():
     assert parse_item("a.b=x=y") == ("a.b", "x=y")
 
 
-def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_env(tmp_path, capsys):
+def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_env(tmp_path):
     root = str(tmp_path)
     sets = ["--set", "env.rewards.only_positive=false", "--set", "agent.algorithm.learning_rate=5e-4"]
     sets += ["--set", "env.observations.noise.enabled=false"]
@@ -106,21 +106,28 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
     args = train.parse_args(["--task", "casbot_teacher", "--resume", "--load_run", "o", "--log_root", root] + ARGS)
     resumed, _, _ = train.build(args)
     assert resumed.env.cfg.rewards.only_positive is False and resumed.env.cfg.observations.noise.enabled is False
-    # ... and refuses new ones with one line
+    # ... and takes new ones on top (a later item wins), recording the merged list
     rc = train.main(
         ["--task", "casbot_teacher", "--resume", "--load_run", "o", "--log_root", root]
         + ARGS
-        + ["--set", "env.rewards.only_positive=true"]
+        + ["--set", "agent.algorithm.learning_rate=1e-4", "--set", "env.rewards.only_positive=true"]
     )
-    err = capsys.readouterr().err
-    assert rc == 2 and "--resume continues o" in err and "--init_from" in err and len(err.strip().splitlines()) == 1
-    # play.py builds the env the run was trained in
+    assert rc == 0
+    cfg = json.loads((log_dir / "config.json").read_text())
+    assert cfg["overrides"][-2:] == ["agent.algorithm.learning_rate=0.0001", "env.rewards.only_positive=true"]
+    assert cfg["agent"]["algorithm"]["learning_rate"] == 1e-4 and cfg["env"]["rewards"]["only_positive"] is True
+    args = train.parse_args(["--task", "casbot_teacher", "--resume", "--load_run", "o", "--log_root", root] + ARGS)
+    resumed, _, _ = train.build(args)
+    assert resumed.env.cfg.rewards.only_positive is True and resumed.env.cfg.observations.noise.enabled is False
+    # a resume without --set leaves config.json as it was
+    assert json.loads((log_dir / "config.json").read_text()) == cfg
+    # play.py builds the env the run was last trained in
     pargs = types.SimpleNamespace(
         task="casbot_teacher", load_run=str(log_dir), checkpoint=None, log_root=root, device="cpu",
         num_envs=2, seed=0, command=None, teacher=None,
     )  # fmt: skip
     env, _, _, _ = play.load_run(pargs)
-    assert env.cfg.rewards.only_positive is False and env.cfg.observations.noise.enabled is False
+    assert env.cfg.rewards.only_positive is True and env.cfg.observations.noise.enabled is False
 
 
 def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):

@@ -61,6 +61,22 @@ def test_teacher_training_writes_run_and_resumes(teacher_run):
     assert torch.load(run / "model_2.pt", weights_only=False)["iter"] == 2
 
 
+def test_checkpoints_log_the_policy_weight_rms(teacher_run):
+    """Each checkpoint also logs ``Policy/weight_rms/<layer>`` = sqrt(mean(W^2)) of the actor's
+    linear layers, equal to the checkpoint's own weights."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    _, run = teacher_run
+    ea = EventAccumulator(str(run))
+    ea.Reload()
+    tags = [t for t in ea.Tags()["scalars"] if t.startswith("Policy/weight_rms/")]
+    assert "Policy/weight_rms/mlp.0" in tags and len(tags) == 7  # 6 hidden layers + output
+    ckpt = torch.load(run / "model_1.pt", weights_only=False)
+    w = ckpt["actor_state_dict"]["mlp.0.weight"]
+    logged = {e.step: e.value for e in ea.Scalars("Policy/weight_rms/mlp.0")}
+    assert logged[1] == pytest.approx(float(w.square().mean().sqrt()), rel=1e-6)
+
+
 def test_init_from_a_packed_actor_with_critic_warmup(tmp_path, capsys):
     """A new run from the shipped (actor-only, float16) teacher: the critic-only warm-up iteration
     leaves the actor exactly at the pack's weights; the next iteration trains it."""

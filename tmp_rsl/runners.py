@@ -22,6 +22,15 @@ def atomic_torch_save(obj, path: str) -> None:
     os.replace(tmp, path)
 
 
+def linear_weight_rms(module: torch.nn.Module) -> dict[str, float]:
+    """``{module path: sqrt(mean(W^2))}`` of every ``nn.Linear`` in ``module`` (one host sync)."""
+    layers = [(n, m.weight) for n, m in module.named_modules() if isinstance(m, torch.nn.Linear)]
+    if not layers:
+        return {}
+    rms = torch.stack([w.detach().float().square().mean().sqrt() for _, w in layers]).tolist()
+    return {n: r for (n, _), r in zip(layers, rms, strict=True)}
+
+
 @contextmanager
 def frozen_actor(alg) -> Iterator[None]:
     """Critic warm-up: inside, PPO updates leave the actor's parameters alone (no gradients) and the
@@ -124,6 +133,18 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         saved["env_state"] = state() if state is not None else None
         atomic_torch_save(saved, path)
         self.logger.save_model(path, self.current_learning_iteration)
+        self._log_weight_rms()
+
+    def _log_weight_rms(self) -> None:
+        """With each checkpoint, the RMS of every linear weight of the policy to TensorBoard
+        (``Policy/weight_rms/<layer>``): oversized first layers make the adaptive learning rate
+        collapse to its floor (docs/results.md, session 6), and this shows it while training."""
+        writer = self.logger.writer
+        policy = getattr(self.alg, "actor", None) or getattr(self.alg, "student", None)
+        if writer is None or not hasattr(writer, "add_scalar") or policy is None:
+            return
+        for name, rms in linear_weight_rms(policy).items():
+            writer.add_scalar(f"Policy/weight_rms/{name}", rms, self.current_learning_iteration)
 
 
 class TMPRunner(AtomicOnPolicyRunner):
