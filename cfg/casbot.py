@@ -178,6 +178,14 @@ class CommandsCfg:
     """Widen when mean lin-vel tracking of finished episodes > threshold x its maximum."""
     zero_below: float = 0.1
     """Commands with |v_xy| below this are zeroed (standing)."""
+    heading_command: bool = False
+    """legged_gym / Isaac Lab heading mode: each resample draws a target heading, uniform in
+    [-pi, pi], instead of a yaw rate. The yaw-rate command is then recomputed every control step
+    as ``clip(heading_stiffness x wrap(heading - yaw), +-yaw range)``. That recomputed rate is
+    what the policy observes and what the tracking reward uses, so paths run straight once the
+    robot has turned. Off (default): the paper's uniform yaw-rate commands."""
+    heading_stiffness: float = 0.5
+    """Gain from heading error [rad] to yaw-rate command [rad/s] in heading mode."""
 
 
 @dataclass

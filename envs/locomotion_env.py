@@ -95,6 +95,8 @@ class CasbotLocomotionEnv(VecEnv):
         # --- state buffers
         self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self.commands = torch.zeros(n, 3, device=dev)
+        self.heading_target = torch.zeros(n, device=dev)
+        """Target heading [rad] of each world, ``(N,)`` (``CommandsCfg.heading_command`` only)."""
         self.cmd_lin_range = torch.tensor(cfg.commands.init_lin_vel, device=dev)
         self.cmd_yaw_range = torch.tensor(cfg.commands.init_yaw, device=dev)
         self.actions = torch.zeros(n, self.num_actions, device=dev)
@@ -568,6 +570,8 @@ class CasbotLocomotionEnv(VecEnv):
         self.push_remaining.masked_fill_(mask, 0.0)
         self.push_wrench.masked_fill_(m1, 0.0)
         self._resample_commands(mask if resample is None else mask | resample)
+        if self.cfg.commands.heading_command:  # every world, every step (_reset runs once per step)
+            self._update_heading_command()
         zeros_a = torch.zeros(n, self.num_actions, device=dev)
         self.action_hist.fill(mask, zeros_a)
         self.obs_action_hist.fill(mask, zeros_a)
@@ -622,6 +626,17 @@ class CasbotLocomotionEnv(VecEnv):
         small = torch.linalg.vector_norm(cmd[:, :2], dim=1) < self.cfg.commands.zero_below
         cmd[:, :2] = cmd[:, :2] * (~small)[:, None]
         self.commands.copy_(torch.where(mask[:, None], cmd, self.commands))
+        if self.cfg.commands.heading_command:  # the same uniform draw, as a heading in [-pi, pi]
+            self.heading_target.copy_(torch.where(mask, u[:, 2] * math.pi, self.heading_target))
+
+    def _update_heading_command(self) -> None:
+        """Heading mode: yaw-rate command ``(N,)`` from every world's heading error (current qpos)."""
+        q = self.sim.qpos[:, 3:7]
+        w, x, y, z = q.unbind(-1)
+        yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        err = torch.remainder(self.heading_target - yaw + math.pi, 2.0 * math.pi) - math.pi
+        rate = self.cfg.commands.heading_stiffness * err
+        self.commands[:, 2] = torch.minimum(torch.maximum(rate, -self.cmd_yaw_range), self.cmd_yaw_range)
 
     def _commands_due(self) -> torch.Tensor:
         """Worlds whose command is due for resampling (every ``resample_time_s`` of an episode) ``(N,)``."""

@@ -243,6 +243,31 @@ def test_commanded_path_integrates_the_commands_along_the_robots_heading():
     assert torch.allclose(env.spawn_xy[0], env.sim.qpos[0, :2])
 
 
+def test_heading_mode_turns_the_heading_error_into_a_clipped_yaw_rate_command():
+    """``heading_command``: yaw-rate command = clip(0.5 * wrap(heading - yaw), +-yaw range), the
+    error wrapped through +-pi, recomputed every step from the current pose; resamples draw headings."""
+    from envs.mdp.math import euler_xyz_from_quat, quat_from_yaw
+
+    cfg = quiet(small(teacher_env_cfg(), num_envs=4, levels=2))
+    cfg.commands.heading_command = True
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    assert float(env.cmd_yaw_range) == 0.5
+    yaw = torch.tensor([0.0, 0.0, math.pi - 0.1, 0.3])
+    env.sim.qpos[:, 3:7] = quat_from_yaw(yaw)
+    env.heading_target[:] = torch.tensor([0.4, -3.0, -math.pi + 0.1, 0.3])
+    env._update_heading_command()
+    # 0.5 * 0.4 | 0.5 * -3 clipped to -0.5 | wrapped: (-pi + 0.1) - (pi - 0.1) = 0.2 | on heading
+    assert torch.allclose(env.commands[:, 2], torch.tensor([0.2, -0.5, 0.1, 0.0]), atol=1e-5)
+    env.step(torch.zeros(4, 12))
+    now = euler_xyz_from_quat(env.sim.qpos[:, 3:7])[:, 2]
+    err = torch.atan2(torch.sin(env.heading_target - now), torch.cos(env.heading_target - now))
+    assert torch.allclose(env.commands[:, 2], (0.5 * err).clamp(-0.5, 0.5), atol=1e-5)
+    before = env.heading_target.clone()
+    env._reset(torch.tensor([True, False, False, False]), curriculum=False)
+    assert env.heading_target[0] != before[0] and -math.pi <= env.heading_target[0] <= math.pi
+    assert torch.equal(env.heading_target[1:], before[1:])
+
+
 def test_physics_faults_do_not_move_the_terrain_curriculum():
     """A world reset for a physics fault (non-finite state or |qvel| > limit) keeps its level: its
     displacement is a blow-up, not a walk (it would otherwise be promoted for flying off)."""
