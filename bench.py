@@ -161,10 +161,19 @@ def profile_update(runner, env, path: str, label: str) -> None:
 
 
 def time_iteration(runner, env, n: int = 2) -> tuple[float, float]:
-    """Mean (collect, learn) seconds of ``n`` PPO iterations (rsl-rl's loop, timed per phase)."""
+    """Mean (collect, learn) seconds of ``n`` PPO iterations (rsl-rl's loop, timed per phase).
+
+    Collection includes the runner's episode bookkeeping as in training (``logger.process_env_step``
+    every step, its flush once per iteration), with a stand-in writer, since the bench runner logs
+    nothing.
+    """
     alg = runner.alg
     obs = env.get_observations()
     alg.train_mode()
+    logger, writer = runner.logger, runner.logger.writer
+    if writer is None:
+        logger.writer = object()  # bookkeeping runs only with a writer; nothing is written
+    flush = getattr(getattr(runner, "episode_stats", None), "flush", lambda: None)
     col, lrn = [], []
     for _ in range(n + 1):
         _sync(env.device.type)
@@ -174,7 +183,9 @@ def time_iteration(runner, env, n: int = 2) -> tuple[float, float]:
                 actions = alg.act(obs)
                 obs, rew, dones, extras = env.step(actions)
                 alg.process_env_step(obs, rew, dones, extras)
+                logger.process_env_step(rew, dones, extras)
             alg.compute_returns(obs)
+            flush()
         _sync(env.device.type)
         t1 = time.perf_counter()
         alg.update()
@@ -182,6 +193,8 @@ def time_iteration(runner, env, n: int = 2) -> tuple[float, float]:
         t2 = time.perf_counter()
         col.append(t1 - t0)
         lrn.append(t2 - t1)
+    logger.writer = writer
+    logger.ep_extras.clear()
     return sum(col[1:]) / n, sum(lrn[1:]) / n
 
 

@@ -625,3 +625,51 @@ def test_slim_checkpoint_without_optimizer_loads_its_networks(teacher_run, tmp_p
     for k, v in runner.alg.critic.state_dict().items():
         assert torch.equal(v, full["critic_state_dict"][k]), k
     assert runner.current_learning_iteration == full["iter"]
+
+
+def test_deferred_episode_stats_equal_rsl_rl_bookkeeping():
+    """The runner's sync-free episode bookkeeping fills rsl-rl's deques with the same returns and
+    lengths, in the same order, and leaves the same running sums as rsl-rl's per-step version."""
+    from rsl_rl.utils.logger import Logger
+
+    from tmp_rsl.runners import DeferredEpisodeStats
+
+    def logger():
+        lg = Logger(None, {"algorithm": {}}, {}, 6, False, 1, 0, "cpu")
+        lg.writer = object()  # bookkeeping runs only with a writer
+        return lg
+
+    stock, deferred = logger(), logger()
+    stats = DeferredEpisodeStats(deferred)
+    g = torch.Generator().manual_seed(0)
+    for t in range(40):
+        rewards = torch.rand(6, generator=g) - 0.3
+        dones = torch.rand(6, generator=g) < 0.2
+        extras = {"log": {"x": torch.tensor(float(t))}}
+        stock.process_env_step(rewards, dones, extras)
+        stats.process_env_step(rewards, dones, extras)
+        if t % 24 == 23:  # an iteration ends: the runner flushes before logging
+            stats.flush()
+    stats.flush()
+    assert len(stock.rewbuffer) > 20
+    assert list(deferred.rewbuffer) == pytest.approx(list(stock.rewbuffer), abs=1e-6)
+    assert list(deferred.lenbuffer) == list(stock.lenbuffer)
+    assert torch.allclose(deferred.cur_reward_sum, stock.cur_reward_sum)
+    assert torch.equal(deferred.cur_episode_length, stock.cur_episode_length)
+    assert len(deferred.ep_extras) == len(stock.ep_extras) == 40
+
+
+def test_bench_iteration_timing_includes_the_episode_bookkeeping(teacher_env):
+    """bench.py times iterations as trained: the runner's episode bookkeeping runs every step (with
+    a stand-in writer), and the runner's logger is left as it was."""
+    from bench import time_iteration
+    from tmp_rsl.runners import AtomicOnPolicyRunner
+
+    cfg = teacher_runner_cfg().to_dict()
+    cfg["num_steps_per_env"] = 4
+    runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=None, device="cpu")
+    collect, learn = time_iteration(runner, teacher_env, n=1)
+    assert collect > 0 and learn > 0
+    assert runner.logger.writer is None and runner.logger.ep_extras == []
+    # 2 iterations x 4 steps were counted (episodes that ended restart at 0)
+    assert 0 < float(runner.logger.cur_episode_length.max()) <= 8

@@ -52,8 +52,58 @@ def frozen_actor(alg) -> Iterator[None]:
         alg.schedule = schedule
 
 
+class DeferredEpisodeStats:
+    """rsl-rl's ``Logger.process_env_step`` without its per-step host syncs.
+
+    The stock bookkeeping runs ``nonzero`` and two ``.cpu()`` copies on every env step to move the
+    finished episodes' returns and lengths into its deques. Each is a host sync: the CPU waits for
+    the GPU, so the next step's kernels are not queued ahead of time. Here a step only records the
+    done mask and the running sums on the device (three ``(N,)`` tensors). ``flush()``, called
+    before ``Logger.log`` once per iteration, moves the finished episodes into the same deques, in
+    the same order (step by step, env by env), with one sync. RND's intrinsic rewards take the
+    stock path.
+    """
+
+    def __init__(self, logger) -> None:
+        self.logger = logger
+        self._stock = logger.process_env_step
+        self._steps: list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]] = []
+
+    def process_env_step(
+        self, rewards: torch.Tensor, dones: torch.Tensor, extras: dict, intrinsic_rewards: torch.Tensor | None = None
+    ) -> None:
+        lg = self.logger
+        if lg.writer is None:
+            return
+        if intrinsic_rewards is not None:
+            self.flush()
+            self._stock(rewards, dones, extras, intrinsic_rewards)
+            return
+        if "episode" in extras:
+            lg.ep_extras.append(extras["episode"])
+        elif "log" in extras:
+            lg.ep_extras.append(extras["log"])
+        lg.cur_reward_sum += rewards
+        lg.cur_episode_length += 1
+        done = dones > 0
+        self._steps.append((done, lg.cur_reward_sum.clone(), lg.cur_episode_length.clone()))
+        lg.cur_reward_sum.masked_fill_(done, 0.0)
+        lg.cur_episode_length.masked_fill_(done, 0.0)
+
+    def flush(self) -> None:
+        """Finished episodes of the recorded steps into ``rewbuffer`` / ``lenbuffer`` (one host sync)."""
+        if not self._steps:
+            return
+        done, ret, length = (torch.stack(x) for x in zip(*self._steps, strict=True))  # (T, N) each
+        self._steps.clear()
+        idx = done.nonzero(as_tuple=True)
+        self.logger.rewbuffer.extend(ret[idx].cpu().tolist())
+        self.logger.lenbuffer.extend(length[idx].cpu().tolist())
+
+
 class AtomicOnPolicyRunner(OnPolicyRunner):
-    """``OnPolicyRunner`` whose checkpoints are written atomically, with a wall-clock budget.
+    """``OnPolicyRunner`` whose checkpoints are written atomically, with a wall-clock budget and
+    episode statistics kept without per-step host syncs (``DeferredEpisodeStats``).
 
     ``learn_for`` runs rsl-rl's own ``learn`` in chunks of ``save_interval`` iterations (each chunk
     ends with a checkpoint) and stops early when the next chunk would not fit ``time_limit_s``, so a
@@ -69,6 +119,16 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
                 init_writer()
 
         self.logger.init_logging_writer = init_once
+        # episode statistics without a host sync per env step (flushed before each log)
+        self.episode_stats = DeferredEpisodeStats(self.logger)
+        self.logger.process_env_step = self.episode_stats.process_env_step
+        stock_log = self.logger.log
+
+        def log(*args, **kwargs) -> None:
+            self.episode_stats.flush()
+            stock_log(*args, **kwargs)
+
+        self.logger.log = log
 
     def learn_for(self, iterations: int, time_limit_s: float | None = None, init_at_random_ep_len: bool = False) -> int:
         """Train up to ``iterations`` iterations within ``time_limit_s`` seconds. Returns iterations run."""
