@@ -153,14 +153,18 @@ def distributed_setup(args: argparse.Namespace) -> tuple[int, int, int]:
     return rank, world, local
 
 
-def _overrides(args: argparse.Namespace, log_root: Path) -> list[str]:
+def _resume_dir(args: argparse.Namespace, task_dir: Path) -> Path:
+    """The run folder ``--load_run`` names: a folder path as given, else a run name under ``task_dir``."""
+    return Path(args.load_run) if Path(args.load_run).is_dir() else task_dir / args.load_run
+
+
+def _overrides(args: argparse.Namespace, task_dir: Path) -> list[str]:
     """The ``--set`` items of this run: the command line's for a new run; on ``--resume`` the ones
     the run's ``config.json`` recorded, then the command line's on top (a later item wins)."""
-    if not args.resume:
+    if not args.resume or not args.load_run:  # (a resume without --load_run fails in build)
         return list(args.overrides)
-    run = Path(args.load_run) if args.load_run and Path(args.load_run).is_dir() else log_root / (args.load_run or "")
     try:
-        recorded = json.loads((run / "config.json").read_text()).get("overrides", [])
+        recorded = json.loads((_resume_dir(args, task_dir) / "config.json").read_text()).get("overrides", [])
     except (OSError, ValueError):
         recorded = []
     return list(recorded) + list(args.overrides)
@@ -189,7 +193,7 @@ def build(args: argparse.Namespace):
     env_cfg.terrain.num_levels = min(levels, env_cfg.terrain.num_levels) if args.terrain_levels is None else levels
     from cfg.overrides import OverrideError, apply_overrides
 
-    overrides = _overrides(args, log_root=Path(args.log_root) / task.name)
+    overrides = _overrides(args, Path(args.log_root) / task.name)
     try:
         overrides = apply_overrides({"env": env_cfg, "agent": agent_cfg}, overrides)
     except OverrideError as e:
@@ -242,7 +246,7 @@ def build(args: argparse.Namespace):
     if args.resume:
         if not args.load_run:
             raise CliError("--resume needs --load_run RUN")
-        log_dir = task_dir / args.load_run if not Path(args.load_run).is_dir() else Path(args.load_run)
+        log_dir = _resume_dir(args, task_dir)
         if not log_dir.is_dir():
             raise CliError(f"--load_run {args.load_run}: no run folder {log_dir}")
         from tmp_rsl.teacher import TeacherError, latest_checkpoint

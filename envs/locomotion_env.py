@@ -29,7 +29,13 @@ from cfg.casbot import EnvCfg
 from envs.mdp import gait
 from envs.mdp import randomization as dr
 from envs.mdp.buffers import FrameStack, LagBuffer
-from envs.mdp.math import euler_xyz_from_quat, quat_from_yaw, quat_rotate_inverse, rotate_xy_by_yaw
+from envs.mdp.math import (
+    euler_xyz_from_quat,
+    quat_from_yaw,
+    quat_rotate_inverse,
+    rotate_xy_by_yaw,
+    yaw_from_quat,
+)
 from envs.robots import casbot_se as robot
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
 from envs.terrain import Terrain, TorchTerrain
@@ -631,12 +637,10 @@ class CasbotLocomotionEnv(VecEnv):
 
     def _update_heading_command(self) -> None:
         """Heading mode: yaw-rate command ``(N,)`` from every world's heading error (current qpos)."""
-        q = self.sim.qpos[:, 3:7]
-        w, x, y, z = q.unbind(-1)
-        yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        yaw = yaw_from_quat(self.sim.qpos[:, 3:7])
         err = torch.remainder(self.heading_target - yaw + math.pi, 2.0 * math.pi) - math.pi
         rate = self.cfg.commands.heading_stiffness * err
-        self.commands[:, 2] = torch.minimum(torch.maximum(rate, -self.cmd_yaw_range), self.cmd_yaw_range)
+        self.commands[:, 2] = torch.clamp(rate, -self.cmd_yaw_range, self.cmd_yaw_range)
 
     def _commands_due(self) -> torch.Tensor:
         """Worlds whose command is due for resampling (every ``resample_time_s`` of an episode) ``(N,)``."""

@@ -26,8 +26,13 @@ def euler_xyz_from_quat(q: torch.Tensor) -> torch.Tensor:
     w, x, y, z = q.unbind(-1)
     roll = torch.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     pitch = torch.asin((2.0 * (w * y - z * x)).clamp(-1.0, 1.0))
-    yaw = torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return torch.stack([roll, pitch, yaw], dim=-1)
+    return torch.stack([roll, pitch, yaw_from_quat(q)], dim=-1)
+
+
+def yaw_from_quat(q: torch.Tensor) -> torch.Tensor:
+    """Yaw ``(N,)`` [rad] of quaternions ``q (N,4)`` (w, x, y, z), as in ``euler_xyz_from_quat``."""
+    w, x, y, z = q.unbind(-1)
+    return torch.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def quat_from_yaw(yaw: torch.Tensor) -> torch.Tensor:
