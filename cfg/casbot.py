@@ -130,8 +130,8 @@ class RandomizationCfg:
     - joint friction / joint damping multiply the motor's Coulomb / viscous friction, which are
       themselves sampled in [0.1, 0.9] Nm and [0.05, 0.1] Nm s/rad.
     - joint armature: sampled directly in [0.008, 0.06] kg m^2 (a multiplier that small makes no sense).
-    - lags are in physics steps (dt = 5 ms): action 25-100 ms, motor obs 25-100 ms,
-      action obs 10-25 ms, IMU 5-50 ms.
+    - lags: the table counts them in "steps" without naming the step. One step is
+      ``lag_step_s`` = 1 ms (below); each sampled lag is rounded to this env's physics steps.
     """
 
     enabled: bool = True
@@ -152,10 +152,18 @@ class RandomizationCfg:
     joint_friction: tuple[float, float] = (0.01, 1.15)  # scaling of Coulomb friction
     joint_damping: tuple[float, float] = (0.3, 1.5)  # scaling of viscous friction
     joint_armature: tuple[float, float] = (0.008, 0.06)  # sampled value [kg m^2]
-    action_lag: tuple[int, int] = (5, 20)  # physics steps
+    action_lag: tuple[int, int] = (5, 20)  # table steps of lag_step_s
     obs_motor_lag: tuple[int, int] = (5, 20)
     obs_action_lag: tuple[int, int] = (2, 5)
     obs_imu_lag: tuple[int, int] = (1, 10)
+    lag_step_s: float = 0.001
+    """Duration of one step of the four lag rows [s]. The paper does not give its simulator step.
+    Its reward weights and randomization ranges are those of the humanoid-gym family of Isaac Gym
+    codebases, which simulate at 1 ms and advance their lag buffers once per simulator step, so a
+    step is 1 ms here: action 5-20 ms, motor obs 5-20 ms, action obs 2-5 ms, IMU 1-10 ms. A lag of
+    k table steps becomes round(k x lag_step_s / sim.dt) physics steps (at 5 ms: 1-4, 1-4, 0-1,
+    0-2). ``lag_step_s = sim.dt`` (0.005) counts the rows in this env's physics steps (25-100 ms
+    of action lag), as every run up to session 8 did."""
     coulomb_friction: tuple[float, float] = (0.1, 0.9)  # [Nm]
     viscous_friction: tuple[float, float] = (0.05, 0.1)  # [Nm s/rad]
 

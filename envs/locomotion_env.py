@@ -44,6 +44,7 @@ PROPRIO_DIM = 47
 PRIVILEGED_DIM = 213
 AUX_DIM = 48
 STATE_DIM = PROPRIO_DIM + PRIVILEGED_DIM
+_LAG_ROWS = ("action_lag", "obs_motor_lag", "obs_action_lag", "obs_imu_lag")  # RandomizationCfg fields
 
 # Offsets of each component inside one frame (observation table order).
 PROPRIO_LAYOUT = {
@@ -155,9 +156,13 @@ class CasbotLocomotionEnv(VecEnv):
         dec = cfg.sim.decimation
         self._dec = dec
         self._substeps = torch.arange(dec, device=dev)
-        self.action_hist = LagBuffer(math.ceil(r.action_lag[1] / dec) + 2, n, self.num_actions, dev)
-        self.obs_action_hist = LagBuffer(math.ceil(r.obs_action_lag[1] / dec) + 2, n, self.num_actions, dev)
-        snap_len = max(r.obs_motor_lag[1], r.obs_imu_lag[1]) + dec + 1
+        if not r.lag_step_s > 0:
+            raise ValueError(f"randomization.lag_step_s must be > 0 [s per table step], got {r.lag_step_s!r}")
+        # longest lags in physics steps (the table counts in steps of r.lag_step_s)
+        lag_max = {k: dr.lag_physics_steps(getattr(r, k)[1], r.lag_step_s, cfg.sim.dt) for k in _LAG_ROWS}
+        self.action_hist = LagBuffer(math.ceil(lag_max["action_lag"] / dec) + 2, n, self.num_actions, dev)
+        self.obs_action_hist = LagBuffer(math.ceil(lag_max["obs_action_lag"] / dec) + 2, n, self.num_actions, dev)
+        snap_len = max(lag_max["obs_motor_lag"], lag_max["obs_imu_lag"]) + dec + 1
         self.motor_hist = LagBuffer(snap_len, n, 2 * self.num_actions, dev)  # q, qd
         self.imu_hist = LagBuffer(snap_len, n, 7, dev)  # quat, ang vel
 

@@ -14,6 +14,7 @@ from envs.locomotion_env import (
     PROPRIO_LAYOUT,
     CasbotLocomotionEnv,
 )
+from envs.mdp.randomization import lag_physics_steps as dr_lag
 from tests.conftest import quiet, small
 
 
@@ -117,6 +118,7 @@ def test_no_nan_over_a_few_hundred_steps_with_random_actions(teacher_env):
 
 def test_action_lag_and_motor_obs_lag_delay_by_sampled_steps():
     cfg = quiet(small(teacher_env_cfg(), num_envs=3))
+    cfg.randomization.lag_step_s = cfg.sim.dt  # lags of up to 20 physics steps (buffers sized for them)
     env = CasbotLocomotionEnv(cfg, "cpu")
     env.action_lag[:] = torch.tensor([0, 5, 8])
     acts = [torch.full((3, 12), 0.1 * (i + 1)) for i in range(4)]
@@ -286,6 +288,27 @@ def test_physics_faults_do_not_move_the_terrain_curriculum():
         assert int(env.terrain_levels[1]) == 2
 
 
+def test_lag_rows_count_milliseconds_rounded_to_physics_steps():
+    """The table's lag steps are 1 ms: 5-20 ms of action lag is 1-4 physics steps of 5 ms."""
+    assert [dr_lag(k, 0.001, 0.005) for k in (0, 2, 3, 5, 7, 8, 12, 13, 20)] == [0, 0, 1, 1, 1, 2, 2, 3, 4]
+    assert dr_lag(torch.tensor([1, 10, 20]), 0.005, 0.005).tolist() == [1, 10, 20]  # one step = dt
+    assert dr_lag(torch.tensor([5, 20]), 0.001, 0.002).tolist() == [3, 10]  # 2.5 rounds up
+    cfg = small(teacher_env_cfg(), num_envs=64)
+    r = cfg.randomization
+    assert r.lag_step_s == 0.001 and cfg.sim.dt == 0.005
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    for lag, (lo, hi) in ((env.action_lag, (1, 4)), (env.obs_motor_lag, (1, 4)), (env.obs_imu_lag, (0, 2))):
+        assert int(lag.min()) == lo and int(lag.max()) == hi
+    assert set(env.obs_action_lag.tolist()) <= {0, 1}
+    # the history buffers cover the longest lag: the worst case steps without indexing errors
+    env.action_lag[:] = 4
+    env.obs_motor_lag[:] = 4
+    env.obs_imu_lag[:] = 2
+    for _ in range(3):
+        obs, rew, _, _ = env.step(torch.zeros(64, 12))
+    assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
+
+
 def test_domain_randomization_ranges_and_spread():
     cfg = small(teacher_env_cfg(), num_envs=16)
     env = CasbotLocomotionEnv(cfg, "cpu")
@@ -319,8 +342,8 @@ def test_domain_randomization_ranges_and_spread():
         (env.obs_motor_lag, r.obs_motor_lag),
         (env.obs_action_lag, r.obs_action_lag),
         (env.obs_imu_lag, r.obs_imu_lag),
-    ):
-        check(lag.float(), *rng)
+    ):  # the table's steps of r.lag_step_s (1 ms), rounded to physics steps (5 ms)
+        check(lag.float(), *(dr_lag(k, r.lag_step_s, cfg.sim.dt) for k in rng))
     zeta = f["geom_solref"][:, env.contact_geom_ids[0], 1]
     check(zeta, 0.28, 1.0)  # restitution 0.4 -> damping ratio 0.28, restitution 0 -> 1
     # resampled on reset: only the reset world changes
@@ -367,6 +390,10 @@ def test_bad_config_values_fail_clearly():
     cfg = EnvCfg()
     cfg.terrain.kind = "lava"
     with pytest.raises(ValueError, match="lava"):
+        CasbotLocomotionEnv(cfg, "cpu")
+    cfg = small(teacher_env_cfg())
+    cfg.randomization.lag_step_s = 0.0
+    with pytest.raises(ValueError, match="lag_step_s"):
         CasbotLocomotionEnv(cfg, "cpu")
 
 

@@ -24,6 +24,15 @@ def restitution_to_damping_ratio(e: torch.Tensor) -> torch.Tensor:
     return torch.where(e <= 1e-6, torch.ones_like(zeta), zeta).clamp(max=1.0)
 
 
+def lag_physics_steps(k, step_s: float, dt: float):
+    """Lag of ``k`` table steps (int or integer tensor) of ``step_s`` seconds in physics steps of
+    ``dt``: ``round(k x step_s / dt)`` (halves round up), same type as ``k``."""
+    ratio = step_s / dt
+    if isinstance(k, torch.Tensor):
+        return torch.floor(k.float() * ratio + 0.5).to(k.dtype)
+    return int(math.floor(k * ratio + 0.5))
+
+
 def _put(field: torch.Tensor, mask: torch.Tensor, value: torch.Tensor) -> None:
     """``field[w] = value[w]`` for the worlds ``w`` in ``mask`` (``(N,)`` bool), in one kernel.
 
@@ -157,7 +166,11 @@ def sample(env, mask: torch.Tensor) -> None:
 
     # --- motor offsets and lags (env-side buffers)
     _put(env.motor_offset, mask, d["motor_offset"])
-    _put(env.action_lag, mask, ui(cfg.action_lag))
-    _put(env.obs_motor_lag, mask, ui(cfg.obs_motor_lag))
-    _put(env.obs_action_lag, mask, ui(cfg.obs_action_lag))
-    _put(env.obs_imu_lag, mask, ui(cfg.obs_imu_lag))
+    dt = env.cfg.sim.dt
+    for buf, rng in (
+        (env.action_lag, cfg.action_lag),
+        (env.obs_motor_lag, cfg.obs_motor_lag),
+        (env.obs_action_lag, cfg.obs_action_lag),
+        (env.obs_imu_lag, cfg.obs_imu_lag),
+    ):
+        _put(buf, mask, lag_physics_steps(ui(rng), cfg.lag_step_s, dt))
