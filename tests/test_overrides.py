@@ -32,6 +32,8 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
             "env.commands.resample_time_s=20",  # float from an int
             "env.terrain.num_levels=5",  # int
             "env.randomization.friction=[0.3, 1.0]",  # tuple from a list
+            "env.randomization.lag_step_s=0.005",  # the old lag reading
+            "env.rewards.tracking_ang_vel.params.yaw_only=true",  # reward-term switch
             "agent.algorithm.learning_rate=5e-4",
             "agent.actor.hidden_dims=[256, 128]",  # list in the actor dict
             "agent.experiment_name=ablation",  # bare string (not JSON)
@@ -45,6 +47,8 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
     assert env.commands.resample_time_s == 20.0 and isinstance(env.commands.resample_time_s, float)
     assert env.terrain.num_levels == 5
     assert env.randomization.friction == (0.3, 1.0)
+    assert env.randomization.lag_step_s == 0.005
+    assert env.rewards.tracking_ang_vel.params == {"w": 5.0, "yaw_only": True}
     assert agent.algorithm.learning_rate == 5e-4
     assert agent.actor["hidden_dims"] == [256, 128]
     assert agent.experiment_name == "ablation"

@@ -43,6 +43,8 @@ def test_tracking_lin_vel():
     )
     r = R.tracking_lin_vel(s, w=5.0)
     assert torch.allclose(r, torch.tensor([1.0, math.exp(-5 * (0.25 + 0.04 + 0.01))]))
+    planar = R.tracking_lin_vel(s, w=5.0, planar=True)  # v_z left out
+    assert torch.allclose(planar, torch.tensor([1.0, math.exp(-5 * (0.25 + 0.04))]))
 
 
 def test_tracking_ang_vel_and_mismatch():
@@ -50,6 +52,8 @@ def test_tracking_ang_vel_and_mismatch():
         base_ang_vel=torch.tensor([[0.1, 0.2, 0.5], [0, 0, 0]]), commands=torch.tensor([[0, 0, 0.5], [0, 0, 1.0]])
     )
     assert torch.allclose(R.tracking_ang_vel(s, w=5.0), torch.tensor([math.exp(-5 * 0.05), math.exp(-5.0)]))
+    # yaw only: world 0 tracks its yaw rate exactly, whatever its roll/pitch rates
+    assert torch.allclose(R.tracking_ang_vel(s, w=5.0, yaw_only=True), torch.tensor([1.0, math.exp(-5.0)]))
     s.base_lin_vel = torch.tensor([[0.0, 0.0, 0.3], [0, 0, 0]])
     assert torch.allclose(R.velocity_mismatch(s, w=5.0), torch.tensor([math.exp(-5 * (0.09 + 0.01 + 0.04)), 1.0]))
 

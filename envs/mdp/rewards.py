@@ -44,14 +44,25 @@ def velocity_mismatch(env, w: float = 5.0) -> torch.Tensor:
     return phi(e, w)
 
 
-def tracking_lin_vel(env, w: float = 5.0) -> torch.Tensor:
-    """phi(v^b_xyz - CMD_xyz, w) with CMD_z = 0."""
+def tracking_lin_vel(env, w: float = 5.0, planar: bool = False) -> torch.Tensor:
+    """phi(v^b_xyz - CMD_xyz, w) with CMD_z = 0 (the table's formula).
+
+    ``planar=True``: phi over (v_x, v_y) only, as humanoid-gym's tracking term (v_z then enters
+    only through ``velocity_mismatch``)."""
+    if planar:
+        return phi(env.base_lin_vel[:, :2] - env.commands[:, :2], w)
     cmd = torch.cat([env.commands[:, :2], torch.zeros_like(env.commands[:, :1])], dim=-1)
     return phi(env.base_lin_vel - cmd, w)
 
 
-def tracking_ang_vel(env, w: float = 5.0) -> torch.Tensor:
-    """phi(omega^b - CMD_{alpha beta gamma}, w) with CMD roll/pitch rates = 0."""
+def tracking_ang_vel(env, w: float = 5.0, yaw_only: bool = False) -> torch.Tensor:
+    """phi(omega^b - CMD_{alpha beta gamma}, w) with CMD roll/pitch rates = 0 (the table's formula).
+
+    ``yaw_only=True``: phi of the yaw-rate error only, as humanoid-gym's tracking term (roll and
+    pitch rates then enter only through ``velocity_mismatch``). With the table's formula the
+    roll/pitch wobble of a stepping robot scales the whole term down, yaw signal included."""
+    if yaw_only:
+        return phi((env.base_ang_vel[:, 2] - env.commands[:, 2]).unsqueeze(-1), w)
     cmd = torch.cat([torch.zeros_like(env.commands[:, :2]), env.commands[:, 2:3]], dim=-1)
     return phi(env.base_ang_vel - cmd, w)
 
