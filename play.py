@@ -73,7 +73,7 @@ def load_run(args, env_overrides=None):
     import torch
 
     from cfg import UnknownTaskError, get_task
-    from cfg.overrides import OverrideError, apply_overrides
+    from cfg.overrides import OverrideError, apply_overrides, warn_env_changes
     from envs.locomotion_env import CasbotLocomotionEnv
     from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
     from tmp_rsl.teacher import TeacherError, load_teacher_spec, resolve_teacher
@@ -100,6 +100,7 @@ def load_run(args, env_overrides=None):
         apply_overrides({"env": env_cfg}, trained)
     except OverrideError as e:
         raise PlayError(f"run {run_dir}: its recorded --set no longer applies: {e}") from e
+    warn_env_changes(run_dir, cfg.get("env"), env_cfg)
     env_cfg.num_envs = args.num_envs or (64 if device.startswith("cuda") else 4)
     env_cfg.seed = args.seed
     env_cfg.terrain.num_levels = cfg["env"]["terrain"]["num_levels"]

@@ -191,7 +191,7 @@ def build(args: argparse.Namespace):
     env_cfg.seed = args.seed + rank
     levels = args.terrain_levels or defaults["levels"]
     env_cfg.terrain.num_levels = min(levels, env_cfg.terrain.num_levels) if args.terrain_levels is None else levels
-    from cfg.overrides import OverrideError, apply_overrides
+    from cfg.overrides import OverrideError, apply_overrides, jsonable
 
     overrides = _overrides(args, Path(args.log_root) / task.name)
     try:
@@ -257,6 +257,13 @@ def build(args: argparse.Namespace):
             raise CliError(str(e).replace("teacher run", "run")) from e
         if not resume_ckpt.is_file():
             raise CliError(f"checkpoint {resume_ckpt} not found")
+        from cfg.overrides import warn_env_changes
+
+        try:
+            recorded = json.loads((log_dir / "config.json").read_text()).get("env")
+        except (OSError, ValueError):
+            recorded = None
+        warn_env_changes(log_dir, recorded, env_cfg, args.overrides)
     else:
         stamp = _dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
         log_dir = task_dir / (args.run_name or stamp)
@@ -297,7 +304,7 @@ def build(args: argparse.Namespace):
         "device": device,
         "agent": {k: v for k, v in train_cfg.items() if k != "teacher"},
         "teacher": (train_cfg.get("teacher") or {}).get("path"),
-        "env": _jsonable(dataclasses.asdict(env_cfg)),
+        "env": jsonable(dataclasses.asdict(env_cfg)),
         "obs_dims": dims,
         "num_actions": env.num_actions,
         "overrides": overrides,
@@ -326,16 +333,6 @@ def build(args: argparse.Namespace):
         if args.max_iterations is None:  # resume runs to the task's total, not total + more
             iterations = max(1, iterations - runner.current_learning_iteration)
     return runner, log_dir, iterations
-
-
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if callable(x):
-        return f"{x.__module__}.{x.__name__}"
-    return x
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -248,3 +248,19 @@ class EnvCfg:
     env_id_offset: int = 0
     """Global index of this process's first env (multi-GPU: rank x num_envs): env ``i`` starts in
     terrain column ``(i + env_id_offset) % num_terrains``, so the ranks together cover the columns."""
+
+
+# ----------------------------------------------------------------------------- config history
+ENV_FIELDS_ADDED: dict[str, object] = {
+    "terrain.demotion": "legged_gym",  # session 7: "commanded_path" became the default
+    "commands.heading_command": False,  # session 7
+    "commands.heading_stiffness": 0.5,  # session 7
+    "randomization.lag_step_s": 0.005,  # session 8: the lag rows were physics steps before
+    "rewards.tracking_lin_vel.params.planar": False,  # session 8
+    "rewards.tracking_ang_vel.params.yaw_only": False,  # session 8
+}
+"""EnvCfg fields added after runs were recorded, and the value that matches how the env behaved
+before each one existed. A run's ``config.json`` that lacks a field is read with this value when
+``--resume`` / ``play.py`` compare it with today's defaults (``cfg.overrides.warn_env_changes``).
+So only real changes of behaviour are reported: ``lag_step_s: 0.005 -> 0.001``, but not the
+new ``heading_command`` switch, which is off as before. Add an entry with every new EnvCfg field."""

@@ -12,7 +12,7 @@ import play
 import train
 from cfg import teacher_env_cfg
 from cfg.agents import teacher_runner_cfg
-from cfg.overrides import OverrideError, apply_overrides, parse_item
+from cfg.overrides import OverrideError, apply_overrides, config_changes, describe_changes, parse_item
 
 ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
 
@@ -144,3 +144,58 @@ def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error: invalid env config:") and "proportions" in err
     assert not list(tmp_path.rglob("config.json"))  # nothing written for a run that never started
+
+
+def test_config_changes_list_differing_and_missing_leaves():
+    old = {"a": {"b": 1, "c": [1, 2]}, "d": "x", "gone": 3, "n": 1}
+    new = {"a": {"b": 2, "c": [1, 2]}, "d": "x", "added": 0.5, "n": 2}
+    assert config_changes(old, new) == ["a.b: 1 -> 2", "added: missing -> 0.5", "gone: 3 -> missing", "n: 1 -> 2"]
+    assert config_changes(old, new, skip=("a", "n")) == ["added: missing -> 0.5", "gone: 3 -> missing"]
+    assert describe_changes(["p", "q", "r"], limit=2) == "p; q; and 1 more"
+
+
+def test_every_added_env_field_exists_with_a_value_of_its_type():
+    import dataclasses
+
+    from cfg.casbot import ENV_FIELDS_ADDED
+    from cfg.overrides import jsonable
+
+    now = jsonable(dataclasses.asdict(teacher_env_cfg()))
+    for key, old in ENV_FIELDS_ADDED.items():
+        node = now
+        for part in key.split("."):
+            node = node[part]
+        assert type(node) is type(old), key
+
+
+def test_resume_and_play_warn_when_the_code_defaults_changed_since_the_run(tmp_path):
+    root = str(tmp_path)
+    args = train.parse_args(["--task", "casbot_teacher", "--run_name", "old", "--log_root", root] + ARGS)
+    runner, log_dir, _ = train.build(args)
+    runner.learn_for(1)
+    resume = ["--task", "casbot_teacher", "--resume", "--load_run", "old", "--log_root", root] + ARGS
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the run's own defaults: no warning
+        train.build(train.parse_args(resume))
+    # a run recorded before lag_step_s existed, trained with the legged_gym demotion rule
+    cfg = json.loads((log_dir / "config.json").read_text())
+    del cfg["env"]["randomization"]["lag_step_s"]
+    del cfg["env"]["commands"]["heading_command"]
+    cfg["env"]["terrain"]["demotion"] = "legged_gym"
+    (log_dir / "config.json").write_text(json.dumps(cfg))
+    with pytest.warns(UserWarning, match=r"lag_step_s: 0.005 -> 0.001; terrain.demotion: \"legged_gym\" ->") as got:
+        train.build(train.parse_args(resume))
+    assert "heading" not in str(got[0].message)  # added switches that keep the old behaviour are silent
+    pargs = types.SimpleNamespace(
+        task="casbot_teacher", load_run=str(log_dir), checkpoint=None, log_root=root, device="cpu",
+        num_envs=2, seed=0, command=None, teacher=None,
+    )  # fmt: skip
+    with pytest.warns(UserWarning, match="lag_step_s: 0.005 -> 0.001"):
+        play.load_run(pargs)
+    # a key the resume sets itself is not reported (and the rewritten config.json records the env now)
+    with pytest.warns(UserWarning) as got:
+        train.build(train.parse_args(resume + ["--set", "env.terrain.demotion=legged_gym"]))
+    assert "demotion" not in str(got[0].message) and "lag_step_s" in str(got[0].message)
+    assert json.loads((log_dir / "config.json").read_text())["env"]["randomization"]["lag_step_s"] == 0.001
