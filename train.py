@@ -158,16 +158,22 @@ def _resume_dir(args: argparse.Namespace, task_dir: Path) -> Path:
     return Path(args.load_run) if Path(args.load_run).is_dir() else task_dir / args.load_run
 
 
-def _overrides(args: argparse.Namespace, task_dir: Path) -> list[str]:
-    """The ``--set`` items of this run: the command line's for a new run; on ``--resume`` the ones
-    the run's ``config.json`` recorded, then the command line's on top (a later item wins)."""
-    if not args.resume or not args.load_run:  # (a resume without --load_run fails in build)
-        return list(args.overrides)
+def _recorded_config(args: argparse.Namespace, task_dir: Path) -> dict:
+    """The ``config.json`` of the run ``--resume`` continues (``{}`` for a new run, or where it
+    cannot be read: a resume without --load_run or a run folder fails later in build)."""
+    if not args.resume or not args.load_run:
+        return {}
     try:
-        recorded = json.loads((_resume_dir(args, task_dir) / "config.json").read_text()).get("overrides", [])
+        cfg = json.loads((_resume_dir(args, task_dir) / "config.json").read_text())
     except (OSError, ValueError):
-        recorded = []
-    return list(recorded) + list(args.overrides)
+        return {}
+    return cfg if isinstance(cfg, dict) else {}
+
+
+def _overrides(args: argparse.Namespace, recorded: dict) -> list[str]:
+    """The ``--set`` items of this run: the ones the resumed run's ``config.json`` (``recorded``)
+    holds, then the command line's on top (a later item wins)."""
+    return list(recorded.get("overrides", [])) + list(args.overrides)
 
 
 def env_dims(env) -> dict[str, int]:
@@ -193,7 +199,8 @@ def build(args: argparse.Namespace):
     env_cfg.terrain.num_levels = min(levels, env_cfg.terrain.num_levels) if args.terrain_levels is None else levels
     from cfg.overrides import OverrideError, apply_overrides, jsonable
 
-    overrides = _overrides(args, Path(args.log_root) / task.name)
+    recorded = _recorded_config(args, Path(args.log_root) / task.name)
+    overrides = _overrides(args, recorded)
     try:
         overrides = apply_overrides({"env": env_cfg, "agent": agent_cfg}, overrides)
     except OverrideError as e:
@@ -259,11 +266,7 @@ def build(args: argparse.Namespace):
             raise CliError(f"checkpoint {resume_ckpt} not found")
         from cfg.overrides import warn_env_changes
 
-        try:
-            recorded = json.loads((log_dir / "config.json").read_text()).get("env")
-        except (OSError, ValueError):
-            recorded = None
-        warn_env_changes(log_dir, recorded, env_cfg, args.overrides)
+        warn_env_changes(log_dir, recorded.get("env"), env_cfg, args.overrides)
     else:
         stamp = _dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
         log_dir = task_dir / (args.run_name or stamp)
