@@ -467,6 +467,22 @@ class CasbotLocomotionEnv(VecEnv):
         self.foot_height = foot_pos[..., 2] - self.tterrain.height_at(foot_pos[..., :2])
 
     # ------------------------------------------------------------------ rewards
+    @property
+    def active_reward_names(self) -> list[str]:
+        """Names of the reward terms with a non-zero weight: the rows of ``reward_breakdown``."""
+        names = list(self.reward_terms)
+        return [names[i] for i in self._active_rows.tolist()]
+
+    def reward_breakdown(self) -> torch.Tensor:
+        """Weighted reward terms of the current state ``(K, N)``, one row per ``active_reward_names``.
+
+        Each row is weight x term (x control dt under ``scale_by_dt``), NaN/inf set to 0: what one
+        step adds to the return before the sum is clipped (``only_positive``). The step computes
+        its reward with this; after ``step`` returns, worlds that reset hold their reset state.
+        """
+        r = torch.stack([t.func(self, **t.params) for t in self._active_terms])  # (K, N)
+        return torch.nan_to_num(r * self._active_weights[:, None], nan=0.0, posinf=0.0, neginf=0.0)
+
     def _compute_rewards(self, exclude: torch.Tensor | None = None) -> torch.Tensor:
         """Weighted sum of the reward terms ``(N,)``; adds each term to its episode sum.
 
@@ -474,8 +490,7 @@ class CasbotLocomotionEnv(VecEnv):
         """
         if not self._active_terms:
             return torch.zeros(self.num_envs, device=self.device)
-        r = torch.stack([t.func(self, **t.params) for t in self._active_terms])  # (K, N)
-        r = torch.nan_to_num(r * self._active_weights[:, None], nan=0.0, posinf=0.0, neginf=0.0)
+        r = self.reward_breakdown()  # (K, N)
         if exclude is not None:
             r = r.masked_fill(exclude[None, :], 0.0)
         self._episode_sums.index_add_(0, self._active_rows, r)

@@ -433,3 +433,18 @@ def test_clipped_reward_fraction_is_logged():
     assert env._log_dict()["/rew/clipped_fraction"] == pytest.approx(0.25)
     _, _, _, extras = env.step(torch.zeros(4, 12))
     assert extras["log"]["/rew/clipped_fraction"] == 0.0  # nominal standing: nothing clipped
+
+
+def test_reward_breakdown_sums_to_the_step_reward():
+    cfg = quiet(small(teacher_env_cfg(), num_envs=4))
+    cfg.rewards.only_positive = False
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.step(0.3 * torch.randn(4, 12))
+    r = env.reward_breakdown()
+    assert r.shape == (len(env.active_reward_names), 4)
+    assert "contact_forces" in env.active_reward_names and "collision" in env.active_reward_names
+    torch.testing.assert_close(r.sum(0), env._compute_rewards())
+    # one row by hand: the contact-force penalty of the recorded foot forces
+    cf = env.reward_terms["contact_forces"]
+    want = (env.foot_forces - 400.0).clamp(0.0, 100.0).sum(-1) * cf.weight * env.dt
+    torch.testing.assert_close(r[env.active_reward_names.index("contact_forces")], want)

@@ -11,12 +11,7 @@ mean yaw rate. The spread of the per-robot mean yaw rates and the high-frequency
     python docs/scripts/command_response.py RUN --set env.randomization.lag_step_s=0.005   # old lags
 """
 
-import argparse
-import sys
-import types
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+import fixed_command
 
 COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.5], [0.0, 0.0, -0.5])
 
@@ -24,37 +19,10 @@ COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.5], [0.0, 0.0, -0.5])
 def main() -> None:
     import torch
 
-    import play
-    from cfg.overrides import apply_overrides
-
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("run", help="run folder or teacher pack")
-    p.add_argument("--task", default="casbot_teacher")
-    p.add_argument("--num_envs", type=int, default=16)
-    p.add_argument("--steps", type=int, default=400)
-    p.add_argument("--warmup", type=int, default=50)
-    p.add_argument("--level", type=int, default=0)
-    p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="env.* items")
+    p = fixed_command.parser(__doc__, steps=400)
     a = p.parse_args()
     for cmd in COMMANDS:
-        args = types.SimpleNamespace(
-            task=a.task,
-            load_run=a.run,
-            checkpoint=None,
-            log_root="logs",
-            device="cpu",
-            num_envs=a.num_envs,
-            seed=a.seed,
-            command=cmd,
-            teacher=None,
-            terrain="any",
-            level=a.level,
-        )
-        env, runner, _, _ = play.load_run(args, lambda c: apply_overrides({"env": c}, a.overrides))
-        play.place(env, args)
-        env.cfg.commands.resample_time_s = 1e9  # hold the command
-        policy = runner.get_inference_policy(device=env.device)
+        env, policy = fixed_command.load(a, cmd)
         obs = env.get_observations()
         wz, vx = [], []
         for t in range(a.steps):

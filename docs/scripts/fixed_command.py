@@ -1,0 +1,50 @@
+"""Shared by the rollout diagnostics here: a run's deterministic policy under one held command.
+
+``parser(doc, steps)`` gives the common arguments (run, --task, --num_envs, --steps, --warmup,
+--level, --seed, --set); ``load(a, cmd)`` builds the run's env on the CPU with the ``--set`` items,
+places the robots on ``--level``, holds the velocity command ``cmd`` (no resampling) and returns
+``(env, policy)``.
+"""
+
+import argparse
+import sys
+import types
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
+
+
+def parser(doc: str, steps: int) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=doc.splitlines()[0])
+    p.add_argument("run", help="run folder or teacher pack")
+    p.add_argument("--task", default="casbot_teacher")
+    p.add_argument("--num_envs", type=int, default=16)
+    p.add_argument("--steps", type=int, default=steps)
+    p.add_argument("--warmup", type=int, default=50)
+    p.add_argument("--level", type=int, default=0)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="env.* items")
+    return p
+
+
+def load(a: argparse.Namespace, cmd: list[float]):
+    import play
+    from cfg.overrides import apply_overrides
+
+    args = types.SimpleNamespace(
+        task=a.task,
+        load_run=a.run,
+        checkpoint=None,
+        log_root="logs",
+        device="cpu",
+        num_envs=a.num_envs,
+        seed=a.seed,
+        command=cmd,
+        teacher=None,
+        terrain="any",
+        level=a.level,
+    )
+    env, runner, _, _ = play.load_run(args, lambda c: apply_overrides({"env": c}, a.overrides))
+    play.place(env, args)
+    env.cfg.commands.resample_time_s = 1e9  # hold the command
+    return env, runner.get_inference_policy(device=env.device)

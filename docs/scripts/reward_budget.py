@@ -1,0 +1,79 @@
+"""Where a policy's reward goes, step by step: the per-term budget and the clipped steps.
+
+Under ``rewards.only_positive`` (the default) a step whose weighted terms sum below zero pays 0,
+so in those steps no change of gait or speed changes the return. This script rolls out the
+deterministic policy of a run at fixed commands and prints, from the per-step weighted terms:
+
+- each term's mean per second of episode (weights and the control dt included, as the
+  ``/rew/*`` scalars in TensorBoard),
+- the share of steps clipped to 0, and the mean of each term over the clipped steps,
+- the per-foot touch force of feet in contact (mean and 90th percentile), and in single support
+  the share of steps whose stance-foot force exceeds the contact-force threshold,
+- the clipped share the same steps would have under other contact-force thresholds
+  (``--thresholds``), recomputed from the recorded foot forces.
+
+    python docs/scripts/reward_budget.py logs/s8_teacher_run --set env.randomization.lag_step_s=0.005
+
+Steps in which a world resets are left out (the state after the step is the reset state).
+"""
+
+import fixed_command
+
+COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.3, 0.3, 0.0], [0.0, 0.0, 0.5])
+
+
+def main() -> None:
+    import torch
+
+    p = fixed_command.parser(__doc__, steps=250)
+    p.add_argument("--thresholds", type=float, nargs="*", default=[400.0, 500.0, 600.0, 700.0])
+    a = p.parse_args()
+    for cmd in COMMANDS:
+        env, policy = fixed_command.load(a, cmd)
+        names = env.active_reward_names
+        scale = env.dt if env.cfg.rewards.scale_by_dt else 1.0
+        cf = env.reward_terms["contact_forces"] if "contact_forces" in names else None
+        rows, forces, contact = [], [], []
+        obs = env.get_observations()
+        for t in range(a.steps):
+            with torch.inference_mode():
+                obs, _, dones, _ = env.step(policy(obs))
+                if t < a.warmup:
+                    continue
+                r = env.reward_breakdown()  # (K, N) weighted per-step terms
+                keep = ~dones.bool()
+                rows.append(r[:, keep])
+                forces.append(env.foot_forces[keep].clone())
+                contact.append(env.foot_contact[keep].clone())
+        r = torch.cat(rows, dim=1)  # (K, M) weighted per-step terms
+        f = torch.cat(forces)  # (M, 2)
+        c = torch.cat(contact).bool()
+        total = r.sum(0)
+        clipped = total < 0
+        per_s = r.mean(1) / env.dt
+        print(f"cmd {cmd}: {r.shape[1]} world-steps, clipped {float(clipped.float().mean()):.3f}")
+        for i, k in enumerate(names):
+            cl = float(r[i, clipped].mean() / env.dt) if clipped.any() else float("nan")
+            print(f"  {k:20s} {float(per_s[i]):+8.3f} /s   in clipped steps {cl:+8.3f} /s")
+        fc = f[c]
+        if fc.numel():
+            print(f"  foot force in contact: mean {float(fc.mean()):.0f} N, p90 {float(fc.quantile(0.9)):.0f} N")
+        single = c.sum(-1) == 1
+        if single.any() and cf is not None:
+            fs = (f * c)[single].sum(-1)
+            th = cf.params.get("threshold", 400.0)
+            print(
+                f"  single support {float(single.float().mean()):.2f} of steps: stance-foot force mean "
+                f"{float(fs.mean()):.0f} N, above {th:.0f} N in {float((fs > th).float().mean()):.2f}"
+            )
+        if cf is not None:
+            i = names.index("contact_forces")
+            rest = total - r[i]
+            for th in a.thresholds:
+                pen = (f - th).clamp(0.0, cf.params.get("max_excess", 100.0)).sum(-1) * cf.weight * scale
+                print(f"  contact threshold {th:5.0f} N: clipped {float((rest + pen < 0).float().mean()):.3f}")
+        print(end="", flush=True)
+
+
+if __name__ == "__main__":
+    main()
