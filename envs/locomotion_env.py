@@ -212,9 +212,14 @@ class CasbotLocomotionEnv(VecEnv):
         self._active_weights = torch.tensor([t.weight * scale for t in self._active_terms], device=dev)
         self._log_names = [f"/rew/{k}" for k in names]
         self._log_names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
-        self._log_names += ["/rew/clipped_fraction"]
+        self._log_names += ["/rew/clipped_fraction", "/rew/clipped_by_contact_forces"]
         self._clipped_fraction = torch.zeros((), device=dev)
         """Share of worlds whose summed reward was negative this step and clipped to 0 (``only_positive``)."""
+        self._clipped_by_contact = torch.zeros((), device=dev)
+        """Share of worlds clipped this step whose sum without the contact-force term is >= 0: the
+        steps that penalty alone sends to 0 (docs/results.md, session 9)."""
+        active_names = [names[i] for i, _ in active]
+        self._contact_row = active_names.index("contact_forces") if "contact_forces" in active_names else None
 
         # gait clock as a table over the episode step (it depends on nothing else): one gather per
         # state update instead of ~40 small kernels; rows [phase, stance (2), swing target (2), clock (2)]
@@ -496,7 +501,11 @@ class CasbotLocomotionEnv(VecEnv):
         self._episode_sums.index_add_(0, self._active_rows, r)
         total = r.sum(dim=0)
         if self.cfg.rewards.only_positive:
-            self._clipped_fraction.copy_((total < 0.0).float().mean())
+            clipped = total < 0.0
+            self._clipped_fraction.copy_(clipped.float().mean())
+            if self._contact_row is not None:
+                by_contact = clipped & (total - r[self._contact_row] >= 0.0)
+                self._clipped_by_contact.copy_(by_contact.float().mean())
             total = total.clamp(min=0.0)
         return total
 
@@ -519,6 +528,7 @@ class CasbotLocomotionEnv(VecEnv):
                 self.fault_count.float(),
                 self.overflow_count.float(),
                 self._clipped_fraction,
+                self._clipped_by_contact,
             ]
         )
         self._log_values = torch.cat([per_term, other])

@@ -431,8 +431,15 @@ def test_clipped_reward_fraction_is_logged():
     total = env._compute_rewards()
     assert total[0] == 0 and (total[1:] > 0).all()
     assert env._log_dict()["/rew/clipped_fraction"] == pytest.approx(0.25)
+    assert env._log_dict()["/rew/clipped_by_contact_forces"] == 0.0
+    env.foot_forces[1] = 1000.0  # both feet 100 N above the cap in world 1: -2 x 100 x 0.05 / s
+    env._compute_rewards()
+    log = env._log_dict()
+    assert log["/rew/clipped_fraction"] == pytest.approx(0.5)
+    assert log["/rew/clipped_by_contact_forces"] == pytest.approx(0.25)  # world 0 is clipped by dof_acc
     _, _, _, extras = env.step(torch.zeros(4, 12))
     assert extras["log"]["/rew/clipped_fraction"] == 0.0  # nominal standing: nothing clipped
+    assert extras["log"]["/rew/clipped_by_contact_forces"] == 0.0
 
 
 def test_reward_breakdown_sums_to_the_step_reward():

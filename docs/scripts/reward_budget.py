@@ -6,7 +6,8 @@ deterministic policy of a run at fixed commands and prints, from the per-step we
 
 - each term's mean per second of episode (weights and the control dt included, as the
   ``/rew/*`` scalars in TensorBoard),
-- the share of steps clipped to 0, and the mean of each term over the clipped steps,
+- the share of steps clipped to 0, and the mean of each term over the clipped steps, and the share
+  the contact-force term alone clips (the other terms sum to >= 0),
 - the per-foot touch force of feet in contact (mean and 90th percentile), and in single support
   the share of steps whose stance-foot force exceeds the contact-force threshold,
 - the clipped share the same steps would have under other contact-force thresholds
@@ -69,6 +70,8 @@ def main() -> None:
         if cf is not None:
             i = names.index("contact_forces")
             rest = total - r[i]
+            alone = float((clipped & (rest >= 0)).float().mean())
+            print(f"  clipped by the contact-force term alone (rest >= 0): {alone:.3f}")
             for th in a.thresholds:
                 pen = (f - th).clamp(0.0, cf.params.get("max_excess", 100.0)).sum(-1) * cf.weight * scale
                 print(f"  contact threshold {th:5.0f} N: clipped {float((rest + pen < 0).float().mean()):.3f}")
