@@ -447,6 +447,7 @@ def test_reward_breakdown_sums_to_the_step_reward():
     cfg.rewards.only_positive = False
     env = CasbotLocomotionEnv(cfg, "cpu")
     env.step(0.3 * torch.randn(4, 12))
+    env.foot_forces[0] = torch.tensor([450.0, 700.0])  # 50 N over the threshold, and one capped at 100 N
     r = env.reward_breakdown()
     assert r.shape == (len(env.active_reward_names), 4)
     assert "contact_forces" in env.active_reward_names and "collision" in env.active_reward_names
@@ -455,3 +456,4 @@ def test_reward_breakdown_sums_to_the_step_reward():
     cf = env.reward_terms["contact_forces"]
     want = (env.foot_forces - 400.0).clamp(0.0, 100.0).sum(-1) * cf.weight * env.dt
     torch.testing.assert_close(r[env.active_reward_names.index("contact_forces")], want)
+    assert float(want[0]) == pytest.approx(150.0 * -0.05 * env.dt)
