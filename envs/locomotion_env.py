@@ -44,7 +44,6 @@ PROPRIO_DIM = 47
 PRIVILEGED_DIM = 213
 AUX_DIM = 48
 STATE_DIM = PROPRIO_DIM + PRIVILEGED_DIM
-_LAG_ROWS = ("action_lag", "obs_motor_lag", "obs_action_lag", "obs_imu_lag")  # RandomizationCfg fields
 
 # Offsets of each component inside one frame (observation table order).
 PROPRIO_LAYOUT = {
@@ -159,7 +158,7 @@ class CasbotLocomotionEnv(VecEnv):
         if not r.lag_step_s > 0:
             raise ValueError(f"randomization.lag_step_s must be > 0 [s per table step], got {r.lag_step_s!r}")
         # longest lags in physics steps (the table counts in steps of r.lag_step_s)
-        lag_max = {k: dr.lag_physics_steps(getattr(r, k)[1], r.lag_step_s, cfg.sim.dt) for k in _LAG_ROWS}
+        lag_max = {k: dr.lag_physics_steps(getattr(r, k)[1], r.lag_step_s, cfg.sim.dt) for k in dr.LAG_ROWS}
         self.action_hist = LagBuffer(math.ceil(lag_max["action_lag"] / dec) + 2, n, self.num_actions, dev)
         self.obs_action_hist = LagBuffer(math.ceil(lag_max["obs_action_lag"] / dec) + 2, n, self.num_actions, dev)
         snap_len = max(lag_max["obs_motor_lag"], lag_max["obs_imu_lag"]) + dec + 1
@@ -218,8 +217,10 @@ class CasbotLocomotionEnv(VecEnv):
         self._clipped_by_contact = torch.zeros((), device=dev)
         """Share of worlds clipped this step whose sum without the contact-force term is >= 0: the
         steps that penalty alone sends to 0 (docs/results.md, session 9)."""
-        active_names = [names[i] for i, _ in active]
-        self._contact_row = active_names.index("contact_forces") if "contact_forces" in active_names else None
+        self._active_names = [names[i] for i, _ in active]
+        self._contact_row = (
+            self._active_names.index("contact_forces") if "contact_forces" in self._active_names else None
+        )
 
         # gait clock as a table over the episode step (it depends on nothing else): one gather per
         # state update instead of ~40 small kernels; rows [phase, stance (2), swing target (2), clock (2)]
@@ -475,8 +476,7 @@ class CasbotLocomotionEnv(VecEnv):
     @property
     def active_reward_names(self) -> list[str]:
         """Names of the reward terms with a non-zero weight: the rows of ``reward_breakdown``."""
-        names = list(self.reward_terms)
-        return [names[i] for i in self._active_rows.tolist()]
+        return list(self._active_names)
 
     def reward_breakdown(self) -> torch.Tensor:
         """Weighted reward terms of the current state ``(K, N)``, one row per ``active_reward_names``.

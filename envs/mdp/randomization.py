@@ -24,6 +24,10 @@ def restitution_to_damping_ratio(e: torch.Tensor) -> torch.Tensor:
     return torch.where(e <= 1e-6, torch.ones_like(zeta), zeta).clamp(max=1.0)
 
 
+LAG_ROWS = ("action_lag", "obs_motor_lag", "obs_action_lag", "obs_imu_lag")
+"""The four lag rows: ``RandomizationCfg`` range fields and the env's per-world lag tensors alike."""
+
+
 def lag_physics_steps(k, step_s: float, dt: float):
     """Lag of ``k`` table steps (int or integer tensor) of ``step_s`` seconds in physics steps of
     ``dt``: ``round(k x step_s / dt)`` (halves round up), same type as ``k``."""
@@ -167,10 +171,5 @@ def sample(env, mask: torch.Tensor) -> None:
     # --- motor offsets and lags (env-side buffers)
     _put(env.motor_offset, mask, d["motor_offset"])
     dt = env.cfg.sim.dt
-    for buf, rng in (
-        (env.action_lag, cfg.action_lag),
-        (env.obs_motor_lag, cfg.obs_motor_lag),
-        (env.obs_action_lag, cfg.obs_action_lag),
-        (env.obs_imu_lag, cfg.obs_imu_lag),
-    ):
-        _put(buf, mask, lag_physics_steps(ui(rng), cfg.lag_step_s, dt))
+    for k in LAG_ROWS:
+        _put(getattr(env, k), mask, lag_physics_steps(ui(getattr(cfg, k)), cfg.lag_step_s, dt))
