@@ -18,6 +18,8 @@ deterministic policy of a run at fixed commands and prints, from the per-step we
 Steps in which a world resets are left out (the state after the step is the reset state).
 """
 
+import types
+
 import fixed_command
 
 COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.3, 0.3, 0.0], [0.0, 0.0, 0.5])
@@ -73,7 +75,8 @@ def main() -> None:
             alone = float((clipped & (rest >= 0)).float().mean())
             print(f"  clipped by the contact-force term alone (rest >= 0): {alone:.3f}")
             for th in a.thresholds:
-                pen = (f - th).clamp(0.0, cf.params.get("max_excess", 100.0)).sum(-1) * cf.weight * scale
+                recorded = types.SimpleNamespace(foot_forces=f)  # the term itself, at another threshold
+                pen = cf.func(recorded, **{**cf.params, "threshold": th}) * cf.weight * scale
                 print(f"  contact threshold {th:5.0f} N: clipped {float((rest + pen < 0).float().mean()):.3f}")
         print(end="", flush=True)
 
