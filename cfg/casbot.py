@@ -90,7 +90,7 @@ class RewardsCfg:
     """
 
     base_orientation: RewardTerm = _term(R.base_orientation, 0.5, w=5.0)
-    default_joint_pos: RewardTerm = _term(R.default_joint_pos, 0.8, w=2.0)
+    default_joint_pos: RewardTerm = _term(R.default_joint_pos, 0.8, w=2.0, joints=None)
     base_height: RewardTerm = _term(R.base_height, 0.2, target=1.1, w=100.0)
     velocity_mismatch: RewardTerm = _term(R.velocity_mismatch, 0.5, w=5.0)
     tracking_lin_vel: RewardTerm = _term(R.tracking_lin_vel, 1.4, w=5.0, planar=False)
@@ -104,6 +104,9 @@ class RewardsCfg:
     joint_torque: RewardTerm = _term(R.joint_torque, -1e-9)
     # The table prints +2e-5 for joint power, a regularisation term; a penalty needs a negative weight.
     joint_power: RewardTerm = _term(R.joint_power, -2e-5)
+    # Not in the paper's table (off): humanoid-gym's reference-gait term, a shaping switch
+    # (--set env.rewards.ref_joint_pos.weight=1.6). See envs.mdp.rewards.ref_joint_pos.
+    ref_joint_pos: RewardTerm = _term(R.ref_joint_pos, 0.0, w=2.0, amplitude=0.33)
     scale_by_dt: bool = True
     """Multiply weights by the control dt (legged_gym convention)."""
     only_positive: bool = True
@@ -258,6 +261,12 @@ ENV_FIELDS_ADDED: dict[str, object] = {
     "randomization.lag_step_s": 0.005,  # session 8: the lag rows were physics steps before
     "rewards.tracking_lin_vel.params.planar": False,  # session 8
     "rewards.tracking_ang_vel.params.yaw_only": False,  # session 8
+    "rewards.default_joint_pos.params.joints": None,  # session 11: None = all 12 joints
+    "rewards.ref_joint_pos": {  # session 11: a term that is off unless set
+        "func": "envs.mdp.rewards.ref_joint_pos",
+        "weight": 0.0,
+        "params": {"w": 2.0, "amplitude": 0.33},
+    },
 }
 """EnvCfg fields added after runs were recorded, and the value that matches how the env behaved
 before each one existed. A run's ``config.json`` that lacks a field is read with this value when

@@ -86,6 +86,8 @@ class CasbotLocomotionEnv(VecEnv):
         self.device = torch.device(device)
         self.num_envs = cfg.num_envs
         self.num_actions = len(robot.LEG_JOINTS)
+        self.dof_names: tuple[str, ...] = robot.LEG_JOINTS
+        """Names of the 12 actuated leg joints, in action order."""
         self.dt = cfg.sim.dt * cfg.sim.decimation
         self.max_episode_length = int(math.ceil(cfg.episode_length_s / self.dt))
         torch.manual_seed(cfg.seed)

@@ -3,6 +3,7 @@
 import math
 from types import SimpleNamespace
 
+import pytest
 import torch
 
 from envs.mdp import rewards as R
@@ -20,6 +21,7 @@ def state(**kw):
         commands=torch.zeros(n, 3),
         dof_pos=torch.zeros(n, 12),
         default_dof_pos=torch.zeros(12),
+        dof_names=("l_hip_yaw", "l_hip_roll", "l_hip_pitch", "l_knee", "l_ankle_pitch", "l_ankle_roll") * 2,
         dof_vel=torch.zeros(n, 12),
         dof_acc=torch.zeros(n, 12),
         torques=torch.zeros(n, 12),
@@ -65,6 +67,32 @@ def test_orientation_height_default_pose():
     s.dof_pos = torch.zeros(2, 12)
     s.dof_pos[0, 3] = 0.5
     assert torch.allclose(R.default_joint_pos(s, w=2.0), torch.tensor([math.exp(-0.5), 1.0]))
+    # hip yaw/roll only: the knee (index 3) is free, a hip roll (index 7) counts
+    hips = ["hip_yaw", "hip_roll"]
+    assert torch.allclose(R.default_joint_pos(s, w=2.0, joints=hips), torch.tensor([1.0, 1.0]))
+    s.dof_pos[1, 7] = 0.3
+    assert torch.allclose(R.default_joint_pos(s, w=2.0, joints=hips), torch.tensor([1.0, math.exp(-2 * 0.09)]))
+    with pytest.raises(ValueError, match="match no joint"):
+        R.default_joint_pos(s, joints=["elbow"])
+
+
+def test_ref_joint_pos_folds_the_swing_leg():
+    from envs.robots.casbot_se import LEG_JOINTS
+
+    s = state(
+        dof_names=LEG_JOINTS,
+        default_dof_pos=torch.linspace(-0.3, 0.3, 12),
+        swing_target=torch.tensor([[0.0, 0.05], [0.0, 0.0]]),  # world 0: right foot halfway up
+        cfg=SimpleNamespace(gait=SimpleNamespace(swing_height=0.1)),
+    )
+    s.dof_pos = s.default_dof_pos.expand(2, 12).clone()
+    # both worlds stand at the default pose: world 1 matches its (stance) reference exactly; world 0's
+    # reference folds the right leg by 0.25 * 0.5 = 0.125: hip pitch -0.125, knee +0.25, ankle -0.125
+    want0 = math.exp(-2.0 * (0.125**2 + 0.25**2 + 0.125**2))
+    assert torch.allclose(R.ref_joint_pos(s, w=2.0, amplitude=0.25), torch.tensor([want0, 1.0]))
+    right = [LEG_JOINTS.index(f"right_{j}") for j in ("hip_pitch", "knee", "ankle_pitch")]
+    s.dof_pos[0, right] += torch.tensor([-0.125, 0.25, -0.125])  # world 0 now follows it
+    assert torch.allclose(R.ref_joint_pos(s, w=2.0, amplitude=0.25), torch.tensor([1.0, 1.0]))
 
 
 def test_contact_pattern_is_exact_match():

@@ -3,14 +3,17 @@
 Terms read the per-step quantities the env computes once (all ``(N, ...)`` tensors):
 ``base_lin_vel``/``base_ang_vel`` (base frame), ``euler`` (roll, pitch, yaw), ``base_height``
 (above the terrain below the base), ``commands`` (vx, vy, yaw rate), ``dof_pos``, ``default_dof_pos``,
-``dof_vel``, ``dof_acc``, ``torques``, ``actions``, ``last_actions``, ``last_last_actions``,
-``foot_forces (N,2)``, ``foot_contact (N,2)``, ``stance_mask (N,2)``, ``foot_height (N,2)``,
-``swing_target (N,2)``, ``collision_forces (N,K)``. The weights live in ``cfg.casbot.RewardsCfg``.
+``dof_names`` (the 12 leg joints, action order), ``dof_vel``, ``dof_acc``, ``torques``, ``actions``,
+``last_actions``, ``last_last_actions``, ``foot_forces (N,2)``, ``foot_contact (N,2)``,
+``stance_mask (N,2)``, ``foot_height (N,2)``, ``swing_target (N,2)``, ``collision_forces (N,K)``.
+The weights live in ``cfg.casbot.RewardsCfg``.
 
 ``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel.
 """
 
 from __future__ import annotations
+
+import functools
 
 import torch
 
@@ -28,9 +31,50 @@ def base_orientation(env, w: float = 5.0) -> torch.Tensor:
     return phi(env.euler[:, :2], w)
 
 
-def default_joint_pos(env, w: float = 2.0) -> torch.Tensor:
-    """phi(theta_t - theta_0, w) over the 12 leg joints."""
-    return phi(env.dof_pos - env.default_dof_pos, w)
+def default_joint_pos(env, w: float = 2.0, joints: list[str] | None = None) -> torch.Tensor:
+    """phi(theta_t - theta_0, w) over the 12 leg joints (the table's formula).
+
+    ``joints``: only the leg joints whose names contain one of these strings enter the error
+    (``env.dof_names`` gives the names), e.g. ``["hip_yaw", "hip_roll"]`` as humanoid-gym's
+    default-pose term, which leaves the pitch joints free to swing the legs. ``None``: all 12."""
+    e = env.dof_pos - env.default_dof_pos
+    if joints is not None:
+        e = e * _joint_mask(tuple(env.dof_names), tuple(joints), str(e.device))
+    return phi(e, w)
+
+
+@functools.lru_cache(maxsize=32)
+def _joint_mask(names: tuple[str, ...], joints: tuple[str, ...], device: str) -> torch.Tensor:
+    """``(J,)`` 1.0 where ``names[j]`` contains one of ``joints``, else 0.0 (cached per device)."""
+    unknown = [k for k in joints if not any(k in n for n in names)]
+    if unknown:
+        raise ValueError(f"default_joint_pos joints {unknown} match no joint; the joints are {list(names)}")
+    return torch.tensor([float(any(k in n for k in joints)) for n in names], device=device)
+
+
+def ref_joint_pos(env, w: float = 2.0, amplitude: float = 0.33) -> torch.Tensor:
+    """phi(theta_t - theta_ref(t), w): a reference-gait term (humanoid-gym's ``joint_pos``).
+
+    Not in the paper's table (weight 0 by default); a shaping switch for teachers that shuffle in
+    place. ``theta_ref = theta_0 + amplitude * s_i(t) * (-1, +2, -1)`` on the hip pitch, knee and
+    ankle pitch of leg ``i``, with ``s_i = swing_target_i / gait.swing_height`` in [0, 1] the leg's
+    normalised swing-height reference (0 in stance). The leg folds as its foot should lift: hip
+    flexes, knee bends twice as far, ankle keeps the sole parallel to the ground. On the CASBOT SE
+    model, 0.33 rad at the apex lifts the foot 0.10 m (= ``GaitCfg.swing_height``; 0.25: 0.07 m).
+    """
+    s = env.swing_target / env.cfg.gait.swing_height  # (N, 2)
+    ref = env.default_dof_pos + amplitude * (s @ _fold_matrix(tuple(env.dof_names), str(s.device)))
+    return phi(env.dof_pos - ref, w)
+
+
+@functools.lru_cache(maxsize=8)
+def _fold_matrix(names: tuple[str, ...], device: str) -> torch.Tensor:
+    """``(2, J)``: row ``i`` (left, right) is -1 / +2 / -1 at that leg's hip pitch / knee / ankle pitch."""
+    m = torch.zeros(2, len(names))
+    for leg, side in enumerate(("left", "right")):
+        for joint, k in (("hip_pitch", -1.0), ("knee", 2.0), ("ankle_pitch", -1.0)):
+            m[leg, names.index(f"{side}_{joint}")] = k
+    return m.to(device)
 
 
 def base_height(env, target: float = 1.1, w: float = 100.0) -> torch.Tensor:
