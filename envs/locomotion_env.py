@@ -28,6 +28,7 @@ from torch.profiler import record_function
 from cfg.casbot import EnvCfg
 from envs.mdp import gait
 from envs.mdp import randomization as dr
+from envs.mdp import rewards as R
 from envs.mdp.buffers import FrameStack, LagBuffer
 from envs.mdp.math import (
     euler_xyz_from_quat,
@@ -200,6 +201,9 @@ class CasbotLocomotionEnv(VecEnv):
         # one (terms, N) tensor each for the episode sums and the last episodes' means (a few kernels
         # per step for all terms); the dicts hold row views of them by term name
         self.reward_terms = cfg.rewards.terms()
+        for t in self.reward_terms.values():  # joint names in term params fail here, not at the first step
+            if t.params.get("joints") is not None:
+                R.joint_mask(self.dof_names, tuple(t.params["joints"]), str(self.device))
         names = list(self.reward_terms)
         self._episode_sums = torch.zeros(len(names), n, device=dev)
         self._last_episode_means = torch.zeros(len(names), n, device=dev)

@@ -143,6 +143,10 @@ def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):
     assert train.main(base + ["--set", "env.terrain.proportions.rough=-1"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: invalid env config:") and "proportions" in err
+    # a reward term's joint name that matches no joint fails at construction, not at the first step
+    assert train.main(base + ["--set", 'env.rewards.default_joint_pos.params.joints=["elbow"]']) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: invalid env config:") and "['elbow'] match no joint" in err
     assert not list(tmp_path.rglob("config.json"))  # nothing written for a run that never started
 
 

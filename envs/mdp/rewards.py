@@ -39,16 +39,16 @@ def default_joint_pos(env, w: float = 2.0, joints: list[str] | None = None) -> t
     default-pose term, which leaves the pitch joints free to swing the legs. ``None``: all 12."""
     e = env.dof_pos - env.default_dof_pos
     if joints is not None:
-        e = e * _joint_mask(tuple(env.dof_names), tuple(joints), str(e.device))
+        e = e * joint_mask(tuple(env.dof_names), tuple(joints), str(e.device))
     return phi(e, w)
 
 
 @functools.lru_cache(maxsize=32)
-def _joint_mask(names: tuple[str, ...], joints: tuple[str, ...], device: str) -> torch.Tensor:
+def joint_mask(names: tuple[str, ...], joints: tuple[str, ...], device: str) -> torch.Tensor:
     """``(J,)`` 1.0 where ``names[j]`` contains one of ``joints``, else 0.0 (cached per device)."""
     unknown = [k for k in joints if not any(k in n for n in names)]
     if unknown:
-        raise ValueError(f"default_joint_pos joints {unknown} match no joint; the joints are {list(names)}")
+        raise ValueError(f"reward term joints {unknown} match no joint; the joints are {list(names)}")
     return torch.tensor([float(any(k in n for k in joints)) for n in names], device=device)
 
 
