@@ -158,3 +158,26 @@ def test_reward_signs_in_config():
     for name, t in terms.items():
         assert (t.weight < 0) == (name in penalties), name
     assert terms["tracking_lin_vel"].weight == 1.4 and terms["feet_clearance"].weight == 1.6
+
+
+def test_ref_joint_pos_default_amplitude_lifts_the_foot_to_the_swing_height():
+    """Forward kinematics of the model: the fold at the apex (s = 1) with the default amplitude
+    lifts the foot by GaitCfg.swing_height (0.10 m) and keeps the sole level (docs: README)."""
+    import mujoco
+
+    from cfg.casbot import GaitCfg, RewardsCfg
+    from envs.robots import casbot_se as robot
+
+    amp = RewardsCfg().ref_joint_pos.params["amplitude"]
+    m = mujoco.MjModel.from_xml_path(str(robot.ROBOT_XML))
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.key_qpos[m.key("stand").id]
+    mujoco.mj_kinematics(m, d)
+    foot = m.body("right_foot").id
+    z0, x0 = d.xpos[foot, 2], d.xpos[foot, 0]
+    for joint, k in (("hip_pitch", -1.0), ("knee", 2.0), ("ankle_pitch", -1.0)):
+        d.qpos[m.jnt_qposadr[m.joint(f"right_{joint}").id]] += amp * k
+    mujoco.mj_kinematics(m, d)
+    assert abs((d.xpos[foot, 2] - z0) - GaitCfg().swing_height) < 0.01
+    assert abs(d.xpos[foot, 0] - x0) < 0.01
+    assert abs(d.xmat[foot].reshape(3, 3)[2, 2] - 1.0) < 1e-6  # sole level

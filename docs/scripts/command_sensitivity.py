@@ -12,13 +12,14 @@ the mean |change| and mean change, in action units (x ``action_scale`` rad).
 import fixed_command
 
 PROBES = {"vx 0.5": (0.5, 0.0, 0.0), "vy 0.5": (0.0, 0.5, 0.0), "yaw 0.5": (0.0, 0.0, 0.5)}
-FRAME = 47
-"""Width of one proprioceptive frame; the command sits at columns 2-4 (after the 2 clock inputs)."""
 
 
 def main() -> None:
     import torch
 
+    from envs.locomotion_env import PROPRIO_DIM, PROPRIO_LAYOUT
+
+    c0, c1 = PROPRIO_LAYOUT["command"]
     p = fixed_command.parser(__doc__, steps=150)
     a = p.parse_args()
     env, policy = fixed_command.load(a, [0.0, 0.0, 0.0])
@@ -37,8 +38,8 @@ def main() -> None:
             diffs = []
             for o, a0 in zip(states, base, strict=True):
                 o2 = o.clone()
-                frames = o2["policy"].view(o2["policy"].shape[0], -1, FRAME)
-                frames[:, :, 2:5] = torch.tensor(cmd) * scale
+                frames = o2["policy"].view(o2["policy"].shape[0], -1, PROPRIO_DIM)
+                frames[:, :, c0:c1] = torch.tensor(cmd) * scale
                 diffs.append(policy(o2) - a0)
             d = torch.stack(diffs)
             print(f"{name}: mean |da| per joint", d.abs().mean(dim=(0, 1)))
