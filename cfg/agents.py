@@ -99,13 +99,21 @@ class TSStudentCfg:
     latent_loss_coef: float = 1.0
 
 
+def _gaussian(init_std: float = 1.0) -> dict:
+    """rsl-rl's ``GaussianDistribution`` with a state-independent std. ``std_range`` is rsl-rl's own
+    clamp, written out at its default (no bound) so that ``--set`` can reach it: e.g.
+    ``--set agent.actor.distribution_cfg.std_range=[0.2,1.0]`` keeps the action noise between 0.2
+    and 1.0 (session 12: entropy 0.01 let it grow to 3.2; the paper's 0.001 let it fall to 0.12)."""
+    return {"class_name": "GaussianDistribution", "init_std": init_std, "std_type": "scalar", "std_range": [1e-6, 1e6]}
+
+
 def _actor(hidden: list[int]) -> dict:
     return {
         "class_name": "MLPModel",
         "hidden_dims": hidden,
         "activation": "elu",
         "obs_normalization": True,
-        "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"},
+        "distribution_cfg": _gaussian(1.0),
     }
 
 
@@ -119,7 +127,7 @@ def _encoder_actor(hidden: list[int], encoder_groups: list[str], direct_groups: 
         "direct_groups": direct_groups,
         "encoder_dims": [256, 128],
         "latent_dim": 32,
-        "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": std, "std_type": "scalar"},
+        "distribution_cfg": _gaussian(std),
     }
 
 
@@ -134,7 +142,7 @@ def _roa_actor(hidden: list[int]) -> dict:
         "encoder_dims": [256, 128],
         "adaptation_dims": [256, 128],
         "latent_dim": 32,
-        "distribution_cfg": {"class_name": "GaussianDistribution", "init_std": 1.0, "std_type": "scalar"},
+        "distribution_cfg": _gaussian(1.0),
     }
 
 

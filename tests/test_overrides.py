@@ -134,6 +134,26 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
     assert env.cfg.rewards.only_positive is True and env.cfg.observations.noise.enabled is False
 
 
+def test_action_std_range_bounds_the_policy_noise_and_is_recorded(tmp_path):
+    """``agent.actor.distribution_cfg.std_range`` reaches rsl-rl's clamp: a std parameter driven
+    below / above the range (entropy 0.001 / 0.01 in sessions 10 / 12) samples at the bounds."""
+    import torch
+
+    sets = ["--set", "agent.actor.distribution_cfg.std_range=[0.2, 1.0]"]
+    args = train.parse_args(["--task", "casbot_teacher", "--run_name", "s", "--log_root", str(tmp_path)] + ARGS + sets)
+    runner, log_dir, _ = train.build(args)
+    policy = runner.alg.get_policy()
+    obs = runner.env.get_observations()
+    for raw, want in ((0.01, 0.2), (0.5, 0.5), (3.2, 1.0)):
+        with torch.no_grad():
+            policy.distribution.std_param.fill_(raw)
+            policy(obs, stochastic_output=True)
+        assert torch.allclose(policy.output_std, torch.full_like(policy.output_std, want))
+    cfg = json.loads((log_dir / "config.json").read_text())
+    assert cfg["agent"]["actor"]["distribution_cfg"]["std_range"] == [0.2, 1.0]
+    assert teacher_runner_cfg().actor["distribution_cfg"]["std_range"] == [1e-6, 1e6]  # rsl-rl's default: no bound
+
+
 def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):
     base = ["--task", "casbot_teacher", "--log_root", str(tmp_path)] + ARGS
     assert train.main(base + ["--set", "env.rewards.only_positiv=false"]) == 2

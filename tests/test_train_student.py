@@ -82,7 +82,7 @@ def test_init_from_a_packed_actor_with_critic_warmup(tmp_path, capsys):
     leaves the actor exactly at the pack's weights; the next iteration trains it."""
     from pathlib import Path
 
-    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher_h100"
+    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
     rc = train.main(
         ["--task", "casbot_teacher", "--init_from", str(pack), "--critic_warmup", "1", "--max_iterations", "2"]
         + ["--run_name", "w", "--log_root", str(tmp_path)]
@@ -560,14 +560,14 @@ def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_e
 
 
 def test_shipped_teacher_loads_and_acts(student_env):
-    """resources/teachers/casbot_teacher_h100 is a valid --teacher (dims checked) and acts finitely."""
+    """resources/teachers/casbot_teacher is a valid --teacher (dims checked) and acts finitely."""
     from pathlib import Path
 
     from rsl_rl.utils import resolve_class
 
     from tmp_rsl.teacher import load_teacher_spec, resolve_teacher
 
-    root = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher_h100"
+    root = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
     run_dir, ckpt = resolve_teacher(str(root), root.parent)
     spec = load_teacher_spec(run_dir, ckpt, train.env_dims(student_env), student_env.num_actions)
     cls, kw = resolve_class(spec["actor"])
@@ -584,14 +584,14 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
     """Behaviour of the shipped teacher against the PD stand (zero actions) under the paper's
     randomization, 8 robots at level 0 of the curriculum terrain for 250 control steps (5 s),
     commands from the initial 0.5 m/s range: the teacher falls at most twice, the stand at least 6
-    times (measured: 0 / 1 teacher falls and 11 / 15 stand falls for seeds 0 / 1), and the teacher
-    tracks the commands better."""
+    times (measured for the session-12 pack: 0 / 0 teacher falls and 11 / 15 stand falls for seeds
+    0 / 1; session 7's pack: 0 / 1), and the teacher tracks the commands better."""
     import types
     from pathlib import Path
 
     import play
 
-    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher_h100"
+    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
     args = types.SimpleNamespace(
         task="casbot_teacher", load_run=str(pack), checkpoint=None, log_root=str(pack.parent), device="cpu",
         num_envs=8, seed=0, command=None, teacher=None, terrain="any", level=0,
@@ -607,6 +607,35 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
     assert results["teacher"]["falls"] <= 2, results["teacher"]["falls"]
     assert results["zero"]["falls"] >= 6, results["zero"]["falls"]
     assert results["teacher"]["mean_tracking_error"] < results["zero"]["mean_tracking_error"]
+
+
+def test_shipped_teacher_walks_forward_under_a_forward_command():
+    """The shipped teacher walks: 8 robots at level 0 under a held (vx, vy, yaw) = (0.5, 0, 0)
+    command move forward at > 0.3 m/s on average over steps 50-200 (measured 0.45 / 0.42 for seeds
+    0 / 1; session 7's pack, which stepped in place: 0.12 / 0.08), and every robot moves forward."""
+    import types
+    from pathlib import Path
+
+    import play
+
+    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
+    args = types.SimpleNamespace(
+        task="casbot_teacher", load_run=str(pack), checkpoint=None, log_root=str(pack.parent), device="cpu",
+        num_envs=8, seed=0, command=[0.5, 0.0, 0.0], teacher=None, terrain="any", level=0,
+    )  # fmt: skip
+    env, runner, _, _ = play.load_run(args)
+    play.place(env, args)
+    env.cfg.commands.resample_time_s = 1e9  # hold the command
+    policy = runner.get_inference_policy(device=env.device)
+    obs, vx = env.get_observations(), []
+    for t in range(200):
+        with torch.inference_mode():
+            obs, _, _, _ = env.step(policy(obs))
+        if t >= 50:
+            vx.append(env.base_lin_vel[:, 0].clone())
+    per_robot = torch.stack(vx).mean(0)
+    assert float(per_robot.mean()) > 0.3, per_robot
+    assert bool((per_robot > 0.1).all()), per_robot
 
 
 def test_slim_checkpoint_without_optimizer_loads_its_networks(teacher_run, tmp_path):

@@ -7,7 +7,7 @@ the command is held (no resampling). Printed per command: the mean base-frame fo
 mean yaw rate. The spread of the per-robot mean yaw rates and the high-frequency yaw-rate RMS
 (deviation from each robot's own mean) are printed too.
 
-    python docs/scripts/command_response.py resources/teachers/casbot_teacher_h100
+    python docs/scripts/command_response.py resources/teachers/casbot_teacher
     python docs/scripts/command_response.py RUN --set env.randomization.lag_step_s=0.005   # old lags
 """
 
