@@ -580,22 +580,27 @@ def test_shipped_teacher_loads_and_acts(student_env):
     assert int(actor.obs_normalizer.count) > 0  # trained normaliser statistics came along
 
 
+def _shipped_pack_args(command: list[float] | None):
+    """play.py's arguments for the shipped teacher: 8 robots at level 0 on the CPU, seed 0."""
+    import types
+    from pathlib import Path
+
+    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
+    return types.SimpleNamespace(
+        task="casbot_teacher", load_run=str(pack), checkpoint=None, log_root=str(pack.parent), device="cpu",
+        num_envs=8, seed=0, command=command, teacher=None, terrain="any", level=0,
+    )  # fmt: skip
+
+
 def test_shipped_teacher_stays_up_where_zero_actions_fall():
     """Behaviour of the shipped teacher against the PD stand (zero actions) under the paper's
     randomization, 8 robots at level 0 of the curriculum terrain for 250 control steps (5 s),
     commands from the initial 0.5 m/s range: the teacher falls at most twice, the stand at least 6
     times (measured for the session-12 pack: 0 / 0 teacher falls and 11 / 15 stand falls for seeds
     0 / 1; session 7's pack: 0 / 1), and the teacher tracks the commands better."""
-    import types
-    from pathlib import Path
-
     import play
 
-    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
-    args = types.SimpleNamespace(
-        task="casbot_teacher", load_run=str(pack), checkpoint=None, log_root=str(pack.parent), device="cpu",
-        num_envs=8, seed=0, command=None, teacher=None, terrain="any", level=0,
-    )  # fmt: skip
+    args = _shipped_pack_args(command=None)
     results = {}
     for name in ("teacher", "zero"):
         env, runner, _, _ = play.load_run(args)
@@ -613,16 +618,9 @@ def test_shipped_teacher_walks_forward_under_a_forward_command():
     """The shipped teacher walks: 8 robots at level 0 under a held (vx, vy, yaw) = (0.5, 0, 0)
     command move forward at > 0.3 m/s on average over steps 50-200 (measured 0.45 / 0.42 for seeds
     0 / 1; session 7's pack, which stepped in place: 0.12 / 0.08), and every robot moves forward."""
-    import types
-    from pathlib import Path
-
     import play
 
-    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
-    args = types.SimpleNamespace(
-        task="casbot_teacher", load_run=str(pack), checkpoint=None, log_root=str(pack.parent), device="cpu",
-        num_envs=8, seed=0, command=[0.5, 0.0, 0.0], teacher=None, terrain="any", level=0,
-    )  # fmt: skip
+    args = _shipped_pack_args(command=[0.5, 0.0, 0.0])
     env, runner, _, _ = play.load_run(args)
     play.place(env, args)
     env.cfg.commands.resample_time_s = 1e9  # hold the command

@@ -98,6 +98,16 @@ def build_teacher(obs, cfg: dict, sets: list[str], num_actions: int, device: str
     return teacher
 
 
+def half_weights(state_dict: dict) -> dict:
+    """A network state dict with its floating tensors in float16, except the normalisers'
+    statistics (keys with ``normalizer.``: a float16 mean can be off by a large fraction of a small
+    std, a float16 count overflows). ``load_state_dict`` casts float16 back into a float32 model."""
+    return {
+        k: v.half() if torch.is_tensor(v) and v.is_floating_point() and "normalizer." not in k else v
+        for k, v in state_dict.items()
+    }
+
+
 def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half: bool = False) -> Path:
     """Copy a teacher run's ``config.json`` and an actor-only checkpoint into ``out_dir``.
 
@@ -117,10 +127,7 @@ def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None, ha
     out_dir.mkdir(parents=True, exist_ok=True)
     actor = data["actor_state_dict"]
     if half:
-        actor = {
-            k: v.half() if v.is_floating_point() and not k.startswith("obs_normalizer.") else v
-            for k, v in actor.items()
-        }
+        actor = half_weights(actor)
     slim = {"actor_state_dict": actor, "iter": data.get("iter"), "infos": data.get("infos")}
     dst = out_dir / ckpt.name
     tmp = dst.with_suffix(".pt.tmp")

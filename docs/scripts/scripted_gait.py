@@ -5,7 +5,7 @@ level 0) get a zero velocity command and, each control step, one of two scripted
 
 - ``stand``: a = 0, PD targets at the default pose;
 - ``march A``: the reference gait of ``ref_joint_pos`` with amplitude A [rad], played open loop
-  (``a = A * s(t) @ fold / action_scale``: each leg folds as its swing-height reference rises).
+  (PD targets at ``rewards.ref_joint_targets``: each leg folds as its swing-height reference rises).
 
 For each it prints every active reward term's mean per second (the ``/rew/*`` scale), the clipped
 share of steps (``only_positive``), the falls per robot-minute, the single-support share and the
@@ -48,22 +48,22 @@ def main() -> None:
     cfg.commands.resample_time_s = 1e9
     cfg.commands.curriculum = False
     env = CasbotLocomotionEnv(cfg, "cpu")
-    fold = R._fold_matrix(tuple(env.dof_names), "cpu")
     zero = torch.zeros(env.num_envs, 3)
     for name, amp in [("stand", 0.0)] + [(f"march {x:.2f}", x) for x in a.amplitudes]:
         env.place_envs(torch.zeros_like(env.terrain_levels), env.terrain_cols)
         env.commands[:] = zero
-        rows, contact, falls, apex = [], [], 0, []
+        rows, contact, apex = [], [], []
+        falls = torch.zeros((), dtype=torch.long)
         for t in range(a.steps):
-            s = env.swing_target / env.cfg.gait.swing_height  # (N, 2), this step's swing reference
-            act = amp * (s @ fold) / env.cfg.control.action_scale
+            # this step's reference targets as actions (q* = q0 + action_scale * a)
+            act = (R.ref_joint_targets(env, amp) - env.default_dof_pos) / env.cfg.control.action_scale
             with torch.inference_mode():
                 _, _, dones, extras = env.step(act)
                 env.commands[:] = zero
                 if t < a.warmup:
                     continue
                 keep = ~dones.bool()
-                falls += int((dones.bool() & ~extras["time_outs"].bool()).sum())
+                falls += (dones.bool() & ~extras["time_outs"].bool()).sum()
                 rows.append(env.reward_breakdown()[:, keep])
                 contact.append(env.foot_contact[keep].clone())
                 apex.append(env.foot_height[keep].clone())
@@ -74,7 +74,7 @@ def main() -> None:
         single = float((c.sum(-1) == 1).float().mean())
         print(
             f"{name}: {r.shape[1]} world-steps, total {float(total.mean() / env.dt):+.3f} /s, "
-            f"clipped {float((total < 0).float().mean()):.3f}, falls {falls / minutes:.2f} per robot-minute, "
+            f"clipped {float((total < 0).float().mean()):.3f}, falls {int(falls) / minutes:.2f} per robot-minute, "
             f"single support {single:.2f}"
         )
         h = torch.cat(apex)

@@ -62,9 +62,14 @@ def ref_joint_pos(env, w: float = 2.0, amplitude: float = 0.33) -> torch.Tensor:
     flexes, knee bends twice as far, ankle keeps the sole parallel to the ground. On the CASBOT SE
     model, 0.33 rad at the apex lifts the foot 0.10 m (= ``GaitCfg.swing_height``; 0.25: 0.07 m).
     """
+    return phi(env.dof_pos - ref_joint_targets(env, amplitude), w)
+
+
+def ref_joint_targets(env, amplitude: float = 0.33) -> torch.Tensor:
+    """``(N, 12)`` theta_ref of ``ref_joint_pos``: the default pose plus each leg's fold
+    ``amplitude * s_i(t) * (-1, +2, -1)`` on hip pitch / knee / ankle pitch, s_i in [0, 1]."""
     s = env.swing_target / env.cfg.gait.swing_height  # (N, 2)
-    ref = env.default_dof_pos + amplitude * (s @ _fold_matrix(tuple(env.dof_names), str(s.device)))
-    return phi(env.dof_pos - ref, w)
+    return env.default_dof_pos + amplitude * (s @ _fold_matrix(tuple(env.dof_names), str(s.device)))
 
 
 @functools.lru_cache(maxsize=8)

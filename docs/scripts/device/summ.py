@@ -1,10 +1,14 @@
-"""Print key training scalars of run folders (TensorBoard events) at a few iterations.
-usage: python summ.py RUN_DIR [RUN_DIR ...]"""
+"""Print key training scalars of run folders (TensorBoard events, read by ``evaluate.scalar_curve``)
+at a few iterations, as a table in the device call's output.
 
-import glob
+usage: python docs/scripts/device/summ.py RUN_DIR [RUN_DIR ...]
+"""
+
 import sys
+from pathlib import Path
 
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
+from evaluate import scalar_curve  # noqa: E402
 
 TAGS = [
     "Train/mean_episode_length",
@@ -19,34 +23,17 @@ TAGS = [
     "Perf/collection_time",
     "Perf/learning_time",
 ]
-
-
-def scalars(run: str) -> dict:
-    out = {}
-    for f in sorted(glob.glob(f"{run}/events.out.tfevents.*")):
-        acc = EventAccumulator(f, size_guidance={"scalars": 0})
-        acc.Reload()
-        for tag in acc.Tags()["scalars"]:
-            out.setdefault(tag, {}).update({e.step: e.value for e in acc.Scalars(tag)})
-    return out
-
+MARKS = [100, 200, 300, 400, 600, 800, 1000, 1200, 1500, 2000, 2500, 3000]
 
 for run in sys.argv[1:]:
-    s = scalars(run)
-    steps = sorted(s.get("Train/mean_episode_length", {}))
-    if not steps:
+    curves = {t: dict(zip(*scalar_curve(Path(run), t), strict=True)) for t in TAGS}
+    curves = {t: c for t, c in curves.items() if c}
+    if not curves:
         print(run, "no scalars")
         continue
-    last = steps[-1]
-    marks = sorted({m for m in [100, 200, 300, 400, 600, 800, 1000, 1200, 1500, 2000, 2500, 3000] if m < last} | {last})
+    last = max(max(c) for c in curves.values())
+    marks = sorted({m for m in MARKS if m < last} | {last})
     print(f"== {run}: iterations 0-{last}")
     print("tag".ljust(28) + "".join(f"{m:>8}" for m in marks))
-    for tag in TAGS:
-        if tag not in s:
-            continue
-        vals = s[tag]
-        row = []
-        for m in marks:
-            k = min(vals, key=lambda x: abs(x - m))
-            row.append(f"{vals[k]:8.3f}")
-        print(tag[-28:].ljust(28) + "".join(row))
+    for tag, vals in curves.items():
+        print(tag[-28:].ljust(28) + "".join(f"{vals[min(vals, key=lambda x: abs(x - m))]:8.3f}" for m in marks))
