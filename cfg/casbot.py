@@ -94,7 +94,7 @@ class RewardsCfg:
     base_height: RewardTerm = _term(R.base_height, 0.2, target=1.1, w=100.0)
     velocity_mismatch: RewardTerm = _term(R.velocity_mismatch, 0.5, w=5.0)
     tracking_lin_vel: RewardTerm = _term(R.tracking_lin_vel, 1.4, w=5.0, planar=False)
-    tracking_ang_vel: RewardTerm = _term(R.tracking_ang_vel, 1.1, w=5.0, yaw_only=False)
+    tracking_ang_vel: RewardTerm = _term(R.tracking_ang_vel, 1.1, w=5.0, yaw_only=False, filter_s=0.0)
     contact_forces: RewardTerm = _term(R.contact_forces, -0.05, threshold=400.0, max_excess=100.0)
     contact_pattern: RewardTerm = _term(R.contact_pattern, 1.4, w=float("inf"))
     feet_clearance: RewardTerm = _term(R.feet_clearance, 1.6, w=500.0)
@@ -262,6 +262,7 @@ ENV_FIELDS_ADDED: dict[str, object] = {
     "rewards.tracking_lin_vel.params.planar": False,  # session 8
     "rewards.tracking_ang_vel.params.yaw_only": False,  # session 8
     "rewards.default_joint_pos.params.joints": None,  # session 11: None = all 12 joints
+    "rewards.tracking_ang_vel.params.filter_s": 0.0,  # session 13: 0 = the raw yaw rate
     "rewards.ref_joint_pos": {  # session 11: a term that is off unless set
         "func": "envs.mdp.rewards.ref_joint_pos",
         "weight": 0.0,

@@ -204,6 +204,13 @@ class CasbotLocomotionEnv(VecEnv):
         for t in self.reward_terms.values():  # joint names in term params fail here, not at the first step
             if t.params.get("joints") is not None:
                 R.joint_mask(self.dof_names, tuple(t.params["joints"]), str(self.device))
+        filter_s = float(cfg.rewards.tracking_ang_vel.params.get("filter_s", 0.0))
+        if filter_s < 0:
+            raise ValueError(f"rewards.tracking_ang_vel.params.filter_s must be >= 0 (0 = off), got {filter_s}")
+        self._yaw_filter_alpha = min(1.0, self.dt / filter_s) if filter_s > 0 else 0.0
+        self.yaw_rate_filtered = torch.zeros(n, device=dev)
+        """Exponential moving average of the body yaw rate [rad/s], ``(N,)``, time constant
+        ``rewards.tracking_ang_vel.params.filter_s`` (updated only when that is > 0; 0 after a reset)."""
         names = list(self.reward_terms)
         self._episode_sums = torch.zeros(len(names), n, device=dev)
         self._last_episode_means = torch.zeros(len(names), n, device=dev)
@@ -410,6 +417,8 @@ class CasbotLocomotionEnv(VecEnv):
         with record_function("env/state"):
             self._episode_length_buf += 1
             self._compute_state()
+            if self._yaw_filter_alpha > 0:
+                self.yaw_rate_filtered.lerp_(self.base_ang_vel[:, 2], self._yaw_filter_alpha)
             if c.terrain.demotion == "commanded_path":  # the step's command, turned by the robot's own yaw
                 self.cmd_path += self.dt * rotate_xy_by_yaw(self.commands[:, None, :2], self.euler[:, 2])[:, 0]
             self.motor_hist.push(
@@ -600,6 +609,7 @@ class CasbotLocomotionEnv(VecEnv):
         self.sim.qpos.copy_(torch.where(m1, qpos, self.sim.qpos))
         self.spawn_xy.copy_(torch.where(m1, qpos[:, 0:2], self.spawn_xy))
         self.cmd_path.masked_fill_(m1, 0.0)
+        self.yaw_rate_filtered.masked_fill_(mask, 0.0)  # the robot starts at rest
         self.sim.qvel.masked_fill_(m1, 0.0)
         self.sim.qacc_warmstart.masked_fill_(m1, 0.0)
         self.sim.xfrc_applied.masked_fill_(mask[:, None, None], 0.0)

@@ -245,6 +245,31 @@ def test_commanded_path_integrates_the_commands_along_the_robots_heading():
     assert torch.allclose(env.spawn_xy[0], env.sim.qpos[0, :2])
 
 
+def test_filtered_yaw_rate_is_the_moving_average_of_the_body_yaw_rate():
+    """``rewards.tracking_ang_vel.params.filter_s = tau``: after each step ``yaw_rate_filtered`` =
+    f + (dt / tau) (omega_z - f) from the recorded yaw rates (hand computation); a reset sets it to 0;
+    off (0) it stays 0; a negative value fails at construction."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    cfg.rewards.tracking_ang_vel.params.update(yaw_only=True, filter_s=0.1)
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    expect = torch.zeros(2)
+    actions = 0.5 * torch.randn(6, 2, 12, generator=torch.Generator().manual_seed(0))
+    for a in actions:
+        env.step(a)
+        expect += (env.dt / 0.1) * (env.base_ang_vel[:, 2] - expect)
+    assert env.episode_length_buf.tolist() == [6, 6]  # no reset in between
+    assert expect.abs().min() > 1e-4 and torch.allclose(env.yaw_rate_filtered, expect, atol=1e-6)
+    env._reset(torch.tensor([True, False]), curriculum=False)
+    assert env.yaw_rate_filtered[0] == 0 and torch.allclose(env.yaw_rate_filtered[1], expect[1])
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    off = CasbotLocomotionEnv(cfg, "cpu")
+    off.step(actions[0])
+    assert off.yaw_rate_filtered.abs().max() == 0
+    cfg.rewards.tracking_ang_vel.params["filter_s"] = -0.1
+    with pytest.raises(ValueError, match="filter_s"):
+        CasbotLocomotionEnv(cfg, "cpu")
+
+
 def test_heading_mode_turns_the_heading_error_into_a_clipped_yaw_rate_command():
     """``heading_command``: yaw-rate command = clip(0.5 * wrap(heading - yaw), +-yaw range), the
     error wrapped through +-pi, recomputed every step from the current pose; resamples draw headings."""

@@ -60,6 +60,22 @@ def test_tracking_ang_vel_and_mismatch():
     assert torch.allclose(R.velocity_mismatch(s, w=5.0), torch.tensor([math.exp(-5 * (0.09 + 0.01 + 0.04)), 1.0]))
 
 
+def test_tracking_ang_vel_filter_scores_the_filtered_yaw_rate():
+    """``filter_s > 0``: the yaw error uses ``env.yaw_rate_filtered``; roll/pitch rates stay raw."""
+    s = state(
+        base_ang_vel=torch.tensor([[0.1, 0.2, 2.0], [0, 0, -1.0]]),
+        commands=torch.tensor([[0, 0, 0.5], [0, 0, 0.0]]),
+        yaw_rate_filtered=torch.tensor([0.5, 0.2]),
+    )
+    assert torch.allclose(
+        R.tracking_ang_vel(s, w=5.0, yaw_only=True, filter_s=0.25), torch.tensor([1.0, math.exp(-0.2)])
+    )
+    full = R.tracking_ang_vel(s, w=5.0, filter_s=0.25)
+    assert torch.allclose(full, torch.tensor([math.exp(-5 * 0.05), math.exp(-0.2)]))
+    raw = R.tracking_ang_vel(s, w=5.0, yaw_only=True)  # off: the raw yaw rate, as before
+    assert torch.allclose(raw, torch.tensor([math.exp(-5 * 2.25), math.exp(-5.0)]))
+
+
 def test_orientation_height_default_pose():
     s = state(euler=torch.tensor([[0.1, -0.2, 3.0], [0, 0, 0]]), base_height=torch.tensor([1.0, 1.1]))
     assert torch.allclose(R.base_orientation(s, w=5.0), torch.tensor([math.exp(-5 * 0.05), 1.0]))

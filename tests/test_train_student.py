@@ -596,8 +596,8 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
     """Behaviour of the shipped teacher against the PD stand (zero actions) under the paper's
     randomization, 8 robots at level 0 of the curriculum terrain for 250 control steps (5 s),
     commands from the initial 0.5 m/s range: the teacher falls at most twice, the stand at least 6
-    times (measured for the session-12 pack: 0 / 0 teacher falls and 11 / 15 stand falls for seeds
-    0 / 1; session 7's pack: 0 / 1), and the teacher tracks the commands better."""
+    times (measured for the session-13 pack: 0 / 1 teacher falls and 11 / 15 stand falls for seeds
+    0 / 1; session 12's pack: 0 / 0; session 7's: 0 / 1), and the teacher tracks the commands better."""
     import play
 
     args = _shipped_pack_args(command=None)
@@ -616,8 +616,9 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
 
 def test_shipped_teacher_walks_forward_under_a_forward_command():
     """The shipped teacher walks: 8 robots at level 0 under a held (vx, vy, yaw) = (0.5, 0, 0)
-    command move forward at > 0.3 m/s on average over steps 50-200 (measured 0.45 / 0.42 for seeds
-    0 / 1; session 7's pack, which stepped in place: 0.12 / 0.08), and every robot moves forward."""
+    command move forward at > 0.3 m/s on average over steps 50-200 (measured for the session-13 pack
+    0.46 / 0.44 for seeds 0 / 1, slowest robot 0.33 / 0.35; session 12's pack: 0.45 / 0.42; session
+    7's, which stepped in place: 0.12 / 0.08), and every robot moves forward."""
     import play
 
     args = _shipped_pack_args(command=[0.5, 0.0, 0.0])

@@ -7,7 +7,11 @@ the command is held (no resampling). Printed per command: the mean base-frame fo
 mean yaw rate. The spread of the per-robot mean yaw rates and the high-frequency yaw-rate RMS
 (deviation from each robot's own mean) are printed too, with the share of that deviation's power
 above 5 Hz and the mean |a_t - a_(t-1)| of the policy's actions per control step (chatter: the PD
-target moves by ``action_scale`` times that every step).
+target moves by ``action_scale`` times that every step). Last, the yaw-tracking kernel
+``exp(-w (omega_z - cmd_yaw)^2)`` averaged as played, and with each robot's mean yaw rate moved onto
+the command while its wobble is kept: their difference is what turning as commanded would earn.
+The same pair on the yaw rate's exponential moving average (time constant ``--yaw_filter_s``,
+0.25 s) shows what the reward's ``tracking_ang_vel.params.filter_s`` switch would pay.
 
     python docs/scripts/command_response.py resources/teachers/casbot_teacher
     python docs/scripts/command_response.py RUN --set env.randomization.lag_step_s=0.005   # old lags
@@ -22,6 +26,7 @@ def main() -> None:
     import torch
 
     p = fixed_command.parser(__doc__, steps=400)
+    p.add_argument("--yaw_filter_s", type=float, default=0.25, help="time constant of the filtered yaw rate [s]")
     a = p.parse_args()
     for cmd in COMMANDS:
         env, policy = fixed_command.load(a, cmd)
@@ -42,10 +47,25 @@ def main() -> None:
         freq = torch.fft.rfftfreq(dev.shape[0], d=env.dt)[1:]
         above5 = float(power[freq >= 5.0].sum() / power.sum().clamp(min=1e-12))
         chatter = float((acts[1:] - acts[:-1]).abs().mean())
+        # the yaw-tracking kernel exp(-w e^2) as played, and with each robot's mean yaw rate moved onto
+        # the command (its wobble kept): the difference is all that turning as commanded would earn
+        kw = env.cfg.rewards.tracking_ang_vel.params.get("w", 5.0)
+        k_now = float(torch.exp(-kw * (wz - cmd[2]).square()).mean())
+        k_on = float(torch.exp(-kw * dev.square()).mean())
+        # the same on the yaw rate's moving average (time constant --yaw_filter_s), as the reward's
+        # filter_s switch sees it; started at the first kept step and read after one time constant
+        alpha, ema, wz_f = min(1.0, env.dt / a.yaw_filter_s), wz[0].clone(), []
+        for t in range(wz.shape[0]):
+            ema.lerp_(wz[t], alpha)
+            wz_f.append(ema.clone())
+        wz_f = torch.stack(wz_f)[round(a.yaw_filter_s / env.dt) :]
+        kf_now = float(torch.exp(-kw * (wz_f - cmd[2]).square()).mean())
+        kf_on = float(torch.exp(-kw * (wz_f - wz_f.mean(0)).square()).mean())
         print(
             f"cmd {cmd}: vx {float(vx.mean()):+.3f} m/s; yaw rate {float(wz.mean()):+.3f} rad/s "
             f"(per-robot sd {float(wz.mean(0).std()):.3f}, high-freq rms {hf:.3f}, {above5:.2f} of its power "
-            f"above 5 Hz); |delta a| per step {chatter:.3f}",
+            f"above 5 Hz); |delta a| per step {chatter:.3f}; yaw kernel {k_now:.3f}, {k_on:.3f} on the command "
+            f"(filtered yaw rate: {kf_now:.3f}, {kf_on:.3f})",
             flush=True,
         )
 

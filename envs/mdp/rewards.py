@@ -104,16 +104,24 @@ def tracking_lin_vel(env, w: float = 5.0, planar: bool = False) -> torch.Tensor:
     return phi(env.base_lin_vel - cmd, w)
 
 
-def tracking_ang_vel(env, w: float = 5.0, yaw_only: bool = False) -> torch.Tensor:
+def tracking_ang_vel(env, w: float = 5.0, yaw_only: bool = False, filter_s: float = 0.0) -> torch.Tensor:
     """phi(omega^b - CMD_{alpha beta gamma}, w) with CMD roll/pitch rates = 0 (the table's formula).
 
     ``yaw_only=True``: phi of the yaw-rate error only, as humanoid-gym's tracking term (roll and
     pitch rates then enter only through ``velocity_mismatch``). With the table's formula the
-    roll/pitch wobble of a stepping robot scales the whole term down, yaw signal included."""
+    roll/pitch wobble of a stepping robot scales the whole term down, yaw signal included.
+
+    ``filter_s > 0`` (a shaping switch outside the paper, off by default): the yaw rate in the error
+    is ``env.yaw_rate_filtered`` ``(N,)``, the env's exponential moving average of the body yaw rate
+    with that time constant [s] (roll and pitch rates stay raw). A heading that wobbles by a yaw-rate
+    RMS sigma scales the kernel by about 1 / sqrt(1 + 2 w sigma^2) whatever the mean yaw rate, so
+    turning as commanded earns almost nothing (docs/results.md, session 13); the filter removes the
+    fast part of that wobble from the error."""
+    wz = env.yaw_rate_filtered if filter_s > 0 else env.base_ang_vel[:, 2]
     if yaw_only:
-        return phi((env.base_ang_vel[:, 2] - env.commands[:, 2]).unsqueeze(-1), w)
-    cmd = torch.cat([torch.zeros_like(env.commands[:, :2]), env.commands[:, 2:3]], dim=-1)
-    return phi(env.base_ang_vel - cmd, w)
+        return phi((wz - env.commands[:, 2]).unsqueeze(-1), w)
+    err = torch.cat([env.base_ang_vel[:, :2], (wz - env.commands[:, 2]).unsqueeze(-1)], dim=-1)
+    return phi(err, w)
 
 
 def contact_forces(env, threshold: float = 400.0, max_excess: float = 100.0) -> torch.Tensor:
