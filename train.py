@@ -84,8 +84,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument(
         "--tf32",
         action=argparse.BooleanOptionalAction,
-        default=True,
-        help="TF32 tensor-core matmuls on CUDA (default on; --no-tf32 for full float32)",
+        default=None,
+        help="TF32 tensor-core matmuls on CUDA (default on, or what the resumed run used; --no-tf32 for full float32)",
     )
     p.add_argument(
         "--cuda_graph_update",
@@ -234,13 +234,17 @@ def build(args: argparse.Namespace):
             raise CliError(str(e).replace("teacher run", "--init_from run")) from e
     if args.save_interval:
         agent_cfg.save_interval = args.save_interval
-    # per-run algorithm switches: (flag value, config field, what the field belongs to)
+    # per-run algorithm switches: (flag value, config field, what the field belongs to). A resume
+    # keeps the switches the run was started with (its config.json) unless the flag is given again.
+    recorded_alg = (recorded.get("agent") or {}).get("algorithm") or {}
     for flag, value, field, owner in (
         ("--cuda_graph_update", args.cuda_graph_update, "cuda_graph_update", "the TMP student's update"),
         ("--mixed_precision", args.mixed_precision, "use_mixed_precision", "PPO-family updates"),
     ):
         if value is None:
-            continue
+            value = recorded_alg.get(field)
+            if not isinstance(value, bool):
+                continue
         if not hasattr(agent_cfg.algorithm, field):
             raise CliError(f"{flag} applies to {owner}, not to task {task.name}")
         setattr(agent_cfg.algorithm, field, value)
@@ -279,6 +283,9 @@ def build(args: argparse.Namespace):
     from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
 
     torch.manual_seed(args.seed + rank)
+    explicit_tf32 = args.tf32
+    if args.tf32 is None:  # a resume keeps the run's recorded choice; a new run defaults to on
+        args.tf32 = bool(recorded.get("tf32", True))
     torch.backends.cuda.matmul.allow_tf32 = args.tf32
     torch.backends.cudnn.allow_tf32 = args.tf32
     try:
@@ -313,9 +320,11 @@ def build(args: argparse.Namespace):
         "overrides": overrides,
     }
     config["world_size"] = world
+    config["tf32"] = args.tf32
     if rank == 0:
         log_dir.mkdir(parents=True, exist_ok=True)
-    if (not args.resume or args.overrides) and rank == 0:  # a resume with new --set items records them
+    switched = any(v is not None for v in (args.cuda_graph_update, args.mixed_precision, explicit_tf32))
+    if (not args.resume or args.overrides or switched) and rank == 0:  # a resume records new --set items/switches
         tmp = log_dir / "config.json.tmp"
         tmp.write_text(json.dumps(config, indent=2, default=str))
         os.replace(tmp, log_dir / "config.json")

@@ -196,6 +196,13 @@ def test_student_end_to_end_and_export(teacher_run, capsys):
     )
     c2 = torch.load(run / "model_2.pt", weights_only=False)
     assert c2["iter"] == 2 and "discriminator_state_dict" in c2
+    # a resume keeps the run's --cuda_graph_update / --mixed_precision unless given again (--no-...)
+    resume = ["--task", "casbot_student", "--teacher", "t", "--resume", "--load_run", "s", "--log_root", str(root)]
+    runner, _, _ = train.build(train.parse_args(resume + ARGS))
+    assert runner.alg.cuda_graph_update is True and runner.alg.use_mixed_precision is True
+    runner, _, _ = train.build(train.parse_args(resume + ARGS + ["--no-mixed_precision"]))
+    assert runner.alg.cuda_graph_update is True and runner.alg.use_mixed_precision is False
+    del runner
     # export round trip
     assert (
         play.main(
@@ -596,8 +603,9 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
     """Behaviour of the shipped teacher against the PD stand (zero actions) under the paper's
     randomization, 8 robots at level 0 of the curriculum terrain for 250 control steps (5 s),
     commands from the initial 0.5 m/s range: the teacher falls at most twice, the stand at least 6
-    times (measured for the session-13 pack: 0 / 1 teacher falls and 11 / 15 stand falls for seeds
-    0 / 1; session 12's pack: 0 / 0; session 7's: 0 / 1), and the teacher tracks the commands better."""
+    times (measured for the session-14 pack: 1 / 0 teacher falls and 11 / 15 stand falls for seeds
+    0 / 1; session 13's pack: 0 / 1; session 12's: 0 / 0; session 7's: 0 / 1), and the teacher
+    tracks the commands better (0.30 / 0.25 m/s against the stand's 0.59 / 0.64)."""
     import play
 
     args = _shipped_pack_args(command=None)
@@ -614,27 +622,44 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
     assert results["teacher"]["mean_tracking_error"] < results["zero"]["mean_tracking_error"]
 
 
-def test_shipped_teacher_walks_forward_under_a_forward_command():
-    """The shipped teacher walks: 8 robots at level 0 under a held (vx, vy, yaw) = (0.5, 0, 0)
-    command move forward at > 0.3 m/s on average over steps 50-200 (measured for the session-13 pack
-    0.46 / 0.44 for seeds 0 / 1, slowest robot 0.33 / 0.35; session 12's pack: 0.45 / 0.42; session
-    7's, which stepped in place: 0.12 / 0.08), and every robot moves forward."""
+def _held_command_rollout(command: list[float]) -> tuple[torch.Tensor, torch.Tensor]:
+    """The shipped teacher's 8 robots under a held ``(vx, vy, yaw)`` command: each robot's mean
+    forward velocity [m/s] and body yaw rate [rad/s] over control steps 50-200, both ``(8,)``."""
     import play
 
-    args = _shipped_pack_args(command=[0.5, 0.0, 0.0])
+    args = _shipped_pack_args(command=command)
     env, runner, _, _ = play.load_run(args)
     play.place(env, args)
     env.cfg.commands.resample_time_s = 1e9  # hold the command
     policy = runner.get_inference_policy(device=env.device)
-    obs, vx = env.get_observations(), []
+    obs, vx, wz = env.get_observations(), [], []
     for t in range(200):
         with torch.inference_mode():
             obs, _, _, _ = env.step(policy(obs))
         if t >= 50:
             vx.append(env.base_lin_vel[:, 0].clone())
-    per_robot = torch.stack(vx).mean(0)
+            wz.append(env.base_ang_vel[:, 2].clone())
+    return torch.stack(vx).mean(0), torch.stack(wz).mean(0)
+
+
+def test_shipped_teacher_walks_forward_under_a_forward_command():
+    """The shipped teacher walks: 8 robots at level 0 under a held (vx, vy, yaw) = (0.5, 0, 0)
+    command move forward at > 0.3 m/s on average over steps 50-200 (measured for the session-14 pack
+    0.45 / 0.45 for seeds 0 / 1, slowest robot 0.34 / 0.32; session 13's pack: 0.46 / 0.44; session
+    12's: 0.45 / 0.42; session 7's, which stepped in place: 0.12 / 0.08), and every robot moves forward."""
+    per_robot, _ = _held_command_rollout([0.5, 0.0, 0.0])
     assert float(per_robot.mean()) > 0.3, per_robot
     assert bool((per_robot > 0.1).all()), per_robot
+
+
+def test_shipped_teacher_turns_the_way_a_yaw_command_asks():
+    """Under held yaw-rate commands of +0.5 and -0.5 rad/s (no walking command) the shipped teacher
+    turns left and right: mean yaw rates of opposite signs, > 0.3 rad/s apart (measured for the
+    session-14 pack, trained with the filtered yaw-rate error: +0.24 / -0.39 rad/s for seed 0,
+    +0.38 / -0.10 for seed 1; the session-13 pack, which ignored yaw commands: -0.19 / -0.26 and
+    -0.12 / -0.27)."""
+    left, right = (float(_held_command_rollout([0.0, 0.0, yaw])[1].mean()) for yaw in (0.5, -0.5))
+    assert left > 0.0 > right and left - right > 0.3, (left, right)
 
 
 def test_slim_checkpoint_without_optimizer_loads_its_networks(teacher_run, tmp_path):

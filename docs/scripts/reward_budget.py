@@ -8,7 +8,7 @@ deterministic policy of a run at fixed commands and prints, from the per-step we
   ``/rew/*`` scalars in TensorBoard),
 - the share of steps clipped to 0, and the mean of each term over the clipped steps, and the share
   the contact-force term alone clips (the other terms sum to >= 0),
-- the per-foot touch force of feet in contact (mean and 90th percentile), and in single support
+- the per-foot touch force of feet in contact (mean, 90th and 99th percentile, maximum), and in single support
   the share of steps whose stance-foot force exceeds the contact-force threshold,
 - the clipped share the same steps would have under other contact-force thresholds
   (``--thresholds``), recomputed from the recorded foot forces.
@@ -60,7 +60,11 @@ def main() -> None:
             print(f"  {k:20s} {float(per_s[i]):+8.3f} /s   in clipped steps {cl:+8.3f} /s")
         fc = f[c]
         if fc.numel():
-            print(f"  foot force in contact: mean {float(fc.mean()):.0f} N, p90 {float(fc.quantile(0.9)):.0f} N")
+            q = fc.quantile(torch.tensor([0.9, 0.99]))
+            print(
+                f"  foot force in contact: mean {float(fc.mean()):.0f} N, p90 {float(q[0]):.0f} N, "
+                f"p99 {float(q[1]):.0f} N, max {float(fc.max()):.0f} N"
+            )
         single = c.sum(-1) == 1
         if single.any() and cf is not None:
             fs = (f * c)[single].sum(-1)
