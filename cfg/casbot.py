@@ -187,6 +187,11 @@ class CommandsCfg:
     """Widen the ranges by this much when finished episodes track well."""
     curriculum_threshold: float = 0.8
     """Widen when mean lin-vel tracking of finished episodes > threshold x its maximum."""
+    curriculum_interval_s: float = 20.0
+    """At most one widening per this many seconds of env time (legged_gym: once per episode
+    length). Finished episodes report on commands drawn up to an episode earlier, so a shorter
+    interval widens again before the last widening shows in the tracking. 0: at every step where
+    the tracking is good (the behaviour before session 14)."""
     zero_below: float = 0.1
     """Commands with |v_xy| below this are zeroed (standing)."""
     heading_command: bool = False
@@ -263,6 +268,7 @@ ENV_FIELDS_ADDED: dict[str, object] = {
     "rewards.tracking_ang_vel.params.yaw_only": False,  # session 8
     "rewards.default_joint_pos.params.joints": None,  # session 11: None = all 12 joints
     "rewards.tracking_ang_vel.params.filter_s": 0.0,  # session 13: 0 = the raw yaw rate
+    "commands.curriculum_interval_s": 0.0,  # session 14: 0 = the ranges could widen at every step
     "rewards.ref_joint_pos": {  # session 11: a term that is off unless set
         "func": "envs.mdp.rewards.ref_joint_pos",
         "weight": 0.0,

@@ -108,6 +108,11 @@ class CasbotLocomotionEnv(VecEnv):
         """Target heading [rad] of each world, ``(N,)`` (``CommandsCfg.heading_command`` only)."""
         self.cmd_lin_range = torch.tensor(cfg.commands.init_lin_vel, device=dev)
         self.cmd_yaw_range = torch.tensor(cfg.commands.init_yaw, device=dev)
+        if cfg.commands.curriculum_interval_s < 0:
+            raise ValueError(f"commands.curriculum_interval_s must be >= 0, got {cfg.commands.curriculum_interval_s}")
+        self._cmd_widen_every = int(round(cfg.commands.curriculum_interval_s / self.dt))
+        self.cmd_widen_age = torch.tensor(self._cmd_widen_every, dtype=torch.long, device=dev)
+        """Env steps since the command ranges last widened (a scalar; starts due)."""
         self.actions = torch.zeros(n, self.num_actions, device=dev)
         self.last_actions = torch.zeros_like(self.actions)
         self.last_last_actions = torch.zeros_like(self.actions)
@@ -662,6 +667,9 @@ class CasbotLocomotionEnv(VecEnv):
         count = full.sum()
         mean = (per_sec * full).sum() / count.clamp(min=1.0)
         good = (count > 0) & (mean > cc.curriculum_threshold * w / self.dt)
+        self.cmd_widen_age.add_(1)
+        good = good & (self.cmd_widen_age >= self._cmd_widen_every)  # rate limit (curriculum_interval_s)
+        self.cmd_widen_age.masked_fill_(good, 0)
         self.cmd_lin_range.copy_(
             torch.where(good, (self.cmd_lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.cmd_lin_range)
         )

@@ -201,6 +201,43 @@ def test_terrain_curriculum_promotes_and_demotes_legged_gym_rule():
     assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]
 
 
+def test_command_curriculum_widens_on_good_tracking_at_most_once_per_interval():
+    """The command ranges widen by ``curriculum_step`` when the finished episodes' mean
+    ``tracking_lin_vel`` per second exceeds ``curriculum_threshold`` x its maximum (weight 1.4 /s),
+    at most once per ``curriculum_interval_s`` (here 1 s = 50 control steps), and never past the
+    limits. Episodes that did not run to the time-out do not count."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    cfg.commands.curriculum_interval_s = 1.0
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    full = torch.tensor([True, False])
+    env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
+    secs = env.max_episode_length * env.dt  # 20 s
+    w = env.reward_terms["tracking_lin_vel"].weight  # 1.4 per second at a perfect kernel
+    # 0.85 of the maximum in world 0 (> 0.8): widen; world 1 (short episode) scores 0 and is ignored
+    env.episode_sums["tracking_lin_vel"][:] = torch.tensor([0.85 * w * secs, 0.0])
+    env._update_command_curriculum(full)
+    assert float(env.cmd_lin_range) == pytest.approx(0.6) and float(env.cmd_yaw_range) == pytest.approx(0.6)
+    for _ in range(49):  # still good, but within the interval: no further widening
+        env._update_command_curriculum(full)
+    assert float(env.cmd_lin_range) == pytest.approx(0.6)
+    env._update_command_curriculum(full)  # the 50th step after the widening
+    assert float(env.cmd_lin_range) == pytest.approx(0.7)
+    # 0.75 of the maximum (< 0.8): no widening however long it waits
+    env.episode_sums["tracking_lin_vel"][0] = 0.75 * w * secs
+    for _ in range(60):
+        env._update_command_curriculum(full)
+    assert float(env.cmd_lin_range) == pytest.approx(0.7)
+    # interval 0 (before session 14): one widening per call, up to the limits (1.5 m/s, 1.0 rad/s)
+    env._cmd_widen_every = 0
+    env.episode_sums["tracking_lin_vel"][0] = 0.85 * w * secs
+    for _ in range(12):
+        env._update_command_curriculum(full)
+    assert float(env.cmd_lin_range) == pytest.approx(1.5) and float(env.cmd_yaw_range) == pytest.approx(1.0)
+    cfg.commands.curriculum_interval_s = -1.0
+    with pytest.raises(ValueError, match="curriculum_interval_s"):
+        CasbotLocomotionEnv(cfg, "cpu")
+
+
 def test_commanded_path_demotion_against_hand_computation():
     """Default rule: up when out of the block (> 4 m from its centre); down when the robot fell, or
     when it is less than half as far from its spawn point as its integrated commands asked for."""

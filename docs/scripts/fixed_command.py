@@ -2,8 +2,8 @@
 
 ``parser(doc, steps)`` gives the common arguments (run, --task, --num_envs, --steps, --warmup,
 --level, --seed, --set); ``load(a, cmd)`` builds the run's env on the CPU with the ``--set`` items,
-places the robots on ``--level``, holds the velocity command ``cmd`` (no resampling) and returns
-``(env, policy)``.
+places the robots on ``--level``, holds the velocity command ``cmd`` (no resampling; ``None``: the
+env's own command sampling) and returns ``(env, policy)``.
 """
 
 import argparse
@@ -27,7 +27,7 @@ def parser(doc: str, steps: int) -> argparse.ArgumentParser:
     return p
 
 
-def load(a: argparse.Namespace, cmd: list[float]):
+def load(a: argparse.Namespace, cmd: list[float] | None):
     import play
     from cfg.overrides import apply_overrides
 
@@ -46,5 +46,6 @@ def load(a: argparse.Namespace, cmd: list[float]):
     )
     env, runner, _, _ = play.load_run(args, lambda c: apply_overrides({"env": c}, a.overrides))
     play.place(env, args)
-    env.cfg.commands.resample_time_s = 1e9  # hold the command
+    if cmd is not None:
+        env.cfg.commands.resample_time_s = 1e9  # hold the command
     return env, runner.get_inference_policy(device=env.device)

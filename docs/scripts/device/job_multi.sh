@@ -28,13 +28,14 @@ spec_for() {  # sets TASK and SETS for a new run
                                      --set env.rewards.tracking_ang_vel.params.filter_s=0.25) ;;
     s14s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --set env.rewards.action_smoothness.weight=-0.01
                                      --cuda_graph_update --mixed_precision) ;;
-    # session 15 candidates: a student from the shipped s14y with its filtered yaw error; s14y with heading commands
+    # session 15 candidates: a student from the shipped s14y with its filtered yaw error; s14y with a command
+    # curriculum that widens at its tracking (0.525 of the maximum), at most once per 20 s (the default since session 14)
     s15s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --set env.rewards.action_smoothness.weight=-0.01
                                      --set env.rewards.tracking_ang_vel.params.filter_s=0.25 --cuda_graph_update --mixed_precision) ;;
     s15y) TASK=casbot_teacher; SETS=(--init_from "$TEACHER" --critic_warmup 20 "${S12D_ENV[@]}" "${STD[@]}"
                                      --set env.rewards.action_smoothness.weight=-0.01
                                      --set env.rewards.tracking_ang_vel.params.filter_s=0.25
-                                     --set env.commands.heading_command=true) ;;
+                                     --set env.commands.curriculum_threshold=0.5) ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
     s13g) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
