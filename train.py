@@ -243,7 +243,7 @@ def build(args: argparse.Namespace):
     ):
         if value is None:
             value = recorded_alg.get(field)
-            if not isinstance(value, bool):
+            if not isinstance(value, bool) or not hasattr(agent_cfg.algorithm, field):
                 continue
         if not hasattr(agent_cfg.algorithm, field):
             raise CliError(f"{flag} applies to {owner}, not to task {task.name}")
