@@ -209,11 +209,12 @@ def test_command_curriculum_widens_on_good_tracking_at_most_once_per_interval():
     cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
     cfg.commands.curriculum_interval_s = 1.0
     env = CasbotLocomotionEnv(cfg, "cpu")
-    full = torch.tensor([True, False])
+    full = torch.tensor([True, True])  # both just ended; world 1 fell after 10 steps
     env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
     secs = env.max_episode_length * env.dt  # 20 s
     w = env.reward_terms["tracking_lin_vel"].weight  # 1.4 per second at a perfect kernel
-    # 0.85 of the maximum in world 0 (> 0.8): widen; world 1 (short episode) scores 0 and is ignored
+    # 0.85 of the maximum in world 0 (> 0.8): widen. World 1 scores 0 in its short episode; were it
+    # counted, the mean (0.425 of the maximum) would not widen
     env.episode_sums["tracking_lin_vel"][:] = torch.tensor([0.85 * w * secs, 0.0])
     env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(0.6) and float(env.cmd_yaw_range) == pytest.approx(0.6)
