@@ -165,10 +165,13 @@ class Simulation:
                 self._control_step()
                 return
             if self._graph is None:
-                self._control_step()  # compile kernels outside the capture
+                # this call's step runs eagerly (it compiles the kernels outside the capture); the
+                # capture only records the next ones: launching it now would step twice
+                self._control_step()
                 with wp.ScopedCapture() as capture:
                     self._control_step()
                 self._graph = capture.graph
+                return
             wp.capture_launch(self._graph)
 
     def forward(self) -> None:

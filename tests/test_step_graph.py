@@ -102,6 +102,28 @@ def test_step_reads_no_attribute_before_it_replaces_it(teacher_env):
         assert not stale, sorted(stale)
 
 
+def test_every_step_advances_the_physics_by_one_control_step_with_or_without_the_warp_graph():
+    """The Warp physics graph (``sim.use_cuda_graph``; on the CPU Warp's recorded replay) is
+    captured on the first step. That step must run once: up to session 14 it ran eagerly *and*
+    launched the fresh capture, so the first step advanced the physics by two control steps (40
+    ms). Sim time after each of 3 steps is k x 20 ms, and qpos is bit-identical to launching the
+    kernels without a graph."""
+    from envs.locomotion_env import CasbotLocomotionEnv
+
+    runs = {}
+    for graph in (True, False):
+        cfg = quiet(small(teacher_env_cfg()))
+        cfg.sim.use_cuda_graph = graph
+        env = CasbotLocomotionEnv(cfg, "cpu")
+        times = []
+        for _ in range(3):
+            env.step(0.1 * torch.ones(env.num_envs, env.num_actions))
+            times.append(float(env.sim.d.time.numpy()[0]))
+        assert times == pytest.approx([env.dt, 2 * env.dt, 3 * env.dt]), (graph, times)
+        runs[graph] = env.sim.qpos.clone()
+    assert torch.equal(runs[True], runs[False])
+
+
 def test_lag_buffer_head_lives_on_the_device(teacher_env):
     assert isinstance(teacher_env.action_hist.head, torch.Tensor)
     h = int(teacher_env.action_hist.head)
