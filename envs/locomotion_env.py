@@ -637,9 +637,10 @@ class CasbotLocomotionEnv(VecEnv):
         self.motor_hist.fill(mask, torch.cat([q[:, self.leg_qpos_ids], v[:, self.leg_dof_ids]], dim=-1))
         self.imu_hist.fill(mask, torch.cat([q[:, 3:7], v[:, 3:6]], dim=-1))
 
-    def _update_terrain_curriculum(self, mask: torch.Tensor, fell: torch.Tensor | None = None) -> None:
-        """The game-inspired curriculum on the envs in ``mask (N,)``; ``fell (N,)``: episodes that ended
-        in a termination. Up: out of the block; down: ``TerrainCfg.demotion``'s rule."""
+    def terrain_moves(self, fell: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """The curriculum's verdict on every world's episode so far, ``(up, down)``, both ``(N,)`` bool:
+        up when out of its block (more than half a block from its centre); down by
+        ``TerrainCfg.demotion``'s rule. ``fell (N,)``: episodes that ended in a termination."""
         t = self.cfg.terrain
         xy = self.sim.qpos[:, :2]
         dist = torch.linalg.vector_norm(xy - self.env_origins[:, :2], dim=1)
@@ -651,6 +652,12 @@ class CasbotLocomotionEnv(VecEnv):
             walked = torch.linalg.vector_norm(xy - self.spawn_xy, dim=1)
             short = walked < 0.5 * torch.linalg.vector_norm(self.cmd_path, dim=1)
             down = (short if fell is None else short | fell) & ~up
+        return up, down
+
+    def _update_terrain_curriculum(self, mask: torch.Tensor, fell: torch.Tensor | None = None) -> None:
+        """The game-inspired curriculum on the envs in ``mask (N,)`` (moves of :meth:`terrain_moves`)."""
+        t = self.cfg.terrain
+        up, down = self.terrain_moves(fell)
         level = self.terrain_levels + up.long() - down.long()
         level = torch.where(level >= t.num_levels, torch.randint_like(level, 0, t.num_levels), level)
         level = level.clamp(min=0)

@@ -6,8 +6,11 @@ env's own command sampling (uniform in the current ranges, resampled every 10 s)
 curriculum's rules at the step before the time-out to every robot that neither fell nor reset:
 
 - promoted: ended more than half a block (4 m) from its block's centre;
-- demoted (``TerrainCfg.demotion = "commanded_path"``): not promoted, and ended less than half as
-  far from its spawn point as its commands, integrated along its own heading, asked for.
+- demoted (by ``TerrainCfg.demotion``; the default ``"commanded_path"``): not promoted, and ended
+  less than half as far from its spawn point as its commands, integrated along its own heading,
+  asked for.
+
+Both come from the env's own rule (``CasbotLocomotionEnv.terrain_moves``).
 
 It also prints the fallen share, the mean distance from the block centre, the median ratio of
 walked to commanded distance, and the mean length of the commanded path. A level is stable where
@@ -34,12 +37,11 @@ def main() -> None:
         with torch.inference_mode():
             obs, _, dones, _ = env.step(policy(obs))
         reset |= dones.bool()
+    up, down = env.terrain_moves()
     xy = env.base_pos[:, :2]
     dist = torch.linalg.vector_norm(xy - env.env_origins[:, :2], dim=1)
     walked = torch.linalg.vector_norm(xy - env.spawn_xy, dim=1)
     path = torch.linalg.vector_norm(env.cmd_path, dim=1)
-    up = dist > env.cfg.terrain.block_size / 2
-    down = (walked < 0.5 * path) & ~up
     ok = ~reset
     n = int(ok.sum())
     ratio = float((walked / path.clamp(min=1e-3))[ok].median())
