@@ -668,8 +668,10 @@ class CasbotLocomotionEnv(VecEnv):
         if not cc.curriculum:
             return
         w = self.reward_terms["tracking_lin_vel"].weight * (self.dt if self.cfg.rewards.scale_by_dt else 1.0)
-        secs = (self.episode_length_buf.float() * self.dt).clamp(min=self.dt)
-        per_sec = self.episode_sums["tracking_lin_vel"] / secs  # weighted reward per second
+        # weighted reward per second of the episode that just ended (``_update_episode_logs`` has
+        # stored it and zeroed the running sum before the reset; before session 15 this read the
+        # zeroed sum, so the ranges never widened)
+        per_sec = self.last_episode_means["tracking_lin_vel"]
         full = (mask & (self.episode_length_buf >= self.max_episode_length)).float()
         count = full.sum()
         mean = (per_sec * full).sum() / count.clamp(min=1.0)

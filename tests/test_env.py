@@ -211,11 +211,11 @@ def test_command_curriculum_widens_on_good_tracking_at_most_once_per_interval():
     env = CasbotLocomotionEnv(cfg, "cpu")
     full = torch.tensor([True, True])  # both just ended; world 1 fell after 10 steps
     env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
-    secs = env.max_episode_length * env.dt  # 20 s
     w = env.reward_terms["tracking_lin_vel"].weight  # 1.4 per second at a perfect kernel
+    # per-second means of the episodes that just ended (the step stores them before the reset).
     # 0.85 of the maximum in world 0 (> 0.8): widen. World 1 scores 0 in its short episode; were it
     # counted, the mean (0.425 of the maximum) would not widen
-    env.episode_sums["tracking_lin_vel"][:] = torch.tensor([0.85 * w * secs, 0.0])
+    env.last_episode_means["tracking_lin_vel"][:] = torch.tensor([0.85 * w, 0.0])
     env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(0.6) and float(env.cmd_yaw_range) == pytest.approx(0.6)
     for _ in range(49):  # still good, but within the interval: no further widening
@@ -224,19 +224,42 @@ def test_command_curriculum_widens_on_good_tracking_at_most_once_per_interval():
     env._update_command_curriculum(full)  # the 50th step after the widening
     assert float(env.cmd_lin_range) == pytest.approx(0.7)
     # 0.75 of the maximum (< 0.8): no widening however long it waits
-    env.episode_sums["tracking_lin_vel"][0] = 0.75 * w * secs
+    env.last_episode_means["tracking_lin_vel"][0] = 0.75 * w
     for _ in range(60):
         env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(0.7)
     # interval 0 (before session 14): one widening per call, up to the limits (1.5 m/s, 1.0 rad/s)
     env._cmd_widen_every = 0
-    env.episode_sums["tracking_lin_vel"][0] = 0.85 * w * secs
+    env.last_episode_means["tracking_lin_vel"][0] = 0.85 * w
     for _ in range(12):
         env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(1.5) and float(env.cmd_yaw_range) == pytest.approx(1.0)
     cfg.commands.curriculum_interval_s = -1.0
     with pytest.raises(ValueError, match="curriculum_interval_s"):
         CasbotLocomotionEnv(cfg, "cpu")
+
+
+def test_command_curriculum_sees_the_tracking_of_episodes_that_end_in_a_step():
+    """Through ``env.step``: at the time-out the ranges widen by one ``curriculum_step`` exactly
+    when the ended episodes' mean planar tracking per second exceeds the threshold x its maximum.
+    Before session 15 the step zeroed the episode sums before the curriculum read them, so the
+    ranges never widened in any run."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=4, levels=2))
+    cfg.episode_length_s = 0.3  # 15 control steps
+    cfg.commands.curriculum_interval_s = 0.0
+    cfg.commands.curriculum_threshold = 0.05  # a standing robot's tracking is above 0.05 of the maximum
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    actions = torch.zeros(env.num_envs, env.num_actions)
+    for _ in range(env.max_episode_length - 1):
+        _, _, dones, _ = env.step(actions)
+        assert not dones.any()
+    assert float(env.cmd_lin_range) == pytest.approx(0.5)
+    _, _, dones, extras = env.step(actions)  # the time-out step
+    assert dones.all() and extras["time_outs"].all()
+    w = env.reward_terms["tracking_lin_vel"].weight
+    tracking = env.last_episode_means["tracking_lin_vel"].mean() / w  # share of the maximum, by hand
+    assert 0.05 < float(tracking) < 1.0
+    assert float(env.cmd_lin_range) == pytest.approx(0.6) and float(env.cmd_yaw_range) == pytest.approx(0.6)
 
 
 def test_commanded_path_demotion_against_hand_computation():
