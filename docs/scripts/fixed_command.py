@@ -1,12 +1,14 @@
 """Shared by the rollout diagnostics here: a run's deterministic policy under one held command.
 
 ``parser(doc, steps)`` gives the common arguments (run, --task, --num_envs, --steps, --warmup,
---level, --seed, --set); ``load(a, cmd)`` builds the run's env on the CPU with the ``--set`` items,
-places the robots on ``--level``, holds the velocity command ``cmd`` (no resampling; ``None``: the
-env's own command sampling) and returns ``(env, policy)``.
+--level, --seed, --set, --stochastic); ``load(a, cmd)`` builds the run's env on the CPU with the
+``--set`` items, places the robots on ``--level``, holds the velocity command ``cmd`` (no
+resampling; ``None``: the env's own command sampling) and returns ``(env, policy)``. The policy
+returns the distribution's mean, or with ``--stochastic`` a sample of it, as in training.
 """
 
 import argparse
+import functools
 import sys
 import types
 from pathlib import Path
@@ -24,6 +26,11 @@ def parser(doc: str, steps: int) -> argparse.ArgumentParser:
     p.add_argument("--level", type=int, default=0)
     p.add_argument("--seed", type=int, default=1)
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="env.* items")
+    p.add_argument(
+        "--stochastic",
+        action="store_true",
+        help="sample the actions from the policy's distribution, as in training (default: its mean)",
+    )
     return p
 
 
@@ -48,4 +55,7 @@ def load(a: argparse.Namespace, cmd: list[float] | None):
     play.place(env, args)
     if cmd is not None:
         env.cfg.commands.resample_time_s = 1e9  # hold the command
-    return env, runner.get_inference_policy(device=env.device)
+    policy = runner.get_inference_policy(device=env.device)
+    if getattr(a, "stochastic", False):
+        return env, functools.partial(policy, stochastic_output=True)
+    return env, policy

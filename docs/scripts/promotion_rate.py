@@ -13,7 +13,9 @@ curriculum's rules at the step before the time-out to every robot that neither f
 Both come from the env's own rule (``CasbotLocomotionEnv.terrain_moves``).
 
 It also prints the fallen share, the mean distance from the block centre, the median ratio of
-walked to commanded distance, and the mean length of the commanded path. A level is stable where
+walked to commanded distance, the mean length of the commanded path, and the planar tracking
+reward per second as a share of its maximum (the command curriculum's measure: the ranges widen
+when the finished episodes' mean exceeds ``commands.curriculum_threshold``). A level is stable where
 up and down balance; the mean terrain level of training sits where they do.
 
     python docs/scripts/promotion_rate.py resources/teachers/casbot_teacher --level 0 --num_envs 64
@@ -45,12 +47,19 @@ def main() -> None:
     ok = ~reset
     n = int(ok.sum())
     ratio = float((walked / path.clamp(min=1e-3))[ok].median())
+    # the command curriculum's measure: planar tracking reward per second of these episodes, as a share
+    # of its maximum (the ranges widen when it exceeds commands.curriculum_threshold)
+    term = env.reward_terms["tracking_lin_vel"]
+    w = term.weight * (env.dt if env.cfg.rewards.scale_by_dt else 1.0)
+    secs = (env.episode_length_buf.float() * env.dt).clamp(min=env.dt)
+    tracking = float((env.episode_sums["tracking_lin_vel"] / secs)[ok].mean() / (w / env.dt))
     print(
         f"level {a.level}: {n} of {env.num_envs} robots ran the full episode ({int(reset.sum())} fell or reset); "
         f"of those: promoted {float(up[ok].float().mean()):.2f}, demoted {float(down[ok].float().mean()):.2f}; "
         f"distance from the block centre {float(dist[ok].mean()):.2f} m (half a block: "
         f"{env.cfg.terrain.block_size / 2:.1f} m); walked / commanded {ratio:.2f} "
-        f"(median); commanded path {float(path[ok].mean()):.2f} m"
+        f"(median); commanded path {float(path[ok].mean()):.2f} m; planar tracking {tracking:.3f} of its maximum "
+        f"(the command ranges widen above {env.cfg.commands.curriculum_threshold})"
     )
 
 
