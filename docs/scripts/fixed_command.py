@@ -4,7 +4,8 @@
 --level, --seed, --set, --stochastic); ``load(a, cmd)`` builds the run's env on the CPU with the
 ``--set`` items, places the robots on ``--level``, holds the velocity command ``cmd`` (no
 resampling; ``None``: the env's own command sampling) and returns ``(env, policy)``. The policy
-returns the distribution's mean, or with ``--stochastic`` a sample of it, as in training.
+returns the distribution's mean, or with ``--stochastic`` a sample of it, as in training (at the
+run's std, or at ``--std`` on every joint).
 """
 
 import argparse
@@ -31,6 +32,7 @@ def parser(doc: str, steps: int) -> argparse.ArgumentParser:
         action="store_true",
         help="sample the actions from the policy's distribution, as in training (default: its mean)",
     )
+    p.add_argument("--std", type=float, default=None, help="with --stochastic: sample at this std on every joint")
     return p
 
 
@@ -57,5 +59,8 @@ def load(a: argparse.Namespace, cmd: list[float] | None):
         env.cfg.commands.resample_time_s = 1e9  # hold the command
     policy = runner.get_inference_policy(device=env.device)
     if getattr(a, "stochastic", False):
+        if getattr(a, "std", None) is not None:  # scalar std (the runs here): unbounded, then filled
+            policy.distribution.std_range = [1e-6, 1e6]
+            policy.distribution.std_param.data.fill_(a.std)
         return env, functools.partial(policy, stochastic_output=True)
     return env, policy
