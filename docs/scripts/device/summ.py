@@ -18,10 +18,13 @@ TAGS = [
     "/rew/ref_joint_pos",
     "/rew/default_joint_pos",
     "/terrain/level",
+    "/commands/lin_vel_range",
     "/rew/clipped_fraction",
     "Policy/mean_std",
     "Perf/collection_time",
     "Perf/learning_time",
+    "Loss/action_gap",
+    "Loss/disc_acc_student",
 ]
 MARKS = [100, 200, 300, 400, 600, 800, 1000, 1200, 1500, 2000, 2500, 3000]
 
