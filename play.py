@@ -105,8 +105,8 @@ def load_run(args, env_overrides=None):
     env_cfg.seed = args.seed
     env_cfg.terrain.num_levels = cfg["env"]["terrain"]["num_levels"]
     env_cfg.terrain.curriculum = False
+    env_cfg.commands.curriculum = False  # a rollout keeps the command ranges it starts with
     if getattr(args, "command", None) is not None:
-        env_cfg.commands.curriculum = False
         env_cfg.commands.resample_time_s = 1e9
     if env_overrides is not None:
         env_overrides(env_cfg)

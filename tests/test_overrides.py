@@ -132,6 +132,7 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
     )  # fmt: skip
     env, _, _, _ = play.load_run(pargs)
     assert env.cfg.rewards.only_positive is True and env.cfg.observations.noise.enabled is False
+    assert not env.cfg.terrain.curriculum and not env.cfg.commands.curriculum  # a rollout moves neither
 
 
 def test_action_std_range_bounds_the_policy_noise_and_is_recorded(tmp_path):
