@@ -663,11 +663,17 @@ class CasbotLocomotionEnv(VecEnv):
         level = level.clamp(min=0)
         self.terrain_levels.copy_(torch.where(mask, level, self.terrain_levels))
 
+    @property
+    def tracking_lin_vel_max_per_s(self) -> float:
+        """The largest per-second episode mean of the weighted ``tracking_lin_vel`` term (a perfect
+        tracker's): the command curriculum widens above ``curriculum_threshold`` times this."""
+        w = self.reward_terms["tracking_lin_vel"].weight * (self.dt if self.cfg.rewards.scale_by_dt else 1.0)
+        return w / self.dt
+
     def _update_command_curriculum(self, mask: torch.Tensor) -> None:
         cc = self.cfg.commands
         if not cc.curriculum:
             return
-        w = self.reward_terms["tracking_lin_vel"].weight * (self.dt if self.cfg.rewards.scale_by_dt else 1.0)
         # weighted reward per second of the episode that just ended (``_update_episode_logs`` has
         # stored it and zeroed the running sum before the reset; before session 15 this read the
         # zeroed sum, so the ranges never widened)
@@ -675,7 +681,7 @@ class CasbotLocomotionEnv(VecEnv):
         full = (mask & (self.episode_length_buf >= self.max_episode_length)).float()
         count = full.sum()
         mean = (per_sec * full).sum() / count.clamp(min=1.0)
-        good = (count > 0) & (mean > cc.curriculum_threshold * w / self.dt)
+        good = (count > 0) & (mean > cc.curriculum_threshold * self.tracking_lin_vel_max_per_s)
         self.cmd_widen_age.add_(1)
         good = good & (self.cmd_widen_age >= self._cmd_widen_every)  # rate limit (curriculum_interval_s)
         self.cmd_widen_age.masked_fill_(good, 0)

@@ -49,10 +49,8 @@ def main() -> None:
     ratio = float((walked / path.clamp(min=1e-3))[ok].median())
     # the command curriculum's measure: planar tracking reward per second of these episodes, as a share
     # of its maximum (the ranges widen when it exceeds commands.curriculum_threshold)
-    term = env.reward_terms["tracking_lin_vel"]
-    w = term.weight * (env.dt if env.cfg.rewards.scale_by_dt else 1.0)
     secs = (env.episode_length_buf.float() * env.dt).clamp(min=env.dt)
-    tracking = float((env.episode_sums["tracking_lin_vel"] / secs)[ok].mean() / (w / env.dt))
+    tracking = float((env.episode_sums["tracking_lin_vel"] / secs)[ok].mean() / env.tracking_lin_vel_max_per_s)
     print(
         f"level {a.level}: {n} of {env.num_envs} robots ran the full episode ({int(reset.sum())} fell or reset); "
         f"of those: promoted {float(up[ok].float().mean()):.2f}, demoted {float(down[ok].float().mean()):.2f}; "
