@@ -191,7 +191,12 @@ class CommandsCfg:
     """At most one widening per this many seconds of env time (legged_gym: once per episode
     length). Finished episodes report on commands drawn up to an episode earlier, so a shorter
     interval widens again before the last widening shows in the tracking. 0: at every step where
-    the tracking is good (the behaviour before session 14)."""
+    the tracking is good (the behaviour before session 14). With ``curriculum_window`` it is the
+    length of the window that each decision averages over."""
+    curriculum_window: bool = True
+    """Decide once per ``curriculum_interval_s`` on the mean of every time-out in that window.
+    False: widen at the first step after the interval whose own time-outs (a handful of the
+    worlds) track well enough, which widens on lucky samples (the behaviour before session 16)."""
     zero_below: float = 0.1
     """Commands with |v_xy| below this are zeroed (standing)."""
     heading_command: bool = False
@@ -269,6 +274,7 @@ ENV_FIELDS_ADDED: dict[str, object] = {
     "rewards.default_joint_pos.params.joints": None,  # session 11: None = all 12 joints
     "rewards.tracking_ang_vel.params.filter_s": 0.0,  # session 13: 0 = the raw yaw rate
     "commands.curriculum_interval_s": 0.0,  # session 14: 0 = the ranges could widen at every step
+    "commands.curriculum_window": False,  # session 16: False = the first lucky step after the interval widened
     "rewards.ref_joint_pos": {  # session 11: a term that is off unless set
         "func": "envs.mdp.rewards.ref_joint_pos",
         "weight": 0.0,

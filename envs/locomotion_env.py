@@ -111,8 +111,14 @@ class CasbotLocomotionEnv(VecEnv):
         if cfg.commands.curriculum_interval_s < 0:
             raise ValueError(f"commands.curriculum_interval_s must be >= 0, got {cfg.commands.curriculum_interval_s}")
         self._cmd_widen_every = int(round(cfg.commands.curriculum_interval_s / self.dt))
-        self.cmd_widen_age = torch.tensor(self._cmd_widen_every, dtype=torch.long, device=dev)
-        """Env steps since the command ranges last widened (a scalar; starts due)."""
+        window = cfg.commands.curriculum_window
+        self.cmd_widen_age = torch.tensor(0 if window else self._cmd_widen_every, dtype=torch.long, device=dev)
+        """Env steps since the command curriculum last decided (``curriculum_window``) or last
+        widened (without it; starts due), a scalar."""
+        self.cmd_window_sum = torch.zeros((), device=dev)
+        """Sum of the per-second ``tracking_lin_vel`` means of the time-outs since the last decision."""
+        self.cmd_window_count = torch.zeros((), device=dev)
+        """How many time-outs that sum holds."""
         self.actions = torch.zeros(n, self.num_actions, device=dev)
         self.last_actions = torch.zeros_like(self.actions)
         self.last_last_actions = torch.zeros_like(self.actions)
@@ -671,6 +677,14 @@ class CasbotLocomotionEnv(VecEnv):
         return w / self.dt
 
     def _update_command_curriculum(self, mask: torch.Tensor) -> None:
+        """Widen the command ranges by ``curriculum_step`` when the time-outs among the worlds in
+        ``mask (N,)`` track well: their mean ``tracking_lin_vel`` per second above
+        ``curriculum_threshold`` x :attr:`tracking_lin_vel_max_per_s`.
+
+        With ``curriculum_window`` (the default) the mean is over every time-out of the last
+        ``curriculum_interval_s``, and the rule decides once at the end of each such window.
+        Without it, the first step after the interval whose own few time-outs average above the
+        threshold widens, which picks a lucky handful (before session 16). No host sync."""
         cc = self.cfg.commands
         if not cc.curriculum:
             return
@@ -679,12 +693,23 @@ class CasbotLocomotionEnv(VecEnv):
         # zeroed sum, so the ranges never widened)
         per_sec = self.last_episode_means["tracking_lin_vel"]
         full = (mask & (self.episode_length_buf >= self.max_episode_length)).float()
-        count = full.sum()
-        mean = (per_sec * full).sum() / count.clamp(min=1.0)
-        good = (count > 0) & (mean > cc.curriculum_threshold * self.tracking_lin_vel_max_per_s)
+        threshold = cc.curriculum_threshold * self.tracking_lin_vel_max_per_s
         self.cmd_widen_age.add_(1)
-        good = good & (self.cmd_widen_age >= self._cmd_widen_every)  # rate limit (curriculum_interval_s)
-        self.cmd_widen_age.masked_fill_(good, 0)
+        due = self.cmd_widen_age >= self._cmd_widen_every  # rate limit (curriculum_interval_s)
+        if cc.curriculum_window:
+            self.cmd_window_sum.add_((per_sec * full).sum())
+            self.cmd_window_count.add_(full.sum())
+            decide = due & (self.cmd_window_count > 0)
+            good = decide & (self.cmd_window_sum > threshold * self.cmd_window_count)
+            # the next window starts after each decision, widened or not
+            self.cmd_window_sum.masked_fill_(decide, 0.0)
+            self.cmd_window_count.masked_fill_(decide, 0.0)
+            self.cmd_widen_age.masked_fill_(decide, 0)
+        else:
+            count = full.sum()
+            mean = (per_sec * full).sum() / count.clamp(min=1.0)
+            good = due & (count > 0) & (mean > threshold)
+            self.cmd_widen_age.masked_fill_(good, 0)
         self.cmd_lin_range.copy_(
             torch.where(good, (self.cmd_lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.cmd_lin_range)
         )

@@ -201,42 +201,80 @@ def test_terrain_curriculum_promotes_and_demotes_legged_gym_rule():
     assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]
 
 
-def test_command_curriculum_widens_on_good_tracking_at_most_once_per_interval():
-    """The command ranges widen by ``curriculum_step`` when the finished episodes' mean
-    ``tracking_lin_vel`` per second exceeds ``curriculum_threshold`` x its maximum (weight 1.4 /s),
-    at most once per ``curriculum_interval_s`` (here 1 s = 50 control steps), and never past the
-    limits. Episodes that did not run to the time-out do not count."""
+def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
+    """Default (``curriculum_window``): the rule decides once per ``curriculum_interval_s`` (here
+    1 s = 50 control steps) on the mean per-second ``tracking_lin_vel`` of every time-out in that
+    window, and widens by ``curriculum_step`` when it exceeds ``curriculum_threshold`` x its
+    maximum (weight 1.4 /s), never past the limits. Episodes that did not run to the time-out do
+    not count. A window whose steps alternate 0.95 and 0.55 of the maximum averages 0.75 and
+    does not widen, where the rule before session 16 widened at the first 0.95 step."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
     cfg.commands.curriculum_interval_s = 1.0
     env = CasbotLocomotionEnv(cfg, "cpu")
     full = torch.tensor([True, True])  # both just ended; world 1 fell after 10 steps
     env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
     w = env.reward_terms["tracking_lin_vel"].weight  # 1.4 per second at a perfect kernel
-    # per-second means of the episodes that just ended (the step stores them before the reset).
-    # 0.85 of the maximum in world 0 (> 0.8): widen. World 1 scores 0 in its short episode; were it
+    means = env.last_episode_means["tracking_lin_vel"]
+    # 0.85 of the maximum in world 0 (> 0.8). World 1 scores 0 in its short episode; were it
     # counted, the mean (0.425 of the maximum) would not widen
-    env.last_episode_means["tracking_lin_vel"][:] = torch.tensor([0.85 * w, 0.0])
-    env._update_command_curriculum(full)
+    means[:] = torch.tensor([0.85 * w, 0.0])
+    for _ in range(49):  # the first window is still open
+        env._update_command_curriculum(full)
+    assert float(env.cmd_lin_range) == pytest.approx(0.5)
+    env._update_command_curriculum(full)  # its 50th step: 50 time-outs at 0.85
     assert float(env.cmd_lin_range) == pytest.approx(0.6) and float(env.cmd_yaw_range) == pytest.approx(0.6)
-    for _ in range(49):  # still good, but within the interval: no further widening
+    assert float(env.cmd_window_count) == 0.0 and int(env.cmd_widen_age) == 0  # a new window
+    # alternating lucky and poor steps: mean 0.75 < 0.8, no widening however many windows pass
+    for i in range(150):
+        means[0] = (0.95 if i % 2 == 0 else 0.55) * w
         env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(0.6)
-    env._update_command_curriculum(full)  # the 50th step after the widening
-    assert float(env.cmd_lin_range) == pytest.approx(0.7)
-    # 0.75 of the maximum (< 0.8): no widening however long it waits
-    env.last_episode_means["tracking_lin_vel"][0] = 0.75 * w
+    # a window without any time-out does not decide; it stays open until one ends
+    means[0] = 0.85 * w
+    none = torch.tensor([False, False])
     for _ in range(60):
-        env._update_command_curriculum(full)
+        env._update_command_curriculum(none)
+    assert float(env.cmd_lin_range) == pytest.approx(0.6)
+    env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(0.7)
-    # interval 0 (before session 14): one widening per call, up to the limits (1.5 m/s, 1.0 rad/s)
+    # interval 0: one decision (and widening) per call, up to the limits (1.5 m/s, 1.0 rad/s)
     env._cmd_widen_every = 0
-    env.last_episode_means["tracking_lin_vel"][0] = 0.85 * w
     for _ in range(12):
         env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(1.5) and float(env.cmd_yaw_range) == pytest.approx(1.0)
     cfg.commands.curriculum_interval_s = -1.0
     with pytest.raises(ValueError, match="curriculum_interval_s"):
         CasbotLocomotionEnv(cfg, "cpu")
+
+
+def test_command_curriculum_without_window_widens_at_the_first_good_step_after_the_interval():
+    """``curriculum_window=False`` (runs recorded before session 16): at most one widening per
+    interval, at the first step after it whose own time-outs track above the threshold, so the
+    same alternating 0.95 / 0.55 tracking that a window rejects widens here."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    cfg.commands.curriculum_interval_s = 1.0
+    cfg.commands.curriculum_window = False
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    full = torch.tensor([True, True])
+    env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
+    w = env.reward_terms["tracking_lin_vel"].weight
+    means = env.last_episode_means["tracking_lin_vel"]
+    means[:] = torch.tensor([0.85 * w, 0.0])
+    env._update_command_curriculum(full)  # starts due
+    assert float(env.cmd_lin_range) == pytest.approx(0.6)
+    for _ in range(49):  # still good, but within the interval
+        env._update_command_curriculum(full)
+    assert float(env.cmd_lin_range) == pytest.approx(0.6)
+    env._update_command_curriculum(full)  # the 50th step after the widening
+    assert float(env.cmd_lin_range) == pytest.approx(0.7)
+    for i in range(101):  # mean 0.75 of the maximum, but every other step is lucky
+        means[0] = (0.95 if i % 2 == 0 else 0.55) * w
+        env._update_command_curriculum(full)
+    assert float(env.cmd_lin_range) == pytest.approx(0.9)
+    means[0] = 0.75 * w  # 0.75 at every step: no widening however long it waits
+    for _ in range(60):
+        env._update_command_curriculum(full)
+    assert float(env.cmd_lin_range) == pytest.approx(0.9)
 
 
 def test_command_curriculum_sees_the_tracking_of_episodes_that_end_in_a_step():

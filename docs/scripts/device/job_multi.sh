@@ -42,7 +42,8 @@ spec_for() {  # sets TASK and SETS for a new run
                                      --set env.rewards.action_smoothness.weight=-0.01
                                      --set env.rewards.tracking_ang_vel.params.filter_s=0.25
                                      --set env.commands.curriculum_threshold=0.5) ;;
-    # the same with the noise ceiling halved: the projection (session 15) puts the std at 0.5 on load
+    # the same with the noise ceiling halved: the projection (session 15) puts the std at 0.5 on load.
+    # Both s16 specs run with the command curriculum's window rule (session 16, commands.curriculum_window)
     s16n) TASK=casbot_teacher; SETS=(--init_from "$TEACHER" --critic_warmup 20 "${S12D_ENV[@]}"
                                      --set 'agent.actor.distribution_cfg.std_range=[0.2,0.5]'
                                      --set env.rewards.action_smoothness.weight=-0.01
