@@ -248,7 +248,7 @@ def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
 
 
 def test_command_curriculum_without_window_widens_at_the_first_good_step_after_the_interval():
-    """``curriculum_window=False`` (runs recorded before session 16): at most one widening per
+    """``curriculum_window=False`` (the rule before session 16): at most one widening per
     interval, at the first step after it whose own time-outs track above the threshold, so the
     same alternating 0.95 / 0.55 tracking that a window rejects widens here."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
