@@ -693,12 +693,13 @@ class CasbotLocomotionEnv(VecEnv):
         # zeroed sum, so the ranges never widened)
         per_sec = self.last_episode_means["tracking_lin_vel"]
         full = (mask & (self.episode_length_buf >= self.max_episode_length)).float()
+        step_sum, step_count = (per_sec * full).sum(), full.sum()  # this step's time-outs
         threshold = cc.curriculum_threshold * self.tracking_lin_vel_max_per_s
         self.cmd_widen_age.add_(1)
         due = self.cmd_widen_age >= self._cmd_widen_every  # rate limit (curriculum_interval_s)
         if cc.curriculum_window:
-            self.cmd_window_sum.add_((per_sec * full).sum())
-            self.cmd_window_count.add_(full.sum())
+            self.cmd_window_sum.add_(step_sum)
+            self.cmd_window_count.add_(step_count)
             decide = due & (self.cmd_window_count > 0)
             good = decide & (self.cmd_window_sum > threshold * self.cmd_window_count)
             # the next window starts after each decision, widened or not
@@ -706,9 +707,7 @@ class CasbotLocomotionEnv(VecEnv):
             self.cmd_window_count.masked_fill_(decide, 0.0)
             self.cmd_widen_age.masked_fill_(decide, 0)
         else:
-            count = full.sum()
-            mean = (per_sec * full).sum() / count.clamp(min=1.0)
-            good = due & (count > 0) & (mean > threshold)
+            good = due & (step_count > 0) & (step_sum > threshold * step_count)
             self.cmd_widen_age.masked_fill_(good, 0)
         self.cmd_lin_range.copy_(
             torch.where(good, (self.cmd_lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.cmd_lin_range)

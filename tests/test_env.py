@@ -201,6 +201,24 @@ def test_terrain_curriculum_promotes_and_demotes_legged_gym_rule():
     assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]
 
 
+def _command_curriculum_env(window: bool):
+    """Two worlds, interval 1 s (50 control steps), both episodes just ended: world 0 at its
+    time-out with 0.85 of the maximum tracking (> 0.8), world 1 fell after 10 steps and scores 0
+    (were it counted, the mean, 0.425 of the maximum, would not widen). Returns
+    ``(cfg, env, full, w, means)``: the reset mask, the term's weight (1.4 per second at a perfect
+    kernel) and the stored per-second means to edit."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    cfg.commands.curriculum_interval_s = 1.0
+    cfg.commands.curriculum_window = window
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    full = torch.tensor([True, True])
+    env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
+    w = env.reward_terms["tracking_lin_vel"].weight
+    means = env.last_episode_means["tracking_lin_vel"]
+    means[:] = torch.tensor([0.85 * w, 0.0])
+    return cfg, env, full, w, means
+
+
 def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
     """Default (``curriculum_window``): the rule decides once per ``curriculum_interval_s`` (here
     1 s = 50 control steps) on the mean per-second ``tracking_lin_vel`` of every time-out in that
@@ -208,16 +226,7 @@ def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
     maximum (weight 1.4 /s), never past the limits. Episodes that did not run to the time-out do
     not count. A window whose steps alternate 0.95 and 0.55 of the maximum averages 0.75 and
     does not widen, where the rule before session 16 widened at the first 0.95 step."""
-    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
-    cfg.commands.curriculum_interval_s = 1.0
-    env = CasbotLocomotionEnv(cfg, "cpu")
-    full = torch.tensor([True, True])  # both just ended; world 1 fell after 10 steps
-    env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
-    w = env.reward_terms["tracking_lin_vel"].weight  # 1.4 per second at a perfect kernel
-    means = env.last_episode_means["tracking_lin_vel"]
-    # 0.85 of the maximum in world 0 (> 0.8). World 1 scores 0 in its short episode; were it
-    # counted, the mean (0.425 of the maximum) would not widen
-    means[:] = torch.tensor([0.85 * w, 0.0])
+    cfg, env, full, w, means = _command_curriculum_env(window=True)
     for _ in range(49):  # the first window is still open
         env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(0.5)
@@ -251,15 +260,7 @@ def test_command_curriculum_without_window_widens_at_the_first_good_step_after_t
     """``curriculum_window=False`` (the rule before session 16): at most one widening per
     interval, at the first step after it whose own time-outs track above the threshold, so the
     same alternating 0.95 / 0.55 tracking that a window rejects widens here."""
-    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
-    cfg.commands.curriculum_interval_s = 1.0
-    cfg.commands.curriculum_window = False
-    env = CasbotLocomotionEnv(cfg, "cpu")
-    full = torch.tensor([True, True])
-    env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
-    w = env.reward_terms["tracking_lin_vel"].weight
-    means = env.last_episode_means["tracking_lin_vel"]
-    means[:] = torch.tensor([0.85 * w, 0.0])
+    _, env, full, w, means = _command_curriculum_env(window=False)
     env._update_command_curriculum(full)  # starts due
     assert float(env.cmd_lin_range) == pytest.approx(0.6)
     for _ in range(49):  # still good, but within the interval
