@@ -15,6 +15,12 @@ The same pair on the yaw rate's exponential moving average (time constant ``--ya
 
     python docs/scripts/command_response.py resources/teachers/casbot_teacher
     python docs/scripts/command_response.py RUN --set env.randomization.lag_step_s=0.005   # old lags
+    python docs/scripts/command_response.py RUN --forward 0.25 0.5 0.75 1.0   # a forward-speed sweep
+
+Per command it also prints the range of the per-robot mean forward speeds and the resets (falls and
+time-outs) during the rollout. For a TMP student it adds the auxiliary head's estimate of the forward
+speed (read from the actor's first layer at every kept step) against the true speed: the mean of
+both, the per-step RMS error and their correlation.
 """
 
 import fixed_command
@@ -25,17 +31,29 @@ COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.5], [0.0, 0.0, -0.5])
 def main() -> None:
     import torch
 
+    from envs.locomotion_env import AUX_LAYOUT
+
     p = fixed_command.parser(__doc__, steps=400)
     p.add_argument("--yaw_filter_s", type=float, default=0.25, help="time constant of the filtered yaw rate [s]")
+    p.add_argument(
+        "--forward", type=float, nargs="+", metavar="VX", help="hold these forward commands (vy = yaw = 0) instead"
+    )
     a = p.parse_args()
-    for cmd in COMMANDS:
-        env, policy = fixed_command.load(a, cmd)
+    for cmd in [[vx, 0.0, 0.0] for vx in a.forward] if a.forward else COMMANDS:
+        env, policy, runner = fixed_command.load(a, cmd, with_runner=True)
+        aux = getattr(runner.alg, "aux_head", None)  # TMP students only
+        if aux is not None:
+            aux.eval()
+        v0 = AUX_LAYOUT["base_lin_vel"][0]
         obs = env.get_observations()
-        wz, vx, acts = [], [], []
+        wz, vx, acts, aux_vx, resets = [], [], [], [], 0
         for t in range(a.steps):
             with torch.inference_mode():
+                if aux is not None and t >= a.warmup:  # the estimate at this step's state, before it
+                    aux_vx.append(aux(obs)[:, v0] / env.cfg.observations.lin_vel_scale)
                 act = policy(obs)
-                obs, _, _, _ = env.step(act)
+                obs, _, dones, _ = env.step(act)
+            resets += int(dones.sum())
             if t >= a.warmup:
                 wz.append(env.base_ang_vel[:, 2].clone())
                 vx.append(env.base_lin_vel[:, 0].clone())
@@ -61,11 +79,22 @@ def main() -> None:
         wz_f = torch.stack(wz_f)[round(a.yaw_filter_s / env.dt) :]
         kf_now = float(torch.exp(-kw * (wz_f - cmd[2]).square()).mean())
         kf_on = float(torch.exp(-kw * (wz_f - wz_f.mean(0)).square()).mean())
+        lo, hi = float(vx.mean(0).min()), float(vx.mean(0).max())  # per-robot mean forward speeds
+        est = ""
+        if aux_vx:  # vx[t] is read after step t: the speed at step t's state is vx[t - 1]
+            e, v = torch.stack(aux_vx)[1:], vx[:-1]
+            rms, corr = (
+                float((e - v).square().mean().sqrt()),
+                float(torch.corrcoef(torch.stack([e.flatten(), v.flatten()]))[0, 1]),
+            )
+            est = f"; aux-head vx estimate {float(e.mean()):+.3f} (true {float(v.mean()):+.3f}, "
+            est += f"rms error {rms:.3f}, corr {corr:.2f})"
         print(
-            f"cmd {cmd}: vx {float(vx.mean()):+.3f} m/s; yaw rate {float(wz.mean()):+.3f} rad/s "
+            f"cmd {cmd}: vx {float(vx.mean()):+.3f} m/s (robots {lo:+.2f}..{hi:+.2f}, "
+            f"{resets} resets); yaw rate {float(wz.mean()):+.3f} rad/s "
             f"(per-robot sd {float(wz.mean(0).std()):.3f}, high-freq rms {hf:.3f}, {above5:.2f} of its power "
             f"above 5 Hz); |delta a| per step {chatter:.3f}; yaw kernel {k_now:.3f}, {k_on:.3f} on the command "
-            f"(filtered yaw rate: {kf_now:.3f}, {kf_on:.3f})",
+            f"(filtered yaw rate: {kf_now:.3f}, {kf_on:.3f}){est}",
             flush=True,
         )
 

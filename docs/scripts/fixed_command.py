@@ -3,7 +3,8 @@
 ``parser(doc, steps)`` gives the common arguments (run, --task, --num_envs, --steps, --warmup,
 --level, --seed, --set, --stochastic); ``load(a, cmd)`` builds the run's env on the CPU with the
 ``--set`` items, places the robots on ``--level``, holds the velocity command ``cmd`` (no
-resampling; ``None``: the env's own command sampling) and returns ``(env, policy)``. The policy
+resampling; ``None``: the env's own command sampling) and returns ``(env, policy)``, or
+``(env, policy, runner)`` with ``with_runner=True``. The policy
 returns the distribution's mean, or with ``--stochastic`` a sample of it, as in training (at the
 run's std, or at ``--std`` on every joint).
 """
@@ -36,7 +37,7 @@ def parser(doc: str, steps: int) -> argparse.ArgumentParser:
     return p
 
 
-def load(a: argparse.Namespace, cmd: list[float] | None):
+def load(a: argparse.Namespace, cmd: list[float] | None, with_runner: bool = False):
     import play
     from cfg.overrides import apply_overrides
 
@@ -62,5 +63,5 @@ def load(a: argparse.Namespace, cmd: list[float] | None):
         if getattr(a, "std", None) is not None:  # scalar std (the runs here): unbounded, then filled
             policy.distribution.std_range = [1e-6, 1e6]
             policy.distribution.std_param.data.fill_(a.std)
-        return env, functools.partial(policy, stochastic_output=True)
-    return env, policy
+        policy = functools.partial(policy, stochastic_output=True)
+    return (env, policy, runner) if with_runner else (env, policy)
