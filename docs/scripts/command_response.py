@@ -39,12 +39,12 @@ def main() -> None:
         "--forward", type=float, nargs="+", metavar="VX", help="hold these forward commands (vy = yaw = 0) instead"
     )
     a = p.parse_args()
+    v0 = AUX_LAYOUT["base_lin_vel"][0]  # the forward speed in the aux targets
     for cmd in [[vx, 0.0, 0.0] for vx in a.forward] if a.forward else COMMANDS:
         env, policy, runner = fixed_command.load(a, cmd, with_runner=True)
         aux = getattr(runner.alg, "aux_head", None)  # TMP students only
         if aux is not None:
             aux.eval()
-        v0 = AUX_LAYOUT["base_lin_vel"][0]
         obs = env.get_observations()
         wz, vx, acts, aux_vx, resets = [], [], [], [], 0
         for t in range(a.steps):
@@ -83,10 +83,8 @@ def main() -> None:
         est = ""
         if aux_vx:  # vx[t] is read after step t: the speed at step t's state is vx[t - 1]
             e, v = torch.stack(aux_vx)[1:], vx[:-1]
-            rms, corr = (
-                float((e - v).square().mean().sqrt()),
-                float(torch.corrcoef(torch.stack([e.flatten(), v.flatten()]))[0, 1]),
-            )
+            rms = float((e - v).square().mean().sqrt())
+            corr = float(torch.corrcoef(torch.stack([e.flatten(), v.flatten()]))[0, 1])
             est = f"; aux-head vx estimate {float(e.mean()):+.3f} (true {float(v.mean()):+.3f}, "
             est += f"rms error {rms:.3f}, corr {corr:.2f})"
         print(
