@@ -203,7 +203,8 @@ def build(args: argparse.Namespace):
     overrides = _overrides(args, recorded)
     try:
         overrides = apply_overrides({"env": env_cfg, "agent": agent_cfg}, overrides)
-    except OverrideError as e:
+        agent_cfg.to_dict()  # validates combinations (symmetry_cfg on a non-PPO algorithm, ...)
+    except (OverrideError, ValueError) as e:
         raise CliError(str(e)) from e
     if env_cfg.num_envs < 1:
         raise CliError(f"--num_envs must be >= 1, got {env_cfg.num_envs}")

@@ -26,6 +26,24 @@ from dataclasses import asdict, dataclass, field
 
 
 @dataclass
+class SymmetryCfg:
+    """rsl-rl's symmetry extension (``rsl_rl.extensions.Symmetry``; Mittal et al., ICRA 2024) with the
+    CASBOT SE's left-right mirror (``envs.mdp.symmetry``). Not in the paper: off by default. Either
+    switch turns it on: ``use_data_augmentation`` learns on every mini-batch and its mirror image;
+    ``use_mirror_loss`` adds ``mirror_loss_coeff`` x MSE(actor(mirror(obs)), mirror(actor(obs))).
+    Stock PPO only (teacher, oracle, baseline, TS teacher)."""
+
+    use_data_augmentation: bool = False
+    use_mirror_loss: bool = False
+    mirror_loss_coeff: float = 0.0
+    data_augmentation_func: str = "envs.mdp.symmetry:mirror_augment"
+
+    @property
+    def enabled(self) -> bool:
+        return self.use_data_augmentation or self.use_mirror_loss
+
+
+@dataclass
 class PPOCfg:
     class_name: str = "PPO"
     num_learning_epochs: int = 2
@@ -43,6 +61,8 @@ class PPOCfg:
     use_mixed_precision: bool = False
     """bfloat16 autocast of the update's forward passes and losses (rsl-rl's flag; also honoured by
     TMPStudent and ROA)."""
+    symmetry_cfg: SymmetryCfg = field(default_factory=SymmetryCfg)
+    """Left-right mirror augmentation / loss (not in the paper; off). Passed to rsl-rl only when on."""
 
 
 @dataclass
@@ -174,6 +194,17 @@ class RunnerCfg:
         d = asdict(self)
         if d["student"] is None:
             d.pop("student")
+        alg = d["algorithm"]
+        sym = alg.pop("symmetry_cfg", None)
+        if sym is not None and (sym["use_data_augmentation"] or sym["use_mirror_loss"]):
+            if alg["class_name"] != "PPO":
+                raise ValueError(
+                    f"agent.algorithm.symmetry_cfg: the mirror augmentation / loss is rsl-rl PPO's; "
+                    f"{alg['class_name']} has its own update and would ignore it (turn symmetry_cfg off)"
+                )
+            if sym["use_mirror_loss"] and sym["mirror_loss_coeff"] <= 0.0:
+                raise ValueError("agent.algorithm.symmetry_cfg.use_mirror_loss needs mirror_loss_coeff > 0")
+            alg["symmetry_cfg"] = sym
         return copy.deepcopy(d)
 
 

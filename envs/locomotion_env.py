@@ -249,7 +249,7 @@ class CasbotLocomotionEnv(VecEnv):
         # gait clock as a table over the episode step (it depends on nothing else): one gather per
         # state update instead of ~40 small kernels; rows [phase, stance (2), swing target (2), clock (2)]
         g = cfg.gait
-        phase = gait.gait_phase(torch.arange(self.max_episode_length + 1, device=dev).float() * self.dt, g.cycle_time)
+        phase = gait.step_phase(torch.arange(self.max_episode_length + 1, device=dev), self.dt, g.cycle_time)
         self._gait_table = torch.cat(
             [
                 phase[:, None],

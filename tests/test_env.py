@@ -542,8 +542,9 @@ def test_gait_table_gives_the_gait_functions_of_the_episode_time():
     steps = torch.tensor([0, 1, 17, 333, env.max_episode_length])
     env.episode_length_buf = steps
     env._compute_state()
-    phase = gait.gait_phase(steps.float() * env.dt, g.cycle_time)
+    phase = gait.step_phase(steps, env.dt, g.cycle_time)
     assert torch.equal(env.phase, phase)
+    assert abs(phase[2].item() - 17 * 0.02 / 0.8) < 1e-7 and phase[-1] == 0.0  # 1000 steps: 25 cycles
     assert torch.equal(env.stance_mask, gait.stance_mask(phase, g.ds_fraction))
     assert torch.equal(env.swing_target, gait.swing_height_target(phase, g.ds_fraction, g.swing_height))
     assert torch.equal(env.gait_clock, gait.clock(phase))

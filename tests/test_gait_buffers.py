@@ -13,6 +13,15 @@ def test_stance_mask_double_and_single_support():
     assert m.tolist() == expected
 
 
+def test_double_support_windows_are_equal_and_mirror_half_a_cycle_on():
+    # 40 control steps per 0.8 s cycle: the 0.2 DS share is 4 steps per window, [-h, h) and [0.5-h, 0.5+h)
+    steps = torch.arange(1001)
+    m = gait.stance_mask(gait.step_phase(steps, 0.02, 0.8), 0.2)
+    ds = (m.sum(dim=1) == 2).view(-1)[:1000].view(25, 40)
+    assert (ds.nonzero()[:, 1].view(25, 8) == torch.tensor([0, 1, 18, 19, 20, 21, 38, 39])).all()  # every cycle
+    assert torch.equal(m[20:], m[:-20].flip(1))  # half a cycle on, the legs swap
+
+
 def test_clock_and_phase():
     t = torch.tensor([0.0, 0.2, 0.8, 1.0])
     p = gait.gait_phase(t, 0.8)

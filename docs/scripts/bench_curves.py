@@ -50,11 +50,12 @@ def main() -> None:
     cols = 3
     rows = (len(tags) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    colors = {label: f"C{i % 10}" for i, label in enumerate(runs)}  # one colour per run in every panel
     for ax, tag in zip(axes.flat, tags, strict=False):
         for label, r in runs.items():
             if tag in r:
                 xs, ys = zip(*r[tag], strict=True)
-                ax.plot(xs, ys, label=label)
+                ax.plot(xs, ys, label=label, color=colors[label])
         ax.set_title(tag, fontsize=9)
         ax.set_xlabel("iteration", fontsize=8)
         ax.grid(alpha=0.3)

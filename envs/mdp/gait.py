@@ -19,6 +19,16 @@ def gait_phase(time_s: torch.Tensor, cycle_time: float) -> torch.Tensor:
     return torch.remainder(time_s / cycle_time, 1.0)
 
 
+def step_phase(steps: torch.Tensor, dt: float, cycle_time: float) -> torch.Tensor:
+    """Phase ``(K,)`` float32 after ``steps (K,)`` control steps of ``dt``, computed in float64.
+
+    In float32, ``k * dt`` drifts off the cycle's multiples as ``k`` grows (step 40 of a 0.8 s
+    cycle at 0.02 s gave phase 0.99999994, not 0), which moved the double-support windows by a
+    step from one cycle to the next (before session 18).
+    """
+    return gait_phase(steps.double() * dt, cycle_time).float()
+
+
 def clock(phase: torch.Tensor) -> torch.Tensor:
     """Clock input ``(N, 2)``: ``(sin 2 pi p, cos 2 pi p)``."""
     a = 2.0 * math.pi * phase
@@ -29,12 +39,22 @@ def _ds_half(ds_fraction: float) -> float:
     return ds_fraction / 4.0
 
 
+BOUNDARY_EPS = 1e-5
+"""A phase this close below a double-support window's start counts as inside it (rounding)."""
+
+
 def stance_mask(phase: torch.Tensor, ds_fraction: float) -> torch.Tensor:
-    """Desired contact mask ``I_p(t)`` ``(N, 2)`` float (1 = stance) for ``[left, right]``."""
+    """Desired contact mask ``I_p(t)`` ``(N, 2)`` float (1 = stance) for ``[left, right]``.
+
+    The two DS windows are the half-open ``[-h, h)`` and ``[0.5 - h, 0.5 + h)``
+    (``h = ds_fraction / 4``), tested as one window of the phase modulo half a cycle, so a phase and
+    the phase half a cycle on always get swapped masks (the left-right mirror of
+    ``envs.mdp.symmetry``), with ``BOUNDARY_EPS`` of slack for phases sampled on a boundary. Before
+    session 18 the window around 0 was closed at ``1 - h`` and the one around 0.5 open at
+    ``0.5 - h``: at 40 control steps per cycle the first was 5 steps long and the second 3.
+    """
     h = _ds_half(ds_fraction)
-    near_zero = (phase < h) | (phase >= 1.0 - h)
-    near_half = (phase - 0.5).abs() < h
-    ds = near_zero | near_half
+    ds = torch.remainder(phase + h + BOUNDARY_EPS, 0.5) < 2.0 * h
     left = (phase < 0.5) | ds
     right = (phase >= 0.5) | ds
     return torch.stack([left, right], dim=-1).float()

@@ -49,6 +49,17 @@ spec_for() {  # sets TASK and SETS for a new run
                                      --set env.rewards.action_smoothness.weight=-0.01
                                      --set env.rewards.tracking_ang_vel.params.filter_s=0.25
                                      --set env.commands.curriculum_threshold=0.5) ;;
+    # session 18: s16n with the left-right mirror (rsl-rl's symmetry extension): the mirror loss at 0.1 (s18c)
+    # and 1.0 (s18l), and the data augmentation with the loss at 1.0 (s18m); the last two lose the gait on the CPU
+    s18c|s18l|s18m) TASK=casbot_teacher; local coef=$([[ $1 == s18c ]] && echo 0.1 || echo 1.0)
+          SETS=(--init_from "$TEACHER" --critic_warmup 20 "${S12D_ENV[@]}"
+                --set 'agent.actor.distribution_cfg.std_range=[0.2,0.5]'
+                --set env.rewards.action_smoothness.weight=-0.01
+                --set env.rewards.tracking_ang_vel.params.filter_s=0.25
+                --set env.commands.curriculum_threshold=0.5
+                --set agent.algorithm.symmetry_cfg.use_mirror_loss=true
+                --set agent.algorithm.symmetry_cfg.mirror_loss_coeff=$coef)
+          [[ $1 == s18m ]] && SETS+=(--set agent.algorithm.symmetry_cfg.use_data_augmentation=true) ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
     s13g) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;

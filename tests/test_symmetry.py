@@ -1,0 +1,192 @@
+"""Left-right mirror (``envs.mdp.symmetry``): hand-checked maps, and a mirrored world on real physics
+whose observations are the mirror images of the original's."""
+
+from pathlib import Path
+
+import mujoco
+import pytest
+import torch
+from tensordict import TensorDict
+
+from cfg import flat_env_cfg, flat_runner_cfg, student_env_cfg, student_runner_cfg
+from envs.locomotion_env import AUX_LAYOUT, PRIVILEGED_LAYOUT, PROPRIO_LAYOUT, CasbotLocomotionEnv
+from envs.mdp import symmetry as S
+from envs.robots import casbot_se as robot
+from tests.conftest import quiet, small
+
+
+def _idx(name: str) -> int:
+    return robot.LEG_JOINTS.index(name)
+
+
+def test_joint_mirror_swaps_legs_and_flips_roll_and_yaw():
+    q = torch.arange(1.0, 13.0)
+    m = S.mirror_actions(q)
+    assert m[_idx("left_hip_yaw")] == -q[_idx("right_hip_yaw")]
+    assert m[_idx("right_hip_roll")] == -q[_idx("left_hip_roll")]
+    assert m[_idx("left_hip_pitch")] == q[_idx("right_hip_pitch")]
+    assert m[_idx("right_knee")] == q[_idx("left_knee")]
+    assert m[_idx("left_ankle_pitch")] == q[_idx("right_ankle_pitch")]
+    assert m[_idx("left_ankle_roll")] == -q[_idx("right_ankle_roll")]
+    assert torch.equal(S.mirror_actions(m), q)
+
+
+def test_proprio_frame_mirror_by_hand():
+    x = torch.arange(1.0, 48.0)
+    m = S.mirror_group("policy", x)
+    c, cmd, w, e = (PROPRIO_LAYOUT[k][0] for k in ("clock", "command", "base_ang_vel", "euler"))
+    assert m[c : c + 2].tolist() == [-x[c].item(), -x[c + 1].item()]  # half a gait cycle on
+    assert m[cmd : cmd + 3].tolist() == [x[cmd].item(), -x[cmd + 1].item(), -x[cmd + 2].item()]
+    assert m[w : w + 3].tolist() == [-x[w].item(), x[w + 1].item(), -x[w + 2].item()]
+    assert m[e : e + 3].tolist() == [-x[e].item(), x[e + 1].item(), -x[e + 2].item()]
+    # a stack of 15 frames mirrors frame by frame
+    stack = torch.randn(3, 15 * 47)
+    ms = S.mirror_group("policy", stack).view(3, 15, 47)
+    for k in range(15):
+        assert torch.equal(ms[:, k], S.mirror_group("policy", stack.view(3, 15, 47)[:, k]))
+
+
+def test_privileged_and_aux_mirror_by_hand():
+    x = torch.arange(1.0, 214.0)
+    m = S.mirror_group("privileged", x)
+    a, _ = PRIVILEGED_LAYOUT["base_lin_vel"]
+    assert m[a : a + 3].tolist() == [x[a].item(), -x[a + 1].item(), x[a + 2].item()]
+    for key in ("contact_phase", "gait_phase"):
+        a, _ = PRIVILEGED_LAYOUT[key]
+        assert m[a : a + 2].tolist() == [x[a + 1].item(), x[a].item()]
+    a, _ = PRIVILEGED_LAYOUT["disturbance_force"]
+    assert m[a : a + 2].tolist() == [x[a].item(), -x[a + 1].item()]
+    for key in ("friction", "body_weight"):
+        a, _ = PRIVILEGED_LAYOUT[key]
+        assert m[a] == x[a]
+    aux = torch.randn(48)
+    ma = S.mirror_group("aux", aux)
+    a, b = AUX_LAYOUT["dof_pos"]
+    assert torch.equal(ma[a:b], S.mirror_actions(aux[a:b]))
+
+
+def test_height_map_mirror_maps_each_point_to_its_reflection(teacher_env):
+    pts = teacher_env.height_points  # (187, 2) in the yaw-aligned base frame
+    a, b = PRIVILEGED_LAYOUT["height_map"]
+    perm = S.group_mirror("privileged", 213, "cpu")[0][a:b] - a
+    reflected = pts[perm]
+    assert torch.allclose(reflected[:, 0], pts[:, 0], atol=1e-6)
+    assert torch.allclose(reflected[:, 1], -pts[:, 1], atol=1e-6)
+
+
+def test_augment_appends_the_mirror_images_and_is_an_involution():
+    obs = TensorDict(
+        {"policy": torch.randn(5, 705), "privileged": torch.randn(5, 639), "critic": torch.randn(5, 780)},
+        batch_size=[5],
+    )
+    act = torch.randn(5, 12)
+    o2, a2 = S.mirror_augment(None, obs, act)
+    assert o2.batch_size == torch.Size([10]) and a2.shape == (10, 12)
+    assert torch.equal(o2["critic"][:5], obs["critic"]) and torch.equal(a2[5:], S.mirror_actions(act))
+    back = S.mirror_obs(o2[5:])
+    for k in obs.keys():
+        assert torch.equal(back[k], obs[k])
+    assert S.mirror_augment(None, None, act)[0] is None
+    with pytest.raises(ValueError, match="not a stack"):
+        S.mirror_group("policy", torch.randn(2, 50))
+
+
+def _mirror_joint_map(m: mujoco.MjModel) -> tuple[list[int], list[int], list[float], list[int], list[int]]:
+    """Hinge joints' qpos/qvel addresses, their mirror partners' and signs (x/z axis: -1, y: +1)."""
+    qa, qb, sign, va, vb = [], [], [], [], []
+    for j in range(m.njnt):
+        if m.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+        side, _, part = name.partition("_")
+        other = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, {"left": "right", "right": "left"}[side] + "_" + part)
+        axis = m.jnt_axis[j]
+        assert (m.jnt_axis[other] == axis).all()
+        qa.append(int(m.jnt_qposadr[j]))
+        qb.append(int(m.jnt_qposadr[other]))
+        va.append(int(m.jnt_dofadr[j]))
+        vb.append(int(m.jnt_dofadr[other]))
+        sign.append(1.0 if abs(axis[1]) == 1.0 else -1.0)
+    return qa, qb, sign, va, vb
+
+
+@pytest.mark.parametrize("make_cfg", [flat_env_cfg, student_env_cfg], ids=["teacher", "student"])
+def test_a_mirrored_world_observes_the_mirror_images_on_real_physics(make_cfg):
+    """World 1 starts as the mirror image of world 0 (pose, gait phase half a cycle on, command) and
+    gets the mirrored actions: after 20 control steps (every frame of every stack from the run) each
+    observation group of world 1 is the mirror image of world 0's (to float32 rounding: the model
+    and the maps are exact mirrors)."""
+    cfg = quiet(small(make_cfg(), num_envs=2, levels=1))
+    cfg.terrain.kind = "flat"
+    cfg.randomization.push_robots = False
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    s = env.sim
+    qa, qb, sign, va, vb = _mirror_joint_map(env.mjm)
+    sign_t = torch.tensor(sign)
+    qpos, qvel = s.qpos.clone(), s.qvel.clone()
+    o0, o1 = env.env_origins[0], env.env_origins[1]
+    qpos[1, 0] = o1[0] + (qpos[0, 0] - o0[0])
+    qpos[1, 1] = o1[1] - (qpos[0, 1] - o0[1])
+    qpos[1, 2] = qpos[0, 2]
+    w, x, y, z = qpos[0, 3:7]
+    qpos[1, 3:7] = torch.stack([w, -x, y, -z])
+    qpos[1, qa] = qpos[0, qb] * sign_t
+    qvel[1, 0:3] = qvel[0, 0:3] * torch.tensor([1.0, -1.0, 1.0])
+    qvel[1, 3:6] = qvel[0, 3:6] * torch.tensor([-1.0, 1.0, -1.0])
+    qvel[1, va] = qvel[0, vb] * sign_t
+    s.qpos.copy_(qpos)
+    s.qvel.copy_(qvel)
+    s.forward()
+    half_cycle = round(cfg.gait.cycle_time / 2 / env.dt)
+    env.episode_length_buf[1] = env.episode_length_buf[0] + half_cycle
+    env.commands[0] = torch.tensor([0.6, 0.3, 0.4])
+    env.commands[1] = env.commands[0] * torch.tensor([1.0, -1.0, -1.0])
+    env._compute_state()
+    gen = torch.Generator().manual_seed(3)
+    for _ in range(20):
+        a0 = 0.5 * torch.randn(12, generator=gen)
+        obs, _, dones, _ = env.step(torch.stack([a0, S.mirror_actions(a0)]))
+    assert not dones.any()
+    assert abs(env.euler[0, 0]) > 1e-3 and abs(env.base_lin_vel[0, 1]) > 1e-3  # it does move sideways and roll
+    assert {"aux", "disc_state"} <= set(obs.keys()) if make_cfg is student_env_cfg else "critic" in obs.keys()
+    for k in obs.keys():
+        mirrored = S.mirror_group(k, obs[k][0])
+        err = (obs[k][1] - mirrored).abs().max()
+        assert err < 1e-4, f"group {k}: world 1 differs from the mirror image of world 0 by {err:.2e}"
+
+
+def test_symmetry_cfg_reaches_ppo_and_is_refused_elsewhere():
+    agent = flat_runner_cfg()
+    assert "symmetry_cfg" not in agent.to_dict()["algorithm"]  # off: rsl-rl gets no extension
+    agent.algorithm.symmetry_cfg.use_data_augmentation = True
+    assert agent.to_dict()["algorithm"]["symmetry_cfg"]["data_augmentation_func"] == "envs.mdp.symmetry:mirror_augment"
+    agent.algorithm.symmetry_cfg.use_mirror_loss = True
+    with pytest.raises(ValueError, match="mirror_loss_coeff"):
+        agent.to_dict()
+    student = student_runner_cfg()
+    student.algorithm.symmetry_cfg.use_mirror_loss = True
+    student.algorithm.symmetry_cfg.mirror_loss_coeff = 1.0
+    with pytest.raises(ValueError, match="TMPStudent"):
+        student.to_dict()
+
+
+def test_teacher_trains_with_the_mirror_loss_and_the_student_refuses_it(tmp_path, capsys):
+    """train.py passes symmetry_cfg to rsl-rl's PPO: the iteration logs the actor's mirror error
+    (the loss it minimises); the TMP student's own update would ignore it, so train.py refuses."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    import train
+
+    sym = ["--set", "agent.algorithm.symmetry_cfg.use_mirror_loss=true"]
+    sym += ["--set", "agent.algorithm.symmetry_cfg.mirror_loss_coeff=1.0"]
+    sym += ["--set", "agent.algorithm.symmetry_cfg.use_data_augmentation=true"]
+    args = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--log_root", str(tmp_path)]
+    rc = train.main(["--task", "casbot_teacher", "--max_iterations", "2", "--run_name", "m"] + sym + args)
+    assert rc == 0
+    ea = EventAccumulator(str(tmp_path / "casbot_teacher" / "m"))
+    ea.Reload()
+    loss = [e.value for e in ea.Scalars("Loss/symmetry")]
+    assert len(loss) == 2 and all(0.0 < v < 1e3 for v in loss)
+    pack = str(Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher")
+    assert train.main(["--task", "casbot_student", "--teacher", pack] + sym + args) == 2
+    assert "TMPStudent has its own update" in capsys.readouterr().err
