@@ -195,8 +195,8 @@ class RunnerCfg:
         if d["student"] is None:
             d.pop("student")
         alg = d["algorithm"]
-        sym = alg.pop("symmetry_cfg", None)
-        if sym is not None and (sym["use_data_augmentation"] or sym["use_mirror_loss"]):
+        sym = alg.pop("symmetry_cfg", None)  # TSStudentCfg (distillation) has none
+        if sym is not None and self.algorithm.symmetry_cfg.enabled:
             if alg["class_name"] != "PPO":
                 raise ValueError(
                     f"agent.algorithm.symmetry_cfg: the mirror augmentation / loss is rsl-rl PPO's; "

@@ -187,6 +187,9 @@ def test_teacher_trains_with_the_mirror_loss_and_the_student_refuses_it(tmp_path
     ea.Reload()
     loss = [e.value for e in ea.Scalars("Loss/symmetry")]
     assert len(loss) == 2 and all(0.0 < v < 1e3 for v in loss)
+    bad_scan = ["--set", "env.observations.height_map_y=[-0.4,0.6,11]"]
+    assert train.main(["--task", "casbot_teacher", "--run_name", "b"] + sym + bad_scan + args) == 2
+    assert "symmetric in y" in capsys.readouterr().err
     pack = str(Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher")
     assert train.main(["--task", "casbot_student", "--teacher", pack] + sym + args) == 2
     assert "TMPStudent has its own update" in capsys.readouterr().err

@@ -162,12 +162,34 @@ def mirror_obs(obs: TensorDict) -> TensorDict:
     return TensorDict({k: mirror_group(k, v) for k, v in obs.items()}, batch_size=obs.batch_size, device=obs.device)
 
 
+def check_env(env) -> None:
+    """Raise ``ValueError`` where ``env``'s config breaks the mirror's assumptions: a height scan
+    other than 17 x 11 points symmetric about the base's x axis, or a default pose that is not its
+    own mirror image (the actions are offsets from it)."""
+    o = env.cfg.observations
+    (y0, y1, ny), nx = o.height_map_y, o.height_map_x[2]
+    if (nx, ny) != HEIGHT_MAP_SHAPE or abs(y0 + y1) > 1e-9:
+        raise ValueError(
+            f"the mirror needs a {HEIGHT_MAP_SHAPE[0]} x {HEIGHT_MAP_SHAPE[1]} height scan symmetric in y; "
+            f"observations.height_map_x/y give {nx} x {ny} points over y in [{y0}, {y1}]"
+        )
+    q0 = env.default_dof_pos.reshape(-1, NUM_JOINTS)[0].cpu()
+    if not torch.allclose(mirror_actions(q0), q0):
+        raise ValueError(f"the mirror needs a left-right symmetric default pose, got {q0.tolist()}")
+
+
+_CHECKED: set[int] = set()
+
+
 def mirror_augment(
     env=None, obs: TensorDict | None = None, actions: torch.Tensor | None = None
 ) -> tuple[TensorDict | None, torch.Tensor | None]:
     """rsl-rl's ``data_augmentation_func``: ``obs`` ``(B, ...)`` -> ``(2B, ...)`` (originals, then
-    mirror images), the same for ``actions`` ``(B, 12)``; ``None`` stays ``None``. ``env`` is unused
-    (the layouts are this module's)."""
+    mirror images), the same for ``actions`` ``(B, 12)``; ``None`` stays ``None``. ``env`` (checked
+    once by :func:`check_env`) may be None; the layouts are this module's."""
+    if env is not None and id(env) not in _CHECKED:
+        check_env(env)
+        _CHECKED.add(id(env))
     obs_aug = None if obs is None else torch.cat([obs, mirror_obs(obs)], dim=0)
     act_aug = None if actions is None else torch.cat([actions, mirror_actions(actions)], dim=0)
     return obs_aug, act_aug
