@@ -115,7 +115,8 @@ def test_a_mirrored_world_observes_the_mirror_images_on_real_physics(make_cfg):
     """World 1 starts as the mirror image of world 0 (pose, gait phase half a cycle on, command) and
     gets the mirrored actions: after 20 control steps (every frame of every stack from the run) each
     observation group of world 1 is the mirror image of world 0's (to float32 rounding: the model
-    and the maps are exact mirrors)."""
+    and the maps are exact mirrors). Pushes are off, so the disturbance entries are 0 here; their
+    signs are checked by hand above, the height scan's flip against the env's points."""
     cfg = quiet(small(make_cfg(), num_envs=2, levels=1))
     cfg.terrain.kind = "flat"
     cfg.randomization.push_robots = False
