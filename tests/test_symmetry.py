@@ -56,6 +56,8 @@ def test_privileged_and_aux_mirror_by_hand():
         assert m[a : a + 2].tolist() == [x[a + 1].item(), x[a].item()]
     a, _ = PRIVILEGED_LAYOUT["disturbance_force"]
     assert m[a : a + 2].tolist() == [x[a].item(), -x[a + 1].item()]
+    a, _ = PRIVILEGED_LAYOUT["disturbance_torque"]  # a pseudo-vector: x and z flip
+    assert m[a : a + 3].tolist() == [-x[a].item(), x[a + 1].item(), -x[a + 2].item()]
     for key in ("friction", "body_weight"):
         a, _ = PRIVILEGED_LAYOUT[key]
         assert m[a] == x[a]
