@@ -19,6 +19,8 @@ frame's signed permutation is tiled across the frames. All maps are ``x[..., per
 
 from __future__ import annotations
 
+import functools
+
 import torch
 from tensordict import TensorDict
 
@@ -100,8 +102,9 @@ def frame_mirror(layout: dict[str, tuple[int, int]]) -> tuple[torch.Tensor, torc
     return torch.tensor(perm), torch.tensor(sign)
 
 
+@functools.cache
 def _group_frames() -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
-    from envs import locomotion_env as le
+    from envs import locomotion_env as le  # lazily: the env imports envs.mdp
 
     shifted = {k: (a + le.PROPRIO_DIM, b + le.PROPRIO_DIM) for k, (a, b) in le.PRIVILEGED_LAYOUT.items()}
     state = {**le.PROPRIO_LAYOUT, **shifted}  # critic / disc_state frame: proprio, then privileged
@@ -114,27 +117,23 @@ def _group_frames() -> dict[str, tuple[torch.Tensor, torch.Tensor]]:
     }
 
 
-_FRAMES: dict[str, tuple[torch.Tensor, torch.Tensor]] | None = None
-_CACHE: dict[tuple[str, int, torch.device], tuple[torch.Tensor, torch.Tensor]] = {}
-
-
 def group_mirror(group: str, dim: int, device: torch.device | str) -> tuple[torch.Tensor, torch.Tensor]:
     """``(perm, sign)`` ``(dim,)`` of observation group ``group`` stacked to ``dim`` (a multiple of its frame)."""
-    global _FRAMES
-    key = (group, dim, torch.device(device))
-    if key not in _CACHE:
-        if _FRAMES is None:
-            _FRAMES = _group_frames()
-        if group not in _FRAMES:
-            raise KeyError(f"no mirror for observation group {group!r}; groups with one: {', '.join(_FRAMES)}")
-        perm, sign = _FRAMES[group]
-        d = perm.numel()
-        if dim % d:
-            raise ValueError(f"group {group!r}: width {dim} is not a stack of {d}-wide frames")
-        k = dim // d
-        perm = (perm[None, :] + d * torch.arange(k)[:, None]).reshape(-1)
-        _CACHE[key] = perm.to(device), sign.repeat(k).to(device)
-    return _CACHE[key]
+    return _stacked_mirror(group, dim, torch.device(device))
+
+
+@functools.cache
+def _stacked_mirror(group: str, dim: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    frames = _group_frames()
+    if group not in frames:
+        raise KeyError(f"no mirror for observation group {group!r}; groups with one: {', '.join(frames)}")
+    perm, sign = frames[group]
+    d = perm.numel()
+    if dim % d:
+        raise ValueError(f"group {group!r}: width {dim} is not a stack of {d}-wide frames")
+    k = dim // d
+    perm = (perm[None, :] + d * torch.arange(k)[:, None]).reshape(-1)
+    return perm.to(device), sign.repeat(k).to(device)
 
 
 def mirror_group(group: str, x: torch.Tensor) -> torch.Tensor:
@@ -149,12 +148,10 @@ def mirror_actions(a: torch.Tensor) -> torch.Tensor:
     return a[..., perm] * sign.to(a.dtype)
 
 
+@functools.cache
 def _action_mirror(device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
-    key = ("actions", NUM_JOINTS, torch.device(device))
-    if key not in _CACHE:
-        p, s = joint_mirror()
-        _CACHE[key] = torch.tensor(p, device=device), torch.tensor(s, device=device)
-    return _CACHE[key]
+    p, s = joint_mirror()
+    return torch.tensor(p, device=device), torch.tensor(s, device=device)
 
 
 def mirror_obs(obs: TensorDict) -> TensorDict:

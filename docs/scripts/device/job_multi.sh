@@ -14,6 +14,9 @@ S12D_ENV=(--set env.rewards.tracking_lin_vel.params.planar=true --set env.reward
           --set 'env.rewards.default_joint_pos.params.joints=["hip_yaw","hip_roll"]' --set env.rewards.ref_joint_pos.weight=1.6
           --set env.rewards.contact_forces.params.threshold=600)
 STD=(--set 'agent.actor.distribution_cfg.std_range=[0.2,1.0]')
+S16N=(--init_from "$TEACHER" --critic_warmup 20 "${S12D_ENV[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.5]'
+      --set env.rewards.action_smoothness.weight=-0.01 --set env.rewards.tracking_ang_vel.params.filter_s=0.25
+      --set env.commands.curriculum_threshold=0.5)  # s16n's items; the s18* specs add the mirror to them
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
     s12d) TASK=casbot_teacher; SETS=(--set agent.algorithm.entropy_coef=0.01 "${S12D_ENV[@]}") ;;
@@ -44,20 +47,11 @@ spec_for() {  # sets TASK and SETS for a new run
                                      --set env.commands.curriculum_threshold=0.5) ;;
     # the same with the noise ceiling halved: the projection (session 15) puts the std at 0.5 on load.
     # Both s16 specs run with the command curriculum's window rule (session 16, commands.curriculum_window)
-    s16n) TASK=casbot_teacher; SETS=(--init_from "$TEACHER" --critic_warmup 20 "${S12D_ENV[@]}"
-                                     --set 'agent.actor.distribution_cfg.std_range=[0.2,0.5]'
-                                     --set env.rewards.action_smoothness.weight=-0.01
-                                     --set env.rewards.tracking_ang_vel.params.filter_s=0.25
-                                     --set env.commands.curriculum_threshold=0.5) ;;
+    s16n) TASK=casbot_teacher; SETS=("${S16N[@]}") ;;
     # session 18: s16n with the left-right mirror (rsl-rl's symmetry extension): the mirror loss at 0.1 (s18c)
     # and 1.0 (s18l), and the data augmentation with the loss at 1.0 (s18m); the last two lose the gait on the CPU
     s18c|s18l|s18m) TASK=casbot_teacher; local coef=$([[ $1 == s18c ]] && echo 0.1 || echo 1.0)
-          SETS=(--init_from "$TEACHER" --critic_warmup 20 "${S12D_ENV[@]}"
-                --set 'agent.actor.distribution_cfg.std_range=[0.2,0.5]'
-                --set env.rewards.action_smoothness.weight=-0.01
-                --set env.rewards.tracking_ang_vel.params.filter_s=0.25
-                --set env.commands.curriculum_threshold=0.5
-                --set agent.algorithm.symmetry_cfg.use_mirror_loss=true
+          SETS=("${S16N[@]}" --set agent.algorithm.symmetry_cfg.use_mirror_loss=true
                 --set agent.algorithm.symmetry_cfg.mirror_loss_coeff=$coef)
           [[ $1 == s18m ]] && SETS+=(--set agent.algorithm.symmetry_cfg.use_data_augmentation=true) ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
