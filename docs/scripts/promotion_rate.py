@@ -15,14 +15,49 @@ Both come from the env's own rule (``CasbotLocomotionEnv.terrain_moves``).
 It also prints the fallen share, the mean distance from the block centre, the median ratio of
 walked to commanded distance, the mean length of the commanded path, and the planar tracking
 reward per second as a share of its maximum (the command curriculum's measure: the ranges widen
-when the finished episodes' mean exceeds ``commands.curriculum_threshold``). A level is stable where
-up and down balance; the mean terrain level of training sits where they do.
+when the finished episodes' mean exceeds ``commands.curriculum_threshold``). Last, over all robots,
+the shares whose first episode goes up and down, and their difference, the net move per episode:
+for an episode that ended in a fall, the verdict is the env's at that step (it demotes a fall
+unless the robot ended out of its block).
+A level is stable where up and down balance; the mean terrain level of training sits where they do.
+The terminations of the whole rollout are counted by cause (base too low, tilt, pelvis contact).
 
     python docs/scripts/promotion_rate.py resources/teachers/casbot_teacher --level 0 --num_envs 64
     python docs/scripts/promotion_rate.py resources/teachers/casbot_teacher --set env.commands.heading_command=true
 """
 
 import fixed_command
+
+
+def watch_terminations(env, ended):
+    """Wrap the env's termination check (tensor ops only, so a captured step records it too) to count
+    the terminations of every step by cause, and to take the curriculum's verdict on each robot's
+    first episode where it ends in a termination, before the reset moves the robot.
+
+    ``ended (N,)`` bool: robots whose first episode has ended, updated in place by the caller after
+    each step. Returns ``causes (3,)`` long (low base / tilt / pelvis contact; one fall may count
+    under several) and ``fell_moves (2,)`` long (first episodes that ended in a fall and go up /
+    down: the env demotes a fall unless the robot ended out of its block)."""
+    import torch
+
+    tc = env.cfg.termination
+    causes = torch.zeros(3, dtype=torch.long, device=env.device)
+    fell_moves = torch.zeros(2, dtype=torch.long, device=env.device)
+    check = env._check_termination
+
+    def wrapped():
+        terminated, time_outs, faults = check()
+        low = env.base_height < tc.min_base_height
+        tilt = (env.euler[:, :2].abs() > tc.max_tilt).any(dim=1)
+        contact = env.base_contact_force > tc.base_contact_force
+        causes.add_((torch.stack([low, tilt, contact]) & terminated).sum(dim=1))
+        up, down = env.terrain_moves(terminated)
+        first = terminated & ~ended
+        fell_moves.add_(torch.stack([first & up, first & down]).sum(dim=1))
+        return terminated, time_outs, faults
+
+    env._check_termination = wrapped
+    return causes, fell_moves
 
 
 def main() -> None:
@@ -34,6 +69,7 @@ def main() -> None:
     env, policy = fixed_command.load(a, None)
     obs = env.get_observations()
     reset = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
+    causes, fell_moves = watch_terminations(env, reset)
     steps = env.max_episode_length - 1  # the step before the time-out
     for _ in range(min(a.steps, steps) if a.steps > 0 else steps):
         with torch.inference_mode():
@@ -51,14 +87,23 @@ def main() -> None:
     # of its maximum (the ranges widen when it exceeds commands.curriculum_threshold)
     secs = (env.episode_length_buf.float() * env.dt).clamp(min=env.dt)
     tracking = float((env.episode_sums["tracking_lin_vel"] / secs)[ok].mean() / env.tracking_lin_vel_max_per_s)
+    # every robot's first episode, with the env's verdict on those that ended in a fall (taken at the
+    # fall): where up and down balance, the mean level of training stays
+    fell_up, fell_down = fell_moves.tolist()
+    all_up = (int((up & ok).sum()) + fell_up) / env.num_envs
+    all_down = (int((down & ok).sum()) + fell_down) / env.num_envs
     print(
         f"level {a.level}: {n} of {env.num_envs} robots ran the full episode ({int(reset.sum())} fell or reset); "
         f"of those: promoted {float(up[ok].float().mean()):.2f}, demoted {float(down[ok].float().mean()):.2f}; "
         f"distance from the block centre {float(dist[ok].mean()):.2f} m (half a block: "
         f"{env.cfg.terrain.block_size / 2:.1f} m); walked / commanded {ratio:.2f} "
         f"(median); commanded path {float(path[ok].mean()):.2f} m; planar tracking {tracking:.3f} of its maximum "
-        f"(the command ranges widen above {env.cfg.commands.curriculum_threshold})"
+        f"(the command ranges widen above {env.cfg.commands.curriculum_threshold}); of all robots, with the "
+        f"falls' verdicts at the fall ({fell_up} up, {fell_down} down): up {all_up:.2f}, down {all_down:.2f}, "
+        f"net {all_up - all_down:+.2f} levels per episode"
     )
+    c = causes.tolist()
+    print(f"terminations by cause (one may count under several): base low {c[0]}, tilt {c[1]}, pelvis contact {c[2]}")
 
 
 if __name__ == "__main__":

@@ -54,6 +54,9 @@ spec_for() {  # sets TASK and SETS for a new run
           SETS=("${S16N[@]}" --set agent.algorithm.symmetry_cfg.use_mirror_loss=true
                 --set agent.algorithm.symmetry_cfg.mirror_loss_coeff=$coef)
           [[ $1 == s18m ]] && SETS+=(--set agent.algorithm.symmetry_cfg.use_data_augmentation=true) ;;
+    # session 19: s16n with the noise ceiling at 0.3: the sampled teacher leaves level 0 more often at a smaller
+    # std (docs/results.md, "Session 19"), so does its terrain level climb sooner than s16n's at 8192 envs?
+    s19u) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]') ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
     s13g) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
