@@ -36,7 +36,8 @@ def watch_terminations(env, ended):
 
     ``ended (N,)`` bool: robots whose first episode has ended, updated in place by the caller after
     each step. Returns ``causes (3,)`` long (low base / tilt / pelvis contact; one fall may count
-    under several) and ``fell_moves (2,)`` long (first episodes that ended in a fall and go up /
+    under several; the three tests restate ``_check_termination``'s, which the env does not keep) and
+    ``fell_moves (2,)`` long (first episodes that ended in a fall and go up /
     down: the env demotes a fall unless the robot ended out of its block)."""
     import torch
 
