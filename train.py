@@ -47,7 +47,12 @@ class CliError(Exception):
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", required=True)
-    p.add_argument("--num_envs", type=int, default=None)
+    p.add_argument(
+        "--num_envs",
+        type=int,
+        default=None,
+        help="worlds per GPU (default: 4096 on CUDA, 8 on CPU, the run's own on --resume)",
+    )
     p.add_argument("--max_iterations", type=int, default=None)
     p.add_argument("--device", default=None, help="cuda:0 / cpu (default: cuda if available)")
     p.add_argument("--seed", type=int, default=0)
@@ -70,7 +75,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--headless", action="store_true", help="accepted for legged_gym parity; training never renders")
     p.add_argument("--teacher", default=None, help="teacher run (student tasks)")
     p.add_argument("--teacher_checkpoint", default=None)
-    p.add_argument("--terrain_levels", type=int, default=None, help="override the number of terrain levels")
+    p.add_argument(
+        "--terrain_levels",
+        type=int,
+        default=None,
+        help="terrain levels (default: 20 on CUDA, 2 on CPU, the run's own on --resume)",
+    )
     p.add_argument("--log_root", default=str(ROOT / "logs"))
     p.add_argument("--save_interval", type=int, default=None)
     p.add_argument(
@@ -176,6 +186,15 @@ def _overrides(args: argparse.Namespace, recorded: dict) -> list[str]:
     return list(recorded.get("overrides", [])) + list(args.overrides)
 
 
+def _recorded_size(recorded: dict) -> dict[str, int]:
+    """``num_envs`` and ``num_levels`` (terrain levels) of a resumed run's ``config.json`` ``env``
+    section, where recorded as positive integers (``{}`` for a new run)."""
+    env = recorded.get("env") if isinstance(recorded.get("env"), dict) else {}
+    terrain = env.get("terrain") if isinstance(env.get("terrain"), dict) else {}
+    out = {"num_envs": env.get("num_envs"), "num_levels": terrain.get("num_levels")}
+    return {k: v for k, v in out.items() if isinstance(v, int) and not isinstance(v, bool) and v > 0}
+
+
 def env_dims(env) -> dict[str, int]:
     return {k: int(v.shape[-1]) for k, v in env.get_observations().items()}
 
@@ -193,13 +212,22 @@ def build(args: argparse.Namespace):
     defaults = GPU_DEFAULTS if device.startswith("cuda") else CPU_DEFAULTS
     env_cfg = task.env_cfg()
     agent_cfg = task.agent_cfg()
-    env_cfg.num_envs = args.num_envs if args.num_envs is not None else defaults["num_envs"]
+    recorded = _recorded_config(args, Path(args.log_root) / task.name)
+    # a resume keeps the run's env count and terrain grid unless the flags are given again (a CPU
+    # resume of a 20-level run must not fall back to the CPU default of 2 levels)
+    kept = _recorded_size(recorded)
+    env_cfg.num_envs = args.num_envs if args.num_envs is not None else kept.get("num_envs", defaults["num_envs"])
     env_cfg.seed = args.seed + rank
-    levels = args.terrain_levels or defaults["levels"]
-    env_cfg.terrain.num_levels = min(levels, env_cfg.terrain.num_levels) if args.terrain_levels is None else levels
+    if args.terrain_levels is not None:
+        if args.terrain_levels < 1:
+            raise CliError(f"--terrain_levels must be >= 1, got {args.terrain_levels}")
+        env_cfg.terrain.num_levels = args.terrain_levels
+    elif "num_levels" in kept:
+        env_cfg.terrain.num_levels = kept["num_levels"]
+    else:
+        env_cfg.terrain.num_levels = min(defaults["levels"], env_cfg.terrain.num_levels)
     from cfg.overrides import OverrideError, apply_overrides, jsonable
 
-    recorded = _recorded_config(args, Path(args.log_root) / task.name)
     overrides = _overrides(args, recorded)
     try:
         overrides = apply_overrides({"env": env_cfg, "agent": agent_cfg}, overrides)
@@ -332,7 +360,8 @@ def build(args: argparse.Namespace):
     if rank == 0:
         log_dir.mkdir(parents=True, exist_ok=True)
     switched = any(v is not None for v in (args.cuda_graph_update, args.mixed_precision, explicit_tf32))
-    if (not args.resume or args.overrides or switched) and rank == 0:  # a resume records new --set items/switches
+    resized = kept != _recorded_size(config) if kept else False  # a resume given another --num_envs/--terrain_levels
+    if (not args.resume or args.overrides or switched or resized) and rank == 0:  # a resume records what it changes
         tmp = log_dir / "config.json.tmp"
         tmp.write_text(json.dumps(config, indent=2, default=str))
         os.replace(tmp, log_dir / "config.json")

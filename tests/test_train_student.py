@@ -61,6 +61,30 @@ def test_teacher_training_writes_run_and_resumes(teacher_run):
     assert torch.load(run / "model_2.pt", weights_only=False)["iter"] == 2
 
 
+def test_resume_keeps_the_runs_env_count_and_terrain_levels(teacher_run, tmp_path):
+    """A resume without --num_envs / --terrain_levels builds the env the run recorded, not the CPU
+    defaults (8 envs, 2 levels); given again, the flags win and config.json records them."""
+    import shutil
+
+    _, run = teacher_run
+    copy = tmp_path / "casbot_teacher" / "r"
+    shutil.copytree(run, copy)
+    cfg = json.loads((copy / "config.json").read_text())
+    cfg["env"]["num_envs"], cfg["env"]["terrain"]["num_levels"] = 3, 4  # as if trained on 3 envs, 4 levels
+    (copy / "config.json").write_text(json.dumps(cfg))
+    resume = ["--task", "casbot_teacher", "--resume", "--load_run", "r", "--log_root", str(tmp_path), "--device", "cpu"]
+    runner, _, _ = train.build(train.parse_args(resume))
+    env = runner.env
+    assert env.num_envs == 3 and env.cfg.terrain.num_levels == 4
+    assert int(env.terrain_levels.max()) <= 3 and env.tterrain.origins.shape[:2] == (4, env.cfg.terrain.num_terrains)
+    assert json.loads((copy / "config.json").read_text())["env"]["num_envs"] == 3  # unchanged: not rewritten
+    runner, _, _ = train.build(train.parse_args(resume + ["--num_envs", "2", "--terrain_levels", "2"]))
+    assert runner.env.num_envs == 2 and runner.env.cfg.terrain.num_levels == 2
+    rec = json.loads((copy / "config.json").read_text())["env"]
+    assert (rec["num_envs"], rec["terrain"]["num_levels"]) == (2, 2)  # the next resume keeps the new size
+    assert train.main(resume + ["--terrain_levels", "0"]) == 2
+
+
 def test_checkpoints_log_the_policy_weight_rms(teacher_run):
     """Each checkpoint also logs ``Policy/weight_rms/<layer>`` = sqrt(mean(W^2)) of the actor's
     linear layers, equal to the checkpoint's own weights."""

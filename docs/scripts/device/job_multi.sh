@@ -57,6 +57,10 @@ spec_for() {  # sets TASK and SETS for a new run
     # session 19: s16n with the noise ceiling at 0.3: the sampled teacher leaves level 0 more often at a smaller
     # std (docs/results.md, "Session 19"), so does its terrain level climb sooner than s16n's at 8192 envs?
     s19u) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]') ;;
+    # session 20: s19u with the command range at 1.0 m/s from the start; on this CPU's 20-level grid (64 envs)
+    # its level climbs past 1 in 150 iterations where s16n's stays below 0.5 (docs/results.md, "Session 20")
+    s20u) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
+                                     --set env.commands.init_lin_vel=1.0) ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
     s13g) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
