@@ -58,7 +58,7 @@ spec_for() {  # sets TASK and SETS for a new run
     # std (docs/results.md, "Session 19"), so does its terrain level climb sooner than s16n's at 8192 envs?
     s19u) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]') ;;
     # session 20: s19u with the command range at 1.0 m/s from the start; on this CPU's 20-level grid (64 envs)
-    # its level climbs past 1 in 150 iterations where s16n's stays below 0.5 (docs/results.md, "Session 20")
+    # its level passes 1 by iteration 170 while s16n's is at 0.34 (docs/results.md, "Session 20")
     s20u) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
                                      --set env.commands.init_lin_vel=1.0) ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
