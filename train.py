@@ -360,7 +360,7 @@ def build(args: argparse.Namespace):
     if rank == 0:
         log_dir.mkdir(parents=True, exist_ok=True)
     switched = any(v is not None for v in (args.cuda_graph_update, args.mixed_precision, explicit_tf32))
-    resized = kept != _recorded_size(config) if kept else False  # a resume given another --num_envs/--terrain_levels
+    resized = bool(kept) and kept != _recorded_size(config)  # a resume given another --num_envs/--terrain_levels
     if (not args.resume or args.overrides or switched or resized) and rank == 0:  # a resume records what it changes
         tmp = log_dir / "config.json.tmp"
         tmp.write_text(json.dumps(config, indent=2, default=str))
