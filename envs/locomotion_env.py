@@ -103,6 +103,9 @@ class CasbotLocomotionEnv(VecEnv):
 
         # --- state buffers
         self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
+        self._episode_start = torch.zeros(n, dtype=torch.long, device=dev)
+        """``episode_length_buf`` at which each world's current episode began to be counted, ``(N,)``
+        long: 0, except for the first episode after an assignment (rsl-rl's random initial lengths)."""
         self.commands = torch.zeros(n, 3, device=dev)
         self.heading_target = torch.zeros(n, device=dev)
         """Target heading [rad] of each world, ``(N,)`` (``CommandsCfg.heading_command`` only)."""
@@ -299,9 +302,15 @@ class CasbotLocomotionEnv(VecEnv):
 
     @episode_length_buf.setter
     def episode_length_buf(self, value: torch.Tensor) -> None:
-        # written in place: rsl-rl assigns a new tensor (random initial episode lengths), and the
-        # captured step graph must keep reading the same buffer
+        """Assigned lengths start partial episodes: rsl-rl's random initial lengths (a new run, and
+        every resume) make each world's first episode end early. Such an episode's per-second
+        term means count from the assigned length (before session 21 they divided by the full
+        length), and it moves no terrain level: it is often too short to walk out of its block,
+        so it could mostly only demote."""
+        # written in place: rsl-rl assigns a new tensor, and the captured step graph must keep
+        # reading the same buffer
         self._episode_length_buf.copy_(value)
+        self._episode_start.copy_(self._episode_length_buf)
 
     def get_observations(self) -> TensorDict:
         """Current observations (a copy: the env's own buffers change in place every step)."""
@@ -536,7 +545,7 @@ class CasbotLocomotionEnv(VecEnv):
         return total
 
     def _update_episode_logs(self, dones: torch.Tensor) -> None:
-        secs = (self.episode_length_buf.float() * self.dt).clamp(min=self.dt)
+        secs = ((self.episode_length_buf - self._episode_start).float() * self.dt).clamp(min=self.dt)
         self._last_episode_means.copy_(torch.where(dones, self._episode_sums / secs, self._last_episode_means))
         self._episode_sums.masked_fill_(dones, 0.0)
         self.has_finished_episode |= dones
@@ -596,7 +605,8 @@ class CasbotLocomotionEnv(VecEnv):
         n, dev = self.num_envs, self.device
         if curriculum:
             moved = mask if faults is None else mask & ~faults
-            self._update_terrain_curriculum(moved, fell)
+            # a partial episode (random initial length) is no verdict on its block
+            self._update_terrain_curriculum(moved & (self._episode_start == 0), fell)
             self._update_command_curriculum(moved)
         self.env_origins.copy_(
             torch.where(mask[:, None], self.tterrain.origins[self.terrain_levels, self.terrain_cols], self.env_origins)
@@ -627,6 +637,7 @@ class CasbotLocomotionEnv(VecEnv):
 
         # env buffers
         self.episode_length_buf.masked_fill_(mask, 0)
+        self._episode_start.masked_fill_(mask, 0)
         for b in (self.actions, self.last_actions, self.last_last_actions, self.last_dof_vel):
             b.masked_fill_(m1, 0.0)
         self.push_timer.masked_fill_(mask, 0.0)

@@ -325,6 +325,34 @@ def test_commanded_path_demotion_against_hand_computation():
     assert env.terrain_levels.tolist() == [1, 1, 1, 1, 1]
 
 
+def test_a_partial_episode_moves_no_level_and_counts_its_means_from_its_start():
+    """rsl-rl assigns random initial episode lengths (a new run, every resume). The first episode of
+    such a world ends early: it is no verdict on its block (too short to walk out of it, it could
+    mostly only demote) and its per-second term means divide by the steps it ran, not by
+    ``episode_length_buf``. Its next episode counts."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=3, levels=3))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.episode_length_buf = torch.tensor([0, 600, 0])  # world 1 starts 600 steps into its episode
+    env.terrain_levels[:] = 1
+    env.env_origins.copy_(env.tterrain.origins[env.terrain_levels, env.terrain_cols])
+    env.sim.qpos[:, 0:2] = env.env_origins[:, :2]  # at the block centres: no promotion
+    # per-second means: world 0 ran 50 steps, world 1 ran 10 (from 600), world 2 is not done
+    env._episode_length_buf.copy_(torch.tensor([50, 610, 50]))
+    sums = torch.tensor([1.0, 1.0, 1.0])
+    env._episode_sums[:] = sums
+    env._update_episode_logs(torch.tensor([True, True, False]))
+    expect = torch.tensor([1.0 / (50 * env.dt), 1.0 / (10 * env.dt), 0.0])
+    torch.testing.assert_close(env._last_episode_means[0], expect)
+    # all three fell: the full episodes demote, the partial one keeps its level
+    everyone = torch.ones(3, dtype=torch.bool)
+    env._reset(everyone, curriculum=True, fell=everyone)
+    assert env.terrain_levels.tolist() == [0, 1, 0]
+    assert env._episode_start.tolist() == [0, 0, 0]
+    env.sim.qpos[:, 0:2] = env.env_origins[:, :2]
+    env._reset(everyone, curriculum=True, fell=everyone)  # world 1's next episode is a full one
+    assert env.terrain_levels.tolist() == [0, 0, 0]
+
+
 def test_commanded_path_integrates_the_commands_along_the_robots_heading():
     """``cmd_path`` after k steps = sum_t dt * R(yaw_t) cmd_xy (hand computation from the recorded
     yaws); a reset starts it at 0 and records the new spawn point."""
