@@ -12,6 +12,7 @@ largest mini-batch (the first is 0: rollout and update see the same policy).
 """
 
 import argparse
+import json
 import shutil
 import statistics
 import sys
@@ -27,19 +28,22 @@ from tmp_rsl.teacher import latest_checkpoint  # noqa: E402
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("run", type=Path, help="a run folder (config.json and model_*.pt)")
+    p.add_argument("run", type=Path, help="a run folder (config.json, model_*.pt), adaptive schedule")
     p.add_argument("--num_envs", type=int, default=64)
     p.add_argument("--lr", type=float, default=1e-5, help="learning rate held before every step")
     p.add_argument("--iterations", type=int, default=3)
     p.add_argument("--device", default="cpu")
     a = p.parse_args()
+    recorded = json.loads((a.run / "config.json").read_text())
+    if recorded["agent"]["algorithm"].get("schedule") != "adaptive":
+        sys.exit(f"{a.run}: its learning-rate schedule is not adaptive, so PPO computes no KL to probe")
     ckpt = latest_checkpoint(a.run)
     with tempfile.TemporaryDirectory() as tmp:
-        run = Path(tmp) / "casbot_teacher" / "probe"
+        run = Path(tmp) / recorded["task"] / "probe"
         run.mkdir(parents=True)
         shutil.copy(a.run / "config.json", run / "config.json")
         shutil.copy(ckpt, run / ckpt.name)
-        argv = ["--task", "casbot_teacher", "--device", a.device, "--num_envs", str(a.num_envs), "--log_root", tmp]
+        argv = ["--task", recorded["task"], "--device", a.device, "--num_envs", str(a.num_envs), "--log_root", tmp]
         runner, _, _ = train.build(train.parse_args([*argv, "--resume", "--load_run", "probe"]))
         alg = runner.alg
         kls: list[float] = []
