@@ -304,9 +304,8 @@ class CasbotLocomotionEnv(VecEnv):
     def episode_length_buf(self, value: torch.Tensor) -> None:
         """Assigned lengths start partial episodes: rsl-rl's random initial lengths (a new run, and
         every resume) make each world's first episode end early. Such an episode's per-second
-        term means count from the assigned length (before session 21 they divided by the full
-        length), and it moves no terrain level: it is often too short to walk out of its block,
-        so it could mostly only demote."""
+        term means count from the assigned length, and it moves no terrain level: it is often
+        too short to walk out of its block, so it could mostly only demote."""
         # written in place: rsl-rl assigns a new tensor, and the captured step graph must keep
         # reading the same buffer
         self._episode_length_buf.copy_(value)
