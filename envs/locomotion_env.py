@@ -305,11 +305,14 @@ class CasbotLocomotionEnv(VecEnv):
         """Assigned lengths start partial episodes: rsl-rl's random initial lengths (a new run, and
         every resume) make each world's first episode end early. Such an episode's per-second
         term means count from the assigned length, and it moves no terrain level: it is often
-        too short to walk out of its block, so it could mostly only demote."""
+        too short to walk out of its block, so it could mostly only demote. The term sums restart
+        with the count, so an assignment mid-episode divides only the steps after it by their
+        count."""
         # written in place: rsl-rl assigns a new tensor, and the captured step graph must keep
         # reading the same buffer
         self._episode_length_buf.copy_(value)
         self._episode_start.copy_(self._episode_length_buf)
+        self._episode_sums.zero_()
 
     def get_observations(self) -> TensorDict:
         """Current observations (a copy: the env's own buffers change in place every step)."""

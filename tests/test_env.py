@@ -353,6 +353,21 @@ def test_a_partial_episode_moves_no_level_and_counts_its_means_from_its_start():
     assert env.terrain_levels.tolist() == [0, 0, 0]
 
 
+def test_assigning_lengths_mid_episode_restarts_the_term_sums_with_the_count():
+    """An assignment after some steps: the sums gathered before it are dropped, so the per-second
+    mean at the episode's end is (sum of the steps after the assignment) / (their count * dt)."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env._episode_length_buf.copy_(torch.tensor([40, 40]))
+    env._episode_sums[:] = 5.0  # gathered before the assignment
+    env.episode_length_buf = torch.tensor([100, 200])
+    assert (env._episode_sums == 0).all()
+    env._episode_sums[:] = 2.0  # gathered over the next 20 steps
+    env._episode_length_buf.copy_(torch.tensor([120, 220]))
+    env._update_episode_logs(torch.tensor([True, True]))
+    torch.testing.assert_close(env._last_episode_means[0], torch.full((2,), 2.0 / (20 * env.dt)))
+
+
 def test_commanded_path_integrates_the_commands_along_the_robots_heading():
     """``cmd_path`` after k steps = sum_t dt * R(yaw_t) cmd_xy (hand computation from the recorded
     yaws); a reset starts it at 0 and records the new spawn point."""
