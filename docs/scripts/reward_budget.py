@@ -10,10 +10,14 @@ deterministic policy of a run at fixed commands and prints, from the per-step we
   the contact-force term alone clips (the other terms sum to >= 0),
 - the per-foot touch force of feet in contact (mean, 90th and 99th percentile, maximum), and in single support
   the share of steps whose stance-foot force exceeds the contact-force threshold,
-- the clipped share the same steps would have under other contact-force thresholds
-  (``--thresholds``), recomputed from the recorded foot forces.
+- the clipped share and the paid reward per second the same steps would have under other
+  contact-force thresholds (``--thresholds``), recomputed from the recorded foot forces.
 
     python docs/scripts/reward_budget.py logs/s8_teacher_run --set env.randomization.lag_step_s=0.005
+    python docs/scripts/reward_budget.py RUN --forward 1.0   # one forward command (vy = yaw = 0) instead
+
+Per command it also prints the reward the steps paid (each step's sum clipped at zero under
+``only_positive``), per second: what PPO maximises, so two policies compare on it under one reward.
 
 Steps in which a world resets are left out (the state after the step is the reset state).
 """
@@ -30,8 +34,11 @@ def main() -> None:
 
     p = fixed_command.parser(__doc__, steps=250)
     p.add_argument("--thresholds", type=float, nargs="*", default=[400.0, 500.0, 600.0, 700.0])
+    p.add_argument(
+        "--forward", type=float, nargs="+", metavar="VX", help="hold these forward commands (vy = yaw = 0) instead"
+    )
     a = p.parse_args()
-    for cmd in COMMANDS:
+    for cmd in [[vx, 0.0, 0.0] for vx in a.forward] if a.forward else COMMANDS:
         env, policy = fixed_command.load(a, cmd)
         names = env.active_reward_names
         scale = env.dt if env.cfg.rewards.scale_by_dt else 1.0
@@ -54,7 +61,11 @@ def main() -> None:
         total = r.sum(0)
         clipped = total < 0
         per_s = r.mean(1) / env.dt
-        print(f"cmd {cmd}: {r.shape[1]} world-steps, clipped {float(clipped.float().mean()):.3f}")
+        paid = total.clamp(min=0) if env.cfg.rewards.only_positive else total
+        print(
+            f"cmd {cmd}: {r.shape[1]} world-steps, clipped {float(clipped.float().mean()):.3f}, "
+            f"paid {float(paid.mean() / env.dt):+.3f} /s (unclipped sum {float(per_s.sum()):+.3f} /s)"
+        )
         for i, k in enumerate(names):
             cl = float(r[i, clipped].mean() / env.dt) if clipped.any() else float("nan")
             print(f"  {k:20s} {float(per_s[i]):+8.3f} /s   in clipped steps {cl:+8.3f} /s")
@@ -81,7 +92,12 @@ def main() -> None:
             for th in a.thresholds:
                 recorded = types.SimpleNamespace(foot_forces=f)  # the term itself, at another threshold
                 pen = cf.func(recorded, **{**cf.params, "threshold": th}) * cf.weight * scale
-                print(f"  contact threshold {th:5.0f} N: clipped {float((rest + pen < 0).float().mean()):.3f}")
+                tot = rest + pen
+                paid_th = tot.clamp(min=0) if env.cfg.rewards.only_positive else tot
+                print(
+                    f"  contact threshold {th:5.0f} N: clipped {float((tot < 0).float().mean()):.3f}, "
+                    f"paid {float(paid_th.mean() / env.dt):+.3f} /s"
+                )
         print(end="", flush=True)
 
 

@@ -61,6 +61,12 @@ spec_for() {  # sets TASK and SETS for a new run
     # its level passes 1 by iteration 170 while s16n's is at 0.34 (docs/results.md, "Session 20")
     s20u) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
                                      --set env.commands.init_lin_vel=1.0) ;;
+    # session 26: s20u on the H100 climbed to level 2 but learned to walk at under a quarter of the command;
+    # under its reward the slow walk pays more than the shipped teacher's (docs/results.md, "Session 26").
+    # With the linear tracking at 4x the table's weight and the reference-gait term off, the faster walk pays more
+    s26t) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
+                                     --set env.commands.init_lin_vel=1.0 --set env.rewards.tracking_lin_vel.weight=5.6
+                                     --set env.rewards.ref_joint_pos.weight=0.0) ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
     s13g) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
