@@ -35,12 +35,10 @@ def main() -> None:
 
     p = fixed_command.parser(__doc__, steps=400)
     p.add_argument("--yaw_filter_s", type=float, default=0.25, help="time constant of the filtered yaw rate [s]")
-    p.add_argument(
-        "--forward", type=float, nargs="+", metavar="VX", help="hold these forward commands (vy = yaw = 0) instead"
-    )
+    fixed_command.add_forward(p)
     a = p.parse_args()
     v0 = AUX_LAYOUT["base_lin_vel"][0]  # the forward speed in the aux targets
-    for cmd in [[vx, 0.0, 0.0] for vx in a.forward] if a.forward else COMMANDS:
+    for cmd in fixed_command.commands(a, COMMANDS):
         env, policy, runner = fixed_command.load(a, cmd, with_runner=True)
         aux = getattr(runner.alg, "aux_head", None)  # TMP students only
         if aux is not None:

@@ -37,6 +37,18 @@ def parser(doc: str, steps: int) -> argparse.ArgumentParser:
     return p
 
 
+def add_forward(p: argparse.ArgumentParser) -> None:
+    """Add ``--forward VX [VX ...]``: hold these forward commands (vy = yaw = 0) instead of a script's own."""
+    p.add_argument(
+        "--forward", type=float, nargs="+", metavar="VX", help="hold these forward commands (vy = yaw = 0) instead"
+    )
+
+
+def commands(a: argparse.Namespace, default) -> list[list[float]]:
+    """The commands to hold: ``[vx, 0, 0]`` per ``--forward`` value, else the script's ``default``."""
+    return [[vx, 0.0, 0.0] for vx in a.forward] if getattr(a, "forward", None) else list(default)
+
+
 def load(a: argparse.Namespace, cmd: list[float] | None, with_runner: bool = False):
     import play
     from cfg.overrides import apply_overrides

@@ -29,16 +29,20 @@ import fixed_command
 COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.3, 0.3, 0.0], [0.0, 0.0, 0.5])
 
 
+def paid_per_s(env, total) -> float:
+    """Mean reward paid per second for per-step sums ``total (M,)``: clipped at 0 under ``only_positive``."""
+    paid = total.clamp(min=0) if env.cfg.rewards.only_positive else total
+    return float(paid.mean() / env.dt)
+
+
 def main() -> None:
     import torch
 
     p = fixed_command.parser(__doc__, steps=250)
     p.add_argument("--thresholds", type=float, nargs="*", default=[400.0, 500.0, 600.0, 700.0])
-    p.add_argument(
-        "--forward", type=float, nargs="+", metavar="VX", help="hold these forward commands (vy = yaw = 0) instead"
-    )
+    fixed_command.add_forward(p)
     a = p.parse_args()
-    for cmd in [[vx, 0.0, 0.0] for vx in a.forward] if a.forward else COMMANDS:
+    for cmd in fixed_command.commands(a, COMMANDS):
         env, policy = fixed_command.load(a, cmd)
         names = env.active_reward_names
         scale = env.dt if env.cfg.rewards.scale_by_dt else 1.0
@@ -61,10 +65,9 @@ def main() -> None:
         total = r.sum(0)
         clipped = total < 0
         per_s = r.mean(1) / env.dt
-        paid = total.clamp(min=0) if env.cfg.rewards.only_positive else total
         print(
             f"cmd {cmd}: {r.shape[1]} world-steps, clipped {float(clipped.float().mean()):.3f}, "
-            f"paid {float(paid.mean() / env.dt):+.3f} /s (unclipped sum {float(per_s.sum()):+.3f} /s)"
+            f"paid {paid_per_s(env, total):+.3f} /s (unclipped sum {float(per_s.sum()):+.3f} /s)"
         )
         for i, k in enumerate(names):
             cl = float(r[i, clipped].mean() / env.dt) if clipped.any() else float("nan")
@@ -93,10 +96,9 @@ def main() -> None:
                 recorded = types.SimpleNamespace(foot_forces=f)  # the term itself, at another threshold
                 pen = cf.func(recorded, **{**cf.params, "threshold": th}) * cf.weight * scale
                 tot = rest + pen
-                paid_th = tot.clamp(min=0) if env.cfg.rewards.only_positive else tot
                 print(
                     f"  contact threshold {th:5.0f} N: clipped {float((tot < 0).float().mean()):.3f}, "
-                    f"paid {float(paid_th.mean() / env.dt):+.3f} /s"
+                    f"paid {paid_per_s(env, tot):+.3f} /s"
                 )
         print(end="", flush=True)
 
