@@ -105,6 +105,5 @@ for run in $RUNS; do
   pack_run "$run" "$TASK"; dirs+=("$LOGS/$TASK/$run")
 done
 python3 docs/scripts/device/summ.py "${dirs[@]}"
-# NO_CACHE=1: the carried cache already holds every kernel (no hot-path change since it was kept)
 [[ ${NO_CACHE:-0} == 1 ]] || tar -C ~/.cache -cJf "$OUT/warpcache.tar.xz" warp
 ls -la "$OUT"
