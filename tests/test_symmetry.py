@@ -93,6 +93,28 @@ def test_augment_appends_the_mirror_images_and_is_an_involution():
         S.mirror_group("policy", torch.randn(2, 50))
 
 
+def test_mirrored_policy_diagnostic_is_the_mirror_image_and_an_involution():
+    """``docs/scripts/fixed_command.mirrored`` (``--mirrored`` of the rollout diagnostics): at the
+    mirror image of an observation it acts as the mirror image of the policy's action, and twice
+    mirrored it is the policy again (an asymmetric linear policy, so neither holds by accident).
+    ``symmetrized`` (``--symmetrized``) is the mean of the two and its own mirror image."""
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "scripts"))
+    import fixed_command
+
+    w = torch.randn(705, 12, generator=torch.Generator().manual_seed(0))
+    policy = lambda o: o["policy"] @ w  # noqa: E731
+    obs = TensorDict({"policy": torch.randn(4, 705)}, batch_size=[4])
+    m = fixed_command.mirrored(policy)
+    assert torch.allclose(m(S.mirror_obs(obs)), S.mirror_actions(policy(obs)), atol=1e-5)
+    assert torch.allclose(fixed_command.mirrored(m)(obs), policy(obs), atol=1e-5)
+    assert not torch.allclose(m(obs), policy(obs), atol=1e-3)
+    sym = fixed_command.symmetrized(policy)  # (--symmetrized) its own mirror image
+    assert torch.allclose(fixed_command.mirrored(sym)(obs), sym(obs), atol=1e-5)
+    assert torch.allclose(sym(obs), 0.5 * (policy(obs) + m(obs)), atol=1e-6)
+
+
 def _mirror_joint_map(m: mujoco.MjModel) -> tuple[list[int], list[int], list[float], list[int], list[int]]:
     """Hinge joints' qpos/qvel addresses, their mirror partners' and signs (x/z axis: -1, y: +1)."""
     qa, qb, sign, va, vb = [], [], [], [], []

@@ -16,6 +16,8 @@ The same pair on the yaw rate's exponential moving average (time constant ``--ya
     python docs/scripts/command_response.py resources/teachers/casbot_teacher
     python docs/scripts/command_response.py RUN --set env.randomization.lag_step_s=0.005   # old lags
     python docs/scripts/command_response.py RUN --forward 0.25 0.5 0.75 1.0   # a forward-speed sweep
+    python docs/scripts/command_response.py RUN --forward 1.0 --mirrored      # its mirror image: turns the other way?
+    python docs/scripts/command_response.py RUN --forward 1.0 --symmetrized   # mean of the two: cannot turn
 
 Per command it also prints the range of the per-robot mean forward speeds and the resets (falls and
 time-outs) during the rollout. For a TMP student it adds the auxiliary head's estimate of the forward

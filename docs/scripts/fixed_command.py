@@ -1,12 +1,16 @@
 """Shared by the rollout diagnostics here: a run's deterministic policy under one held command.
 
 ``parser(doc, steps)`` gives the common arguments (run, --task, --num_envs, --steps, --warmup,
---level, --seed, --set, --stochastic); ``load(a, cmd)`` builds the run's env on the CPU with the
-``--set`` items, places the robots on ``--level``, holds the velocity command ``cmd`` (no
-resampling; ``None``: the env's own command sampling) and returns ``(env, policy)``, or
-``(env, policy, runner)`` with ``with_runner=True``. The policy
-returns the distribution's mean, or with ``--stochastic`` a sample of it, as in training (at the
-run's std, or at ``--std`` on every joint).
+--level, --seed, --set, --stochastic, --mirrored, --symmetrized); ``load(a, cmd)`` builds the run's
+env on the CPU with the ``--set`` items, places the robots on ``--level``, holds the velocity command
+``cmd`` (no resampling; ``None``: the env's own command sampling) and returns ``(env, policy)``, or
+``(env, policy, runner)`` with ``with_runner=True``. The policy returns the distribution's mean, or
+with ``--stochastic`` a sample of it, as in training (at the run's std, or at ``--std`` on every
+joint). With ``--mirrored`` it is the policy's left-right mirror image, ``M_a(pi(M_o(obs)))``
+(``envs.mdp.symmetry``): on the mirror-symmetric robot it turns where the policy turns the other
+way, so a drift it shares with the policy comes from the env, not from what the policy learned.
+With ``--symmetrized`` it is the mean of the two, ``(pi(obs) + M_a(pi(M_o(obs)))) / 2``: symmetric
+by construction, so it cannot turn on its own (with ``--stochastic`` each half draws its own sample).
 """
 
 import argparse
@@ -34,6 +38,16 @@ def parser(doc: str, steps: int) -> argparse.ArgumentParser:
         help="sample the actions from the policy's distribution, as in training (default: its mean)",
     )
     p.add_argument("--std", type=float, default=None, help="with --stochastic: sample at this std on every joint")
+    p.add_argument(
+        "--mirrored",
+        action="store_true",
+        help="play the policy's left-right mirror image M_a(pi(M_o(obs))) (envs.mdp.symmetry)",
+    )
+    p.add_argument(
+        "--symmetrized",
+        action="store_true",
+        help="play the mean of the policy and its mirror image (left-right symmetric by construction)",
+    )
     return p
 
 
@@ -50,6 +64,8 @@ def commands(a: argparse.Namespace, default) -> list[list[float]]:
 
 
 def load(a: argparse.Namespace, cmd: list[float] | None, with_runner: bool = False):
+    if getattr(a, "mirrored", False) and getattr(a, "symmetrized", False):
+        raise SystemExit("--mirrored and --symmetrized: choose one")
     import play
     from cfg.overrides import apply_overrides
 
@@ -76,4 +92,23 @@ def load(a: argparse.Namespace, cmd: list[float] | None, with_runner: bool = Fal
             policy.distribution.std_range = [1e-6, 1e6]
             policy.distribution.std_param.data.fill_(a.std)
         policy = functools.partial(policy, stochastic_output=True)
+    if getattr(a, "mirrored", False):
+        policy = mirrored(policy)
+    elif getattr(a, "symmetrized", False):
+        policy = symmetrized(policy)
     return (env, policy, runner) if with_runner else (env, policy)
+
+
+def mirrored(policy):
+    """The left-right mirror image of ``policy`` (obs TensorDict -> actions ``(N, 12)``):
+    ``obs -> M_a(policy(M_o(obs)))``, with the maps of ``envs.mdp.symmetry``."""
+    from envs.mdp import symmetry as S
+
+    return lambda obs, **kw: S.mirror_actions(policy(S.mirror_obs(obs), **kw))
+
+
+def symmetrized(policy):
+    """The mean of ``policy`` and its mirror image: ``obs -> (policy(obs) + mirrored(policy)(obs)) / 2``,
+    left-right symmetric by construction (``mirrored`` of it is itself)."""
+    m = mirrored(policy)
+    return lambda obs, **kw: 0.5 * (policy(obs, **kw) + m(obs, **kw))
