@@ -7,8 +7,8 @@ env on the CPU with the ``--set`` items, places the robots on ``--level``, holds
 ``(env, policy, runner)`` with ``with_runner=True``. The policy returns the distribution's mean, or
 with ``--stochastic`` a sample of it, as in training (at the run's std, or at ``--std`` on every
 joint). With ``--mirrored`` it is the policy's left-right mirror image, ``M_a(pi(M_o(obs)))``
-(``envs.mdp.symmetry``): on the mirror-symmetric robot it turns where the policy turns the other
-way, so a drift it shares with the policy comes from the env, not from what the policy learned.
+(``envs.mdp.symmetry``): on the mirror-symmetric robot a turn the policy learned comes out the
+other way round, so a drift it shares with the policy comes from the env, not from the policy.
 With ``--symmetrized`` it is the mean of the two, ``(pi(obs) + M_a(pi(M_o(obs)))) / 2``: symmetric
 by construction, so it cannot turn on its own (with ``--stochastic`` each half draws its own sample).
 """
