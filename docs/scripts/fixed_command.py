@@ -38,12 +38,13 @@ def parser(doc: str, steps: int) -> argparse.ArgumentParser:
         help="sample the actions from the policy's distribution, as in training (default: its mean)",
     )
     p.add_argument("--std", type=float, default=None, help="with --stochastic: sample at this std on every joint")
-    p.add_argument(
+    side = p.add_mutually_exclusive_group()
+    side.add_argument(
         "--mirrored",
         action="store_true",
         help="play the policy's left-right mirror image M_a(pi(M_o(obs))) (envs.mdp.symmetry)",
     )
-    p.add_argument(
+    side.add_argument(
         "--symmetrized",
         action="store_true",
         help="play the mean of the policy and its mirror image (left-right symmetric by construction)",
@@ -64,8 +65,6 @@ def commands(a: argparse.Namespace, default) -> list[list[float]]:
 
 
 def load(a: argparse.Namespace, cmd: list[float] | None, with_runner: bool = False):
-    if getattr(a, "mirrored", False) and getattr(a, "symmetrized", False):
-        raise SystemExit("--mirrored and --symmetrized: choose one")
     import play
     from cfg.overrides import apply_overrides
 
