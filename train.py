@@ -325,13 +325,17 @@ def build(args: argparse.Namespace):
     agent_cfg.run_name = log_dir.name
     train_cfg = agent_cfg.to_dict()
     train_cfg["seed"] = args.seed + rank
-    if train_cfg["algorithm"].get("symmetry_cfg"):
-        from envs.mdp.symmetry import check_env
+    for on, key in (
+        (train_cfg["algorithm"].get("symmetry_cfg"), "agent.algorithm.symmetry_cfg"),
+        (agent_cfg.symmetric_actor.enabled, "agent.symmetric_actor"),
+    ):
+        if on:
+            from envs.mdp.symmetry import check_env
 
-        try:
-            check_env(env)
-        except ValueError as e:
-            raise CliError(f"agent.algorithm.symmetry_cfg: {e}") from e
+            try:
+                check_env(env)
+            except ValueError as e:
+                raise CliError(f"{key}: {e}") from e
     runner_cls = AtomicOnPolicyRunner
     if task.needs_teacher:
         from tmp_rsl.teacher import TeacherError, load_teacher_spec, resolve_teacher

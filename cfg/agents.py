@@ -44,6 +44,21 @@ class SymmetryCfg:
 
 
 @dataclass
+class SymmetricActorCfg:
+    """A left-right symmetric actor by construction (``tmp_rsl.models.SymmetricMLPModel``): the
+    ``MLPModel`` actor's mean becomes ``(f(o) + M_a f(M_o o)) / 2`` with the CASBOT SE's mirror
+    (``envs.mdp.symmetry``), during training and in the exports. Not in the paper: off by default;
+    ``--set agent.symmetric_actor.enabled=true`` turns it on for any task whose actor is an
+    ``MLPModel`` (teacher, student, oracle, baseline). Unlike ``SymmetryCfg`` (a loss or an
+    augmentation that pulls the policy towards symmetry) no weight can break it; it costs a second
+    actor pass per forward (one batch of twice the size)."""
+
+    enabled: bool = False
+    obs_mirror_func: str = "envs.mdp.symmetry:mirror_group"
+    action_mirror_func: str = "envs.mdp.symmetry:mirror_actions"
+
+
+@dataclass
 class PPOCfg:
     class_name: str = "PPO"
     num_learning_epochs: int = 2
@@ -185,6 +200,7 @@ class RunnerCfg:
     algorithm: PPOCfg = field(default_factory=PPOCfg)
     actor: dict = field(default_factory=lambda: _actor([1440, 768, 512, 256, 128, 64]))
     critic: dict = field(default_factory=_critic)
+    symmetric_actor: SymmetricActorCfg = field(default_factory=SymmetricActorCfg)
     # student phase only
     teacher: dict | None = None
     student: dict | None = None
@@ -194,6 +210,19 @@ class RunnerCfg:
         d = asdict(self)
         if d["student"] is None:
             d.pop("student")
+        sym_actor = d.pop("symmetric_actor")
+        if sym_actor["enabled"]:
+            actor_class = d["actor"].get("class_name")
+            if d["algorithm"]["class_name"] != "PPO":
+                raise ValueError(
+                    "agent.symmetric_actor wraps the actor of stock PPO (teacher, oracle, baseline); "
+                    f"{d['algorithm']['class_name']} runs its own actor passes"
+                )
+            if actor_class != "MLPModel":
+                raise ValueError(f"agent.symmetric_actor wraps an MLPModel actor; this task's actor is {actor_class}")
+            d["actor"]["class_name"] = "tmp_rsl.models:SymmetricMLPModel"
+            d["actor"]["obs_mirror"] = sym_actor["obs_mirror_func"]
+            d["actor"]["action_mirror"] = sym_actor["action_mirror_func"]
         alg = d["algorithm"]
         sym = alg.pop("symmetry_cfg", None)  # TSStudentCfg (distillation) has none
         if sym is not None and self.algorithm.symmetry_cfg.enabled:

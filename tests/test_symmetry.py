@@ -218,3 +218,110 @@ def test_teacher_trains_with_the_mirror_loss_and_the_student_refuses_it(tmp_path
     pack = str(Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher")
     assert train.main(["--task", "casbot_student", "--teacher", pack] + sym + args) == 2
     assert "TMPStudent has its own update" in capsys.readouterr().err
+
+
+def _random_symmetric_actor(obs: TensorDict, seed: int = 0):
+    """A ``SymmetricMLPModel`` with random weights and a normaliser with random (asymmetric) statistics."""
+    from tmp_rsl.models import SymmetricMLPModel
+
+    torch.manual_seed(seed)
+    actor = SymmetricMLPModel(
+        obs,
+        {"actor": ["policy", "privileged"]},
+        "actor",
+        12,
+        hidden_dims=[64, 32],
+        obs_normalization=True,
+        distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0},
+        obs_mirror="envs.mdp.symmetry:mirror_group",
+        action_mirror="envs.mdp.symmetry:mirror_actions",
+    )
+    actor.obs_normalizer.update(torch.randn(256, actor.obs_dim) * 3.0 + torch.randn(actor.obs_dim))
+    actor.eval()
+    return actor
+
+
+def test_symmetric_actor_is_its_own_mirror_image_and_loads_an_mlp_checkpoint():
+    """``tmp_rsl.models.SymmetricMLPModel`` with the CASBOT SE's mirror: at the mirror image of an
+    observation it outputs the mirror image of its action, for any weights and normaliser; its
+    output is the mean of a plain ``MLPModel`` with the same state dict and that model's mirror
+    image (so an ``MLPModel`` checkpoint loads into it as its symmetrised policy), and the
+    stochastic path samples around the same mean."""
+    from rsl_rl.models import MLPModel
+
+    obs = TensorDict({"policy": torch.randn(8, 15 * 47), "privileged": torch.randn(8, 3 * 213)}, batch_size=[8])
+    actor = _random_symmetric_actor(obs)
+    with torch.no_grad():
+        a = actor(obs)
+        assert torch.allclose(actor(S.mirror_obs(obs)), S.mirror_actions(a), atol=1e-5)
+        plain = MLPModel(
+            obs, {"actor": ["policy", "privileged"]}, "actor", 12, hidden_dims=[64, 32], obs_normalization=True,
+            distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0},
+        )  # fmt: skip
+        plain.load_state_dict(actor.state_dict())  # the same keys: no mirror buffer is saved
+        plain.eval()
+        ref = 0.5 * (plain(obs) + S.mirror_actions(plain(S.mirror_obs(obs))))
+        assert torch.allclose(a, ref, atol=1e-5)
+        assert not torch.allclose(plain(obs), a, atol=1e-3)  # the plain net is not symmetric by itself
+        actor(obs, stochastic_output=True)
+        assert torch.allclose(actor.output_mean, a, atol=1e-6)
+    # the exported module (TorchScript) carries the maps as buffers and gives the same actions
+    jit = torch.jit.script(actor.as_jit())
+    x = torch.cat([obs["policy"], obs["privileged"]], dim=-1)
+    assert torch.allclose(jit(x), a, atol=1e-5)
+
+
+def test_signed_permutation_refuses_maps_that_are_no_mirror():
+    from tmp_rsl.models import signed_permutation
+
+    perm, sign = signed_permutation(S.mirror_actions(torch.eye(12)), "action")
+    p, s = S.joint_mirror()
+    assert perm.tolist() == p and sign.tolist() == s
+    with pytest.raises(ValueError, match="not a signed permutation"):
+        signed_permutation(2.0 * torch.eye(3), "x")
+    with pytest.raises(ValueError, match="not its own inverse"):
+        signed_permutation(torch.eye(3)[[1, 2, 0]], "x")  # a 3-cycle
+
+
+def test_symmetric_actor_cfg_wraps_ppo_mlp_actors_only():
+    from cfg import get_task
+
+    agent = flat_runner_cfg()
+    assert agent.to_dict()["actor"]["class_name"] == "MLPModel"  # off by default
+    agent.symmetric_actor.enabled = True
+    actor = agent.to_dict()["actor"]
+    assert actor["class_name"] == "tmp_rsl.models:SymmetricMLPModel"
+    assert actor["obs_mirror"] == "envs.mdp.symmetry:mirror_group"
+    assert actor["hidden_dims"] == flat_runner_cfg().to_dict()["actor"]["hidden_dims"]
+    for task, match in (("casbot_student", "TMPStudent"), ("casbot_roa", "ROA"), ("casbot_ts_teacher", "Encoder")):
+        cfg = get_task(task).agent_cfg()
+        cfg.symmetric_actor.enabled = True
+        with pytest.raises(ValueError, match=match):
+            cfg.to_dict()
+
+
+def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_path):
+    """``--set agent.symmetric_actor.enabled=true``: train.py trains and resumes the teacher with the
+    symmetric actor, play.py rebuilds it from the run's config.json, and the exported TorchScript
+    policy is its own mirror image."""
+    import play
+    import train
+
+    args = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--log_root", str(tmp_path)]
+    on = ["--set", "agent.symmetric_actor.enabled=true"]
+    assert train.main(["--task", "casbot_teacher", "--max_iterations", "1", "--run_name", "s"] + on + args) == 0
+    run = tmp_path / "casbot_teacher" / "s"
+    resume = ["--task", "casbot_teacher", "--resume", "--load_run", str(run), "--max_iterations", "1"]
+    assert train.main(resume + args) == 0
+    ns = play.parse_args(["--task", "casbot_teacher", "--load_run", str(run), "--device", "cpu", "--num_envs", "2"])
+    env, runner, ckpt, _ = play.load_run(ns)
+    assert ckpt.name == "model_1.pt"
+    assert type(runner.alg.get_policy()).__name__ == "SymmetricMLPModel"
+    diffs = play.export(runner, run)
+    assert diffs["torchscript_max_abs_diff"] < 1e-4 and diffs["onnx_max_abs_diff"] < 1e-4
+    obs = env.get_observations().to("cpu")
+    x = torch.cat([obs["policy"], obs["privileged"]], dim=-1)
+    xm = torch.cat([S.mirror_group("policy", obs["policy"]), S.mirror_group("privileged", obs["privileged"])], -1)
+    policy = torch.jit.load(str(run / "policy.pt"))
+    with torch.no_grad():
+        assert torch.allclose(policy(xm), S.mirror_actions(policy(x)), atol=1e-4)

@@ -8,6 +8,9 @@
   encoder ``mu(privileged) -> z_priv`` and an adaptation module ``phi(policy history) -> z_hist``
   feed one policy MLP on ``[policy, z]``. ``z = z_priv`` while training (except the periodic
   adapted iterations, see ``tmp_rsl.algorithms.roa``) and ``z = z_hist`` in eval mode (deployment).
+- :class:`SymmetricMLPModel` — not a baseline: an ``MLPModel`` that is left-right symmetric by
+  construction, ``mean(o) = (f(o) + M_a f(M_o o)) / 2`` with the robot's mirror maps ``M_o``,
+  ``M_a`` given as callables (``"module:function"``), so that this package needs no env code.
 
 Both keep rsl-rl's contract: one observation normaliser over the concatenated groups, ``self.mlp``
 as the policy head, a distribution for stochastic outputs, and ``as_jit()`` / ``as_onnx()``
@@ -23,6 +26,7 @@ import torch
 import torch.nn as nn
 from rsl_rl.models import MLPModel
 from rsl_rl.modules import MLP
+from rsl_rl.utils import resolve_callable, unpad_trajectories
 from tensordict import TensorDict
 
 
@@ -169,6 +173,103 @@ class ROAActor(MLPModel):
         return _ExportROAModel(self)
 
 
+def signed_permutation(mirrored_eye: torch.Tensor, what: str) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(perm, sign)`` ``(D,)`` with ``m(x) = x[..., perm] * sign`` from ``mirrored_eye = m(eye(D))``
+    (row ``i`` is the image of the unit vector ``e_i``, so column ``j`` holds ``sign[j]`` at row
+    ``perm[j]``). Raises ``ValueError`` where ``m`` is not a signed permutation or not its own inverse."""
+    e = mirrored_eye.detach().to("cpu", torch.float64)
+    d = e.shape[-1]
+    perm = e.abs().argmax(dim=0)
+    sign = e[perm, torch.arange(d)]
+    rebuilt = torch.zeros_like(e)
+    rebuilt[perm, torch.arange(d)] = sign
+    if e.shape != (d, d) or not torch.equal(rebuilt, e) or not torch.equal(sign.abs(), torch.ones(d, dtype=e.dtype)):
+        raise ValueError(f"the {what} mirror is not a signed permutation of its {d} entries")
+    if not torch.equal(perm[perm], torch.arange(d)) or not torch.equal(sign * sign[perm], torch.ones(d, dtype=e.dtype)):
+        raise ValueError(f"the {what} mirror is not its own inverse (mirroring twice must give the input back)")
+    return perm, sign.float()
+
+
+class SymmetricMLPModel(MLPModel):
+    """An ``MLPModel`` whose output is left-right symmetric by construction.
+
+    With ``f`` the normalise-then-MLP map of ``MLPModel`` and ``M_o`` / ``M_a`` the mirror images of
+    an observation / action, the model outputs ``g(o) = (f(o) + M_a f(M_o o)) / 2``, so
+    ``g(M_o o) = M_a g(o)`` holds exactly for every weight (a symmetric robot's policy cannot learn a
+    one-sided drift, e.g. an uncommanded turn). The two halves run as one batch of ``2B``; the
+    parameters, state-dict keys and exports are ``MLPModel``'s, so an ``MLPModel`` checkpoint loads
+    into it (its symmetrised policy) and back. The Gaussian's exploration std stays one learned value
+    per joint (not tied across the legs); the mean, i.e. the deterministic and exported policy, is
+    symmetric.
+
+    Args (beyond ``MLPModel``'s):
+        obs_mirror: ``"module:function"`` with ``function(group: str, x (..., D)) -> (..., D)``, the
+            mirror image of observation group ``group``; must be a signed permutation.
+        action_mirror: ``"module:function"`` with ``function(a (..., A)) -> (..., A)``.
+    """
+
+    def __init__(
+        self,
+        obs: TensorDict,
+        obs_groups: dict[str, list[str]],
+        obs_set: str,
+        output_dim: int,
+        obs_mirror: str = "",
+        action_mirror: str = "",
+        **kwargs,
+    ) -> None:
+        super().__init__(obs, obs_groups, obs_set, output_dim, **kwargs)
+        if not obs_mirror or not action_mirror:
+            raise ValueError("SymmetricMLPModel needs obs_mirror and action_mirror ('module:function' each)")
+        if self.distribution is not None and self.distribution.input_dim != output_dim:
+            raise ValueError(
+                f"SymmetricMLPModel mirrors an MLP output of the action's width ({output_dim}); "
+                f"{type(self.distribution).__name__} takes {self.distribution.input_dim}"
+            )
+        self.obs_mirror, self.action_mirror = obs_mirror, action_mirror
+        mirror_obs, mirror_act = resolve_callable(obs_mirror), resolve_callable(action_mirror)
+        perms, signs, start = [], [], 0
+        for g in self.obs_groups:
+            d = obs[g].shape[-1]
+            p, s = signed_permutation(mirror_obs(g, torch.eye(d)), f"observation group {g!r}")
+            perms.append(p + start)
+            signs.append(s)
+            start += d
+        a_perm, a_sign = signed_permutation(mirror_act(torch.eye(output_dim)), "action")
+        self.register_buffer("obs_perm", torch.cat(perms), persistent=False)
+        self.register_buffer("obs_sign", torch.cat(signs), persistent=False)
+        self.register_buffer("act_perm", a_perm, persistent=False)
+        self.register_buffer("act_sign", a_sign, persistent=False)
+
+    def symmetric_output(self, x: torch.Tensor) -> torch.Tensor:
+        """``(f(x) + M_a f(M_o x)) / 2`` ``(B, A)`` of the concatenated raw observation ``x (B, obs_dim)``."""
+        both = self.obs_normalizer(torch.cat([x, x[:, self.obs_perm] * self.obs_sign], dim=0))
+        y, y_m = self.mlp(both).chunk(2, dim=0)
+        return 0.5 * (y + y_m[:, self.act_perm] * self.act_sign)
+
+    def forward(
+        self,
+        obs: TensorDict,
+        masks: torch.Tensor | None = None,
+        hidden_state=None,
+        stochastic_output: bool = False,
+    ) -> torch.Tensor:
+        obs = unpad_trajectories(obs, masks) if masks is not None else obs
+        out = self.symmetric_output(torch.cat([obs[g] for g in self.obs_groups], dim=-1))
+        if self.distribution is not None:
+            if stochastic_output:
+                self.distribution.update(out)
+                return self.distribution.sample()
+            return self.distribution.deterministic_output(out)
+        return out
+
+    def as_jit(self) -> nn.Module:
+        return _ExportSymmetricModel(self)
+
+    def as_onnx(self, verbose: bool) -> nn.Module:
+        return _ExportSymmetricModel(self)
+
+
 class _ExportBase(nn.Module):
     """Deployable-model contract of rsl-rl's exports: deterministic output, ``reset``, ONNX names."""
 
@@ -213,6 +314,22 @@ class _ExportEncoderModel(_ExportBase):
         x = self.obs_normalizer(x)
         z = self.encoder(x[:, self.enc_idx])
         return self.deterministic_output(self.mlp(torch.cat([x[:, self.direct_idx], z], dim=-1)))
+
+
+class _ExportSymmetricModel(_ExportBase):
+    """Deployable ``SymmetricMLPModel`` on the concatenated observation ``x (B, obs_dim)``: the
+    mirror maps travel as index buffers, so the exported file needs no Python callable."""
+
+    def __init__(self, model: SymmetricMLPModel) -> None:
+        super().__init__(model, model.obs_dim)
+        self.obs_normalizer = copy.deepcopy(model.obs_normalizer)
+        for name in ("obs_perm", "obs_sign", "act_perm", "act_sign"):
+            self.register_buffer(name, getattr(model, name).clone())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        both = self.obs_normalizer(torch.cat([x, x[:, self.obs_perm] * self.obs_sign], dim=0))
+        y, y_m = self.mlp(both).chunk(2, dim=0)
+        return self.deterministic_output(0.5 * (y + y_m[:, self.act_perm] * self.act_sign))
 
 
 class _ExportROAModel(_ExportBase):

@@ -69,6 +69,10 @@ spec_for() {  # sets TASK and SETS for a new run
     s26t) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
                                      --set env.commands.init_lin_vel=1.0 --set env.rewards.tracking_lin_vel.weight=5.6
                                      --set env.rewards.ref_joint_pos.weight=0.0) ;;
+    # session 30: s26t with the symmetric actor (tmp_rsl.models.SymmetricMLPModel): no uncommanded turn can be learned
+    s30s) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
+                                     --set env.commands.init_lin_vel=1.0 --set env.rewards.tracking_lin_vel.weight=5.6
+                                     --set env.rewards.ref_joint_pos.weight=0.0 --set agent.symmetric_actor.enabled=true) ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
     s13g) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
