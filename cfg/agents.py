@@ -48,8 +48,9 @@ class SymmetricActorCfg:
     """A left-right symmetric actor by construction (``tmp_rsl.models.SymmetricMLPModel``): the
     ``MLPModel`` actor's mean becomes ``(f(o) + M_a f(M_o o)) / 2`` with the CASBOT SE's mirror
     (``envs.mdp.symmetry``), during training and in the exports. Not in the paper: off by default;
-    ``--set agent.symmetric_actor.enabled=true`` turns it on for any task whose actor is an
-    ``MLPModel`` (teacher, student, oracle, baseline). Unlike ``SymmetryCfg`` (a loss or an
+    ``--set agent.symmetric_actor.enabled=true`` turns it on for the stock-PPO tasks with an
+    ``MLPModel`` actor (teacher, oracle, baseline); the TMP student, ROA and TS tasks refuse it (their
+    own updates or models would bypass it). Unlike ``SymmetryCfg`` (a loss or an
     augmentation that pulls the policy towards symmetry) no weight can break it; it costs a second
     actor pass per forward (one batch of twice the size)."""
 

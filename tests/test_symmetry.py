@@ -300,10 +300,10 @@ def test_symmetric_actor_cfg_wraps_ppo_mlp_actors_only():
             cfg.to_dict()
 
 
-def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_path):
+def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_path, capsys):
     """``--set agent.symmetric_actor.enabled=true``: train.py trains and resumes the teacher with the
     symmetric actor, play.py rebuilds it from the run's config.json, and the exported TorchScript
-    policy is its own mirror image."""
+    policy is its own mirror image; an env that breaks the mirror's assumptions is refused."""
     import play
     import train
 
@@ -325,3 +325,6 @@ def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_p
     policy = torch.jit.load(str(run / "policy.pt"))
     with torch.no_grad():
         assert torch.allclose(policy(xm), S.mirror_actions(policy(x)), atol=1e-4)
+    bad_scan = ["--set", "env.observations.height_map_y=[-0.4,0.6,11]", "--run_name", "b"]
+    assert train.main(["--task", "casbot_teacher"] + on + bad_scan + args) == 2  # the mirror's assumptions
+    assert "agent.symmetric_actor: the mirror needs" in capsys.readouterr().err
