@@ -226,7 +226,6 @@ class SymmetricMLPModel(MLPModel):
                 f"SymmetricMLPModel mirrors an MLP output of the action's width ({output_dim}); "
                 f"{type(self.distribution).__name__} takes {self.distribution.input_dim}"
             )
-        self.obs_mirror, self.action_mirror = obs_mirror, action_mirror
         mirror_obs, mirror_act = resolve_callable(obs_mirror), resolve_callable(action_mirror)
         perms, signs, start = [], [], 0
         for g in self.obs_groups:
