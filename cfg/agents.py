@@ -43,14 +43,20 @@ class SymmetryCfg:
         return self.use_data_augmentation or self.use_mirror_loss
 
 
+SYMMETRIC_ACTOR_ALGORITHMS = ("PPO", "tmp_rsl.algorithms:TMPStudent")
+"""Algorithms whose actor passes go through the actor's ``forward`` (or, TMPStudent's update, through
+``SymmetricMLPModel.paired_latent`` / ``combine``), so ``agent.symmetric_actor`` holds in them."""
+
+
 @dataclass
 class SymmetricActorCfg:
     """A left-right symmetric actor by construction (``tmp_rsl.models.SymmetricMLPModel``): the
     ``MLPModel`` actor's mean becomes ``(f(o) + M_a f(M_o o)) / 2`` with the CASBOT SE's mirror
     (``envs.mdp.symmetry``), during training and in the exports. Not in the paper: off by default;
-    ``--set agent.symmetric_actor.enabled=true`` turns it on for the stock-PPO tasks with an
-    ``MLPModel`` actor (teacher, oracle, baseline); the TMP student, ROA and TS tasks refuse it (their
-    own updates or models would bypass it). Unlike ``SymmetryCfg`` (a loss or an
+    ``--set agent.symmetric_actor.enabled=true`` turns it on for the tasks with an ``MLPModel`` actor
+    trained by stock PPO (teacher, oracle, baseline) or by ``TMPStudent`` (the TMP student: its aux
+    head reads the first-layer features of the observations themselves); the ROA and TS tasks refuse
+    it (their models and updates would bypass it). Unlike ``SymmetryCfg`` (a loss or an
     augmentation that pulls the policy towards symmetry) no weight can break it; it costs a second
     actor pass per forward (one batch of twice the size)."""
 
@@ -214,10 +220,10 @@ class RunnerCfg:
         sym_actor = d.pop("symmetric_actor")
         if sym_actor["enabled"]:
             actor_class = d["actor"].get("class_name")
-            if d["algorithm"]["class_name"] != "PPO":
+            if d["algorithm"]["class_name"] not in SYMMETRIC_ACTOR_ALGORITHMS:
                 raise ValueError(
-                    "agent.symmetric_actor wraps the actor of stock PPO (teacher, oracle, baseline); "
-                    f"{d['algorithm']['class_name']} runs its own actor passes"
+                    "agent.symmetric_actor wraps the actor of stock PPO (teacher, oracle, baseline) or of "
+                    f"TMPStudent; {d['algorithm']['class_name']} runs its own actor passes"
                 )
             if actor_class != "MLPModel":
                 raise ValueError(f"agent.symmetric_actor wraps an MLPModel actor; this task's actor is {actor_class}")

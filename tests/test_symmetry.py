@@ -283,7 +283,7 @@ def test_signed_permutation_refuses_maps_that_are_no_mirror():
         signed_permutation(torch.eye(3)[[1, 2, 0]], "x")  # a 3-cycle
 
 
-def test_symmetric_actor_cfg_wraps_ppo_mlp_actors_only():
+def test_symmetric_actor_cfg_wraps_ppo_and_tmp_student_mlp_actors_only():
     from cfg import get_task
 
     agent = flat_runner_cfg()
@@ -293,7 +293,11 @@ def test_symmetric_actor_cfg_wraps_ppo_mlp_actors_only():
     assert actor["class_name"] == "tmp_rsl.models:SymmetricMLPModel"
     assert actor["obs_mirror"] == "envs.mdp.symmetry:mirror_group"
     assert actor["hidden_dims"] == flat_runner_cfg().to_dict()["actor"]["hidden_dims"]
-    for task, match in (("casbot_student", "TMPStudent"), ("casbot_roa", "ROA"), ("casbot_ts_teacher", "Encoder")):
+    student = get_task("casbot_student").agent_cfg()
+    student.symmetric_actor.enabled = True
+    assert student.to_dict()["actor"]["class_name"] == "tmp_rsl.models:SymmetricMLPModel"
+    refused = (("casbot_roa", "ROA"), ("casbot_ts_student", "TSStudent"), ("casbot_ts_teacher", "Encoder"))
+    for task, match in refused:
         cfg = get_task(task).agent_cfg()
         cfg.symmetric_actor.enabled = True
         with pytest.raises(ValueError, match=match):
@@ -328,3 +332,24 @@ def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_p
     bad_scan = ["--set", "env.observations.height_map_y=[-0.4,0.6,11]", "--run_name", "b"]
     assert train.main(["--task", "casbot_teacher"] + on + bad_scan + args) == 2  # the mirror's assumptions
     assert "agent.symmetric_actor: the mirror needs" in capsys.readouterr().err
+    # a (symmetric) student learns from the symmetric teacher: its frozen teacher is the SymmetricMLPModel
+    # the run's config names, loaded from its checkpoint, and acts as its own mirror image at the
+    # student's states; so does the student's own actor
+    student = ["--task", "casbot_student", "--teacher", str(run), "--max_iterations", "1", "--run_name", "st"]
+    assert train.main(student + on + args) == 0
+    s_run = tmp_path / "casbot_student" / "st"
+    ns = play.parse_args(["--task", "casbot_student", "--load_run", str(s_run), "--device", "cpu", "--num_envs", "2"])
+    s_env, s_runner, _, _ = play.load_run(ns)
+    teacher = s_runner.alg.teacher
+    assert type(teacher).__name__ == "SymmetricMLPModel" and not teacher.training
+    ref = torch.load(ckpt, map_location="cpu", weights_only=False)["actor_state_dict"]
+    assert all(torch.equal(v, ref[k]) for k, v in teacher.state_dict().items())
+    s_obs = s_env.get_observations().to("cpu")
+    m_obs = s_obs.clone()
+    for g in ("policy", "privileged"):
+        m_obs[g] = S.mirror_group(g, s_obs[g])
+    with torch.no_grad():
+        assert torch.allclose(teacher(m_obs), S.mirror_actions(teacher(s_obs)), atol=1e-5)
+        policy = s_runner.alg.get_policy()
+        assert type(policy).__name__ == "SymmetricMLPModel"
+        assert torch.allclose(policy(m_obs), S.mirror_actions(policy(s_obs)), atol=1e-5)

@@ -282,6 +282,37 @@ def test_stored_teacher_actions_equal_teacher_output(teacher_run, student_env):
     assert not alg.teacher.training
 
 
+def test_symmetric_student_update_forward_matches_its_actor(teacher_run, student_env):
+    """With ``agent.symmetric_actor`` the TMP student's update pass (which keeps the first-layer
+    features for the aux head) gives the symmetric actor's own mean, and the aux head's features are
+    those of the observations themselves (the first half of the mirrored pair batch)."""
+    from cfg.agents import student_runner_cfg
+    from tmp_rsl.runners import TMPRunner
+    from tmp_rsl.teacher import load_teacher_spec
+
+    _, run = teacher_run
+    dims = {k: v.shape[-1] for k, v in student_env.get_observations().items()}
+    agent = student_runner_cfg()
+    agent.symmetric_actor.enabled = True
+    cfg = agent.to_dict()
+    cfg["teacher"] = load_teacher_spec(run, run / "model_1.pt", dims, 12)
+    alg = TMPRunner(student_env, cfg, log_dir=None, device="cpu").alg
+    assert type(alg.actor).__name__ == "SymmetricMLPModel"
+    obs = student_env.get_observations().clone()
+    alg.actor.update_normalization(obs)  # non-trivial normaliser statistics
+    alg.actor.update_normalization(obs * 2.0 + 1.0)
+    with torch.no_grad():
+        alg._actor_forward_keep_features(obs)
+        mean_update = alg.actor.output_mean.clone()
+        features = alg._shared_features.clone()
+        expect = alg.actor(obs)  # the symmetric forward (deterministic mean)
+        plain = alg.actor.mlp(alg.actor.get_latent(obs))  # the un-symmetrised MLP
+    assert torch.allclose(mean_update, expect, atol=1e-6)
+    assert not torch.allclose(mean_update, plain, atol=1e-4)
+    assert torch.allclose(features, alg.aux_head.shared_features(obs), atol=1e-6)
+    assert features.shape == (obs.batch_size[0], 1440)
+
+
 def test_aux_head_shares_the_actors_first_layer(student_env):
     from rsl_rl.models import MLPModel
 

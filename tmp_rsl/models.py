@@ -240,11 +240,19 @@ class SymmetricMLPModel(MLPModel):
         self.register_buffer("act_perm", a_perm, persistent=False)
         self.register_buffer("act_sign", a_sign, persistent=False)
 
+    def paired_latent(self, x: torch.Tensor) -> torch.Tensor:
+        """The normalised ``x`` and its mirror image stacked ``(2B, obs_dim)``, the MLP's input, of the
+        concatenated raw observation ``x (B, obs_dim)``."""
+        return self.obs_normalizer(torch.cat([x, x[:, self.obs_perm] * self.obs_sign], dim=0))
+
+    def combine(self, y_both: torch.Tensor) -> torch.Tensor:
+        """``(y + M_a y_m) / 2`` ``(B, A)`` of the MLP's output ``(2B, A)`` on ``paired_latent``."""
+        y, y_m = y_both.chunk(2, dim=0)
+        return 0.5 * (y + y_m[:, self.act_perm] * self.act_sign)
+
     def symmetric_output(self, x: torch.Tensor) -> torch.Tensor:
         """``(f(x) + M_a f(M_o x)) / 2`` ``(B, A)`` of the concatenated raw observation ``x (B, obs_dim)``."""
-        both = self.obs_normalizer(torch.cat([x, x[:, self.obs_perm] * self.obs_sign], dim=0))
-        y, y_m = self.mlp(both).chunk(2, dim=0)
-        return 0.5 * (y + y_m[:, self.act_perm] * self.act_sign)
+        return self.combine(self.mlp(self.paired_latent(x)))
 
     def forward(
         self,

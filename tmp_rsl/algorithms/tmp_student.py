@@ -57,6 +57,7 @@ from rsl_rl.utils import resolve_class
 from tensordict import TensorDict
 
 from tmp_rsl.algorithms.ppo_loss import adam, autocast, ppo_minibatch_losses
+from tmp_rsl.models import SymmetricMLPModel
 from tmp_rsl.modules import AuxHead, Discriminator
 from tmp_rsl.teacher import build_teacher
 
@@ -200,12 +201,22 @@ class TMPStudent(PPO):
 
         Same computation as rsl-rl's ``MLPModel.forward`` (normaliser, MLP, distribution update),
         split after ``mlp[0:2]`` so the aux head reuses the features instead of recomputing the
-        widest layer of the student.
+        widest layer of the student. A ``SymmetricMLPModel`` actor runs its ``(2B)`` batch of the
+        observations and their mirror images, and the aux head gets the first ``B`` rows' features
+        (those of the observations themselves).
         """
-        f = self.aux_head.shared_features(obs)
+        symmetric = isinstance(self.actor, SymmetricMLPModel)
+        if symmetric:
+            latent = self.actor.paired_latent(torch.cat([obs[g] for g in self.actor.obs_groups], dim=-1))
+            f = self.actor.mlp[1](self.actor.mlp[0](latent))
+        else:
+            f = self.aux_head.shared_features(obs)
         x = f
         for layer in list(self.actor.mlp)[2:]:
             x = layer(x)
+        if symmetric:
+            x = self.actor.combine(x)
+            f = f[: x.shape[0]]
         self.actor.distribution.update(x)
         self._shared_features = f
 

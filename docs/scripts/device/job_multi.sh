@@ -73,6 +73,11 @@ spec_for() {  # sets TASK and SETS for a new run
     s30s) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
                                      --set env.commands.init_lin_vel=1.0 --set env.rewards.tracking_lin_vel.weight=5.6
                                      --set env.rewards.ref_joint_pos.weight=0.0 --set agent.symmetric_actor.enabled=true) ;;
+    # session 31: s15s with a symmetric student actor (TMPStudent runs it since session 31); TEACHER may be a
+    # symmetric teacher run (s30s): the student queries it as its config names it
+    s31y) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --set env.rewards.action_smoothness.weight=-0.01
+                                     --set env.rewards.tracking_ang_vel.params.filter_s=0.25 --cuda_graph_update --mixed_precision
+                                     --set agent.symmetric_actor.enabled=true) ;;
     s13s) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}") ;;              # student, default update
     s13g) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
