@@ -203,6 +203,7 @@ VARIANTS = {
     "gp_teacher": {"disc_grad_penalty_on": "teacher"},
     "bf16": {"use_mixed_precision": True},
     "graph": {"cuda_graph_update": True},
+    "sym": {},  # agent.symmetric_actor (the actor runs its mirrored pair batch): see runner_cfg
 }
 """Algorithm overrides a ``--student_variants`` / ``--teacher_variants`` name may combine with ``+``."""
 
@@ -216,6 +217,16 @@ def variant_overrides(name: str, student: bool) -> dict:
             raise SystemExit(f"bench.py: {part} is a student (TMPStudent) variant")
         out.update(VARIANTS[part])
     return out
+
+
+def runner_cfg(make_cfg, variant: str) -> dict:
+    """The runner dict of ``make_cfg()`` (a ``RunnerCfg`` factory) with ``variant``'s overrides;
+    ``sym`` turns on ``agent.symmetric_actor``."""
+    agent = make_cfg()
+    agent.symmetric_actor.enabled = "sym" in variant.split("+")
+    d = agent.to_dict()
+    d["algorithm"].update(variant_overrides(variant, student=d["algorithm"]["class_name"] != "PPO"))
+    return d
 
 
 def bench_iterations(
@@ -242,8 +253,7 @@ def bench_iterations(
     env = CasbotLocomotionEnv(cfg, device)
     spec = None
     for i, v in enumerate(teacher_variants):
-        tcfg = teacher_runner_cfg().to_dict()
-        tcfg["algorithm"].update(variant_overrides(v, student=False))
+        tcfg = runner_cfg(teacher_runner_cfg, v)
         tr = AtomicOnPolicyRunner(env, tcfg, log_dir=None, device=device)
         c, u = time_iteration(tr, env)
         k = key("teacher", v, i)
@@ -264,9 +274,8 @@ def bench_iterations(
     cfg.num_envs, cfg.terrain.num_levels = num_envs, levels
     env = CasbotLocomotionEnv(cfg, device)
     for i, v in enumerate(student_variants):
-        scfg = student_runner_cfg().to_dict()
+        scfg = runner_cfg(student_runner_cfg, v)
         scfg["teacher"] = spec
-        scfg["algorithm"].update(variant_overrides(v, student=True))
         k = key("student", v, i)
         try:
             sr = TMPRunner(env, scfg, log_dir=None, device=device)

@@ -271,6 +271,19 @@ def test_symmetric_actor_is_its_own_mirror_image_and_loads_an_mlp_checkpoint():
     assert torch.allclose(jit(x), a, atol=1e-5)
 
 
+def test_bench_sym_variant_times_the_symmetric_actor():
+    """``bench.py --teacher_variants sym --student_variants sym+graph`` builds the runners with
+    ``agent.symmetric_actor`` on, and leaves the default variant plain."""
+    from bench import runner_cfg
+    from cfg.agents import student_runner_cfg, teacher_runner_cfg
+
+    sym = "tmp_rsl.models:SymmetricMLPModel"
+    assert runner_cfg(teacher_runner_cfg, "default")["actor"]["class_name"] == "MLPModel"
+    assert runner_cfg(teacher_runner_cfg, "sym+bf16")["actor"]["class_name"] == sym
+    student = runner_cfg(student_runner_cfg, "sym+graph")
+    assert student["actor"]["class_name"] == sym and student["algorithm"]["cuda_graph_update"] is True
+
+
 def test_signed_permutation_refuses_maps_that_are_no_mirror():
     from tmp_rsl.models import signed_permutation
 
