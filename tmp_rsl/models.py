@@ -190,6 +190,17 @@ def signed_permutation(mirrored_eye: torch.Tensor, what: str) -> tuple[torch.Ten
     return perm, sign.float()
 
 
+def mirror_pair(x: torch.Tensor, perm: torch.Tensor, sign: torch.Tensor) -> torch.Tensor:
+    """``x (B, D)`` and its mirror image ``x[:, perm] * sign`` stacked ``(2B, D)``."""
+    return torch.cat([x, x[:, perm] * sign], dim=0)
+
+
+def mirror_mean(y_both: torch.Tensor, perm: torch.Tensor, sign: torch.Tensor) -> torch.Tensor:
+    """``(y + M y_m) / 2`` ``(B, A)`` of ``y_both = [y; y_m] (2B, A)``, with ``M y = y[:, perm] * sign``."""
+    y, y_m = y_both.chunk(2, dim=0)
+    return 0.5 * (y + y_m[:, perm] * sign)
+
+
 class SymmetricMLPModel(MLPModel):
     """An ``MLPModel`` whose output is left-right symmetric by construction.
 
@@ -240,19 +251,15 @@ class SymmetricMLPModel(MLPModel):
         self.register_buffer("act_perm", a_perm, persistent=False)
         self.register_buffer("act_sign", a_sign, persistent=False)
 
-    def paired_latent(self, x: torch.Tensor) -> torch.Tensor:
-        """The normalised ``x`` and its mirror image stacked ``(2B, obs_dim)``, the MLP's input, of the
-        concatenated raw observation ``x (B, obs_dim)``."""
-        return self.obs_normalizer(torch.cat([x, x[:, self.obs_perm] * self.obs_sign], dim=0))
+    def paired_latent(self, obs: TensorDict) -> torch.Tensor:
+        """The MLP's input ``(2B, obs_dim)``: the normalised observation (``get_latent``) stacked over
+        its mirror image's."""
+        x = torch.cat([obs[g] for g in self.obs_groups], dim=-1)
+        return self.obs_normalizer(mirror_pair(x, self.obs_perm, self.obs_sign))
 
     def combine(self, y_both: torch.Tensor) -> torch.Tensor:
         """``(y + M_a y_m) / 2`` ``(B, A)`` of the MLP's output ``(2B, A)`` on ``paired_latent``."""
-        y, y_m = y_both.chunk(2, dim=0)
-        return 0.5 * (y + y_m[:, self.act_perm] * self.act_sign)
-
-    def symmetric_output(self, x: torch.Tensor) -> torch.Tensor:
-        """``(f(x) + M_a f(M_o x)) / 2`` ``(B, A)`` of the concatenated raw observation ``x (B, obs_dim)``."""
-        return self.combine(self.mlp(self.paired_latent(x)))
+        return mirror_mean(y_both, self.act_perm, self.act_sign)
 
     def forward(
         self,
@@ -262,7 +269,7 @@ class SymmetricMLPModel(MLPModel):
         stochastic_output: bool = False,
     ) -> torch.Tensor:
         obs = unpad_trajectories(obs, masks) if masks is not None else obs
-        out = self.symmetric_output(torch.cat([obs[g] for g in self.obs_groups], dim=-1))
+        out = self.combine(self.mlp(self.paired_latent(obs)))
         if self.distribution is not None:
             if stochastic_output:
                 self.distribution.update(out)
@@ -334,9 +341,8 @@ class _ExportSymmetricModel(_ExportBase):
             self.register_buffer(name, getattr(model, name).clone())
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        both = self.obs_normalizer(torch.cat([x, x[:, self.obs_perm] * self.obs_sign], dim=0))
-        y, y_m = self.mlp(both).chunk(2, dim=0)
-        return self.deterministic_output(0.5 * (y + y_m[:, self.act_perm] * self.act_sign))
+        both = self.obs_normalizer(mirror_pair(x, self.obs_perm, self.obs_sign))
+        return self.deterministic_output(mirror_mean(self.mlp(both), self.act_perm, self.act_sign))
 
 
 class _ExportROAModel(_ExportBase):

@@ -35,7 +35,10 @@ class AuxHead(nn.Module):
         return self._actor[0]
 
     def shared_features(self, obs: TensorDict) -> torch.Tensor:
-        latent = self.actor.get_latent(obs)
+        return self.first_layer(self.actor.get_latent(obs))
+
+    def first_layer(self, latent: torch.Tensor) -> torch.Tensor:
+        """The actor's first ``Linear + activation`` (``mlp[0:2]``) on its MLP input ``latent (N, D)``."""
         return self.actor.mlp[1](self.actor.mlp[0](latent))
 
     def forward(self, obs: TensorDict) -> torch.Tensor:

@@ -206,11 +206,8 @@ class TMPStudent(PPO):
         (those of the observations themselves).
         """
         symmetric = isinstance(self.actor, SymmetricMLPModel)
-        if symmetric:
-            latent = self.actor.paired_latent(torch.cat([obs[g] for g in self.actor.obs_groups], dim=-1))
-            f = self.actor.mlp[1](self.actor.mlp[0](latent))
-        else:
-            f = self.aux_head.shared_features(obs)
+        latent = self.actor.paired_latent(obs) if symmetric else self.actor.get_latent(obs)
+        f = self.aux_head.first_layer(latent)
         x = f
         for layer in list(self.actor.mlp)[2:]:
             x = layer(x)
