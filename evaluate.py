@@ -18,7 +18,8 @@ one method are its seeds; ``--seeds 0 1 2`` expands ``{seed}`` in a PATH, e.g.
   fall are respawned on their block with a new command; the step of a fall does not count.
 
 Writes ``results.json``, ``table.md`` (methods side by side, mean +- std over runs, and the change
-of TMP relative to TS and ROA in %) and ``terrain_level.png``, ``tracking_error.png``, ``cot.png``.
+of TMP relative to TS and ROA in %; per terrain type tracking error, cost of transport and the
+falls per robot in the rollout) and ``terrain_level.png``, ``tracking_error.png``, ``cot.png``.
 The same checkpoints and ``--seed`` give the same numbers.
 """
 
@@ -35,6 +36,12 @@ sys.path.insert(0, str(ROOT))
 
 METHOD_ORDER = ("tmp", "ts", "roa", "baseline", "oracle", "teacher", "ts_teacher")
 METRICS = ("tracking_error", "cot")
+TABLE_ROWS = (
+    ("tracking_error", "tracking error [m/s]"),
+    ("cot", "cost of transport"),
+    ("falls_per_robot", "falls per robot"),
+)
+"""``table.md`` rows per terrain type: the paper's two metrics, then the falls per robot in the rollout."""
 COMMAND_RANGE = 1.5
 
 
@@ -322,7 +329,7 @@ def write_table(agg: dict, path: Path) -> str:
     row += [_pct(relative_change(agg["tmp"]["final_level"][0], agg[r]["final_level"][0])) for r in refs]
     lines.append("| " + " | ".join(row) + " |")
     groups = [g for g in agg[methods[0]] if isinstance(agg[methods[0]][g], dict)]
-    for metric, label in (("tracking_error", "tracking error [m/s]"), ("cot", "cost of transport")):
+    for metric, label in TABLE_ROWS:
         for g in groups:
             row = [label, g] + [_fmt(agg[m][g][metric]) if g in agg[m] else "n/a" for m in methods]
             row += [_pct(relative_change(agg["tmp"][g][metric][0], agg[r][g][metric][0])) for r in refs]

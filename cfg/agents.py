@@ -63,6 +63,10 @@ class SymmetricActorCfg:
     enabled: bool = False
     obs_mirror_func: str = "envs.mdp.symmetry:mirror_group"
     action_mirror_func: str = "envs.mdp.symmetry:mirror_actions"
+    tie_std: bool = True
+    """The exploration std of each joint is the mean of its own learned value and its mirror joint's
+    (``tmp_rsl.models.MirrorTiedGaussianDistribution``), so the stochastic policy is symmetric too;
+    ``false``: rsl-rl's ``GaussianDistribution``, one free value per joint (runs before session 32)."""
 
 
 @dataclass
@@ -230,6 +234,15 @@ class RunnerCfg:
             d["actor"]["class_name"] = "tmp_rsl.models:SymmetricMLPModel"
             d["actor"]["obs_mirror"] = sym_actor["obs_mirror_func"]
             d["actor"]["action_mirror"] = sym_actor["action_mirror_func"]
+            if sym_actor["tie_std"]:
+                dist = d["actor"].get("distribution_cfg") or {}
+                if dist.get("class_name") != "GaussianDistribution":
+                    raise ValueError(
+                        "agent.symmetric_actor.tie_std ties the std of rsl-rl's GaussianDistribution; this actor's "
+                        f"distribution is {dist.get('class_name')} (set agent.symmetric_actor.tie_std=false)"
+                    )
+                dist["class_name"] = "tmp_rsl.models:MirrorTiedGaussianDistribution"
+                dist["action_mirror"] = sym_actor["action_mirror_func"]
         alg = d["algorithm"]
         sym = alg.pop("symmetry_cfg", None)  # TSStudentCfg (distillation) has none
         if sym is not None and self.algorithm.symmetry_cfg.enabled:

@@ -76,10 +76,13 @@ class RewardTerm:
     func: Callable
     weight: float
     params: dict = field(default_factory=dict)
+    after_clip: bool = False
+    """Add this term after the ``only_positive`` clip of the others' sum (legged_gym's rule for its
+    termination term), so a penalty here is paid even on a step whose other terms sum below 0."""
 
 
-def _term(func: Callable, weight: float, **params) -> RewardTerm:
-    return field(default_factory=lambda: RewardTerm(func, weight, dict(params)))
+def _term(func: Callable, weight: float, after_clip: bool = False, **params) -> RewardTerm:
+    return field(default_factory=lambda: RewardTerm(func, weight, dict(params), after_clip))
 
 
 @dataclass
@@ -107,6 +110,10 @@ class RewardsCfg:
     # Not in the paper's table (off): humanoid-gym's reference-gait term, a shaping switch
     # (--set env.rewards.ref_joint_pos.weight=1.6). See envs.mdp.rewards.ref_joint_pos.
     ref_joint_pos: RewardTerm = _term(R.ref_joint_pos, 0.0, w=2.0, amplitude=0.33)
+    # Not in the paper's table (off): legged_gym's termination penalty, 1 on the step a robot falls
+    # or touches the ground with its base (not on time-outs), added after the clip
+    # (--set env.rewards.termination.weight=-200.0: -4 per fall at dt 0.02). See envs.mdp.rewards.termination.
+    termination: RewardTerm = _term(R.termination, 0.0, after_clip=True)
     scale_by_dt: bool = True
     """Multiply weights by the control dt (legged_gym convention)."""
     only_positive: bool = True

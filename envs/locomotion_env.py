@@ -145,6 +145,9 @@ class CasbotLocomotionEnv(VecEnv):
         self._rewards = torch.zeros(n, device=dev)
         self._dones = torch.zeros(n, dtype=torch.bool, device=dev)
         self._time_outs = torch.zeros(n, dtype=torch.bool, device=dev)
+        self.terminated = torch.zeros(n, dtype=torch.bool, device=dev)
+        """``(N,)`` this step's terminations (fall or base contact; not time-outs or faults), read by
+        the ``termination`` reward term."""
         self._log: dict[str, torch.Tensor] = {}
         self._log_values = torch.zeros(0, device=dev)
         self._graphs: list = []
@@ -236,6 +239,12 @@ class CasbotLocomotionEnv(VecEnv):
         self._active_terms = [t for _, t in active]
         self._active_rows = torch.tensor([i for i, _ in active], dtype=torch.long, device=dev)
         self._active_weights = torch.tensor([t.weight * scale for t in self._active_terms], device=dev)
+        after = [k for k, t in enumerate(self._active_terms) if t.after_clip]
+        self._after_clip_rows = torch.tensor(after, dtype=torch.long, device=dev) if after else None
+        """Rows of ``reward_breakdown`` summed after the ``only_positive`` clip (None: no such term)."""
+        self._before_clip_rows = torch.tensor(
+            [k for k in range(len(self._active_terms)) if k not in after], dtype=torch.long, device=dev
+        )
         self._log_names = [f"/rew/{k}" for k in names]
         self._log_names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
         self._log_names += ["/rew/clipped_fraction", "/rew/clipped_by_contact_forces"]
@@ -452,6 +461,7 @@ class CasbotLocomotionEnv(VecEnv):
         with record_function("env/terminations"):
             terminated, time_outs, faults = self._check_termination()
             dones = terminated | time_outs | faults
+            self.terminated.copy_(terminated)
         with record_function("env/rewards"):
             # a faulted world's state is garbage: no reward and no contribution to the term logs
             rewards = self._compute_rewards(exclude=faults)
@@ -519,8 +529,9 @@ class CasbotLocomotionEnv(VecEnv):
         """Weighted reward terms of the current state ``(K, N)``, one row per ``active_reward_names``.
 
         Each row is weight x term (x control dt under ``scale_by_dt``), NaN/inf set to 0: what one
-        step adds to the return before the sum is clipped (``only_positive``). The step computes
-        its reward with this; after ``step`` returns, worlds that reset hold their reset state.
+        step adds to the return before the sum of the rows without ``after_clip`` is clipped
+        (``only_positive``). The step computes its reward with this; after ``step`` returns,
+        worlds that reset hold their reset state.
         """
         r = torch.stack([t.func(self, **t.params) for t in self._active_terms])  # (K, N)
         return torch.nan_to_num(r * self._active_weights[:, None], nan=0.0, posinf=0.0, neginf=0.0)
@@ -528,7 +539,8 @@ class CasbotLocomotionEnv(VecEnv):
     def _compute_rewards(self, exclude: torch.Tensor | None = None) -> torch.Tensor:
         """Weighted sum of the reward terms ``(N,)``; adds each term to its episode sum.
 
-        Worlds in ``exclude (N,)`` (physics faults) get 0 for every term.
+        Worlds in ``exclude (N,)`` (physics faults) get 0 for every term. Terms with ``after_clip``
+        are added after the ``only_positive`` clip of the others' sum.
         """
         if not self._active_terms:
             return torch.zeros(self.num_envs, device=self.device)
@@ -536,7 +548,10 @@ class CasbotLocomotionEnv(VecEnv):
         if exclude is not None:
             r = r.masked_fill(exclude[None, :], 0.0)
         self._episode_sums.index_add_(0, self._active_rows, r)
-        total = r.sum(dim=0)
+        if self._after_clip_rows is None:
+            total, after = r.sum(dim=0), None
+        else:
+            total, after = r[self._before_clip_rows].sum(dim=0), r[self._after_clip_rows].sum(dim=0)
         if self.cfg.rewards.only_positive:
             clipped = total < 0.0
             self._clipped_fraction.copy_(clipped.float().mean())
@@ -544,7 +559,7 @@ class CasbotLocomotionEnv(VecEnv):
                 by_contact = clipped & (total - r[self._contact_row] >= 0.0)
                 self._clipped_by_contact.copy_(by_contact.float().mean())
             total = total.clamp(min=0.0)
-        return total
+        return total if after is None else total + after
 
     def _update_episode_logs(self, dones: torch.Tensor) -> None:
         secs = ((self.episode_length_buf - self._episode_start).float() * self.dt).clamp(min=self.dt)

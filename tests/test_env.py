@@ -611,6 +611,32 @@ def test_clipped_reward_fraction_is_logged():
     assert extras["log"]["/rew/clipped_by_contact_forces"] == 0.0
 
 
+def test_termination_penalty_is_paid_on_falls_after_the_clip():
+    cfg = quiet(small(teacher_env_cfg(), num_envs=4))
+    cfg.rewards.termination.weight = -50.0
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    assert env.reward_terms["termination"].after_clip and "termination" in env.active_reward_names
+    env.step(torch.zeros(4, 12))
+    assert not env.terminated.any()
+    env.terminated[:] = torch.tensor([True, True, False, False])
+    env.dof_acc[[0, 2]] = 1e6  # worlds 0 and 2: the other terms sum below zero and clip to 0
+    r = env.reward_breakdown()
+    k = env.active_reward_names.index("termination")
+    before = torch.cat([r[:k], r[k + 1 :]]).sum(0)
+    assert (before[[0, 2]] < 0).all() and (before[[1, 3]] > 0).all()
+    pen = -50.0 * env.dt
+    torch.testing.assert_close(r[k], torch.tensor([pen, pen, 0.0, 0.0]))
+    want = before.clamp(min=0.0) + r[k]
+    total = env._compute_rewards()
+    torch.testing.assert_close(total, want)
+    assert total[0] == pytest.approx(pen) and total[2] == 0.0  # the penalty survives the clip
+    # a real step where every robot falls (the base is below a 5 m "fall" height): each pays it
+    env.cfg.termination.min_base_height = 5.0
+    _, rew, dones, extras = env.step(torch.zeros(4, 12))
+    assert dones.all() and not extras["time_outs"].any() and env.terminated.all()
+    assert (rew < 0).all() and (rew >= pen).all()
+
+
 def test_reward_breakdown_sums_to_the_step_reward():
     cfg = quiet(small(teacher_env_cfg(), num_envs=4))
     cfg.rewards.only_positive = False

@@ -83,6 +83,10 @@ def test_evaluate_writes_table_plots_and_is_deterministic(runs, tmp_path, capsys
         assert a["tmp"][g]["tracking_error"][0] > 0 and a["roa"][g]["cot"][0] > 0
     table = (tmp_path / "a" / "table.md").read_text()
     assert "TMP vs ROA (%)" in table and "stairs" in table
+    falls = [line for line in table.splitlines() if line.startswith("| falls per robot | stairs |")]
+    tmp_f, roa_f = a["tmp"]["stairs"]["falls_per_robot"], a["roa"]["stairs"]["falls_per_robot"]
+    pct = evaluate._pct(evaluate.relative_change(tmp_f[0], roa_f[0]))
+    assert falls == [f"| falls per robot | stairs | {evaluate._fmt(tmp_f)} | {evaluate._fmt(roa_f)} | {pct} |"]
     assert a["tmp"]["final_level"][0] == pytest.approx(
         evaluate.final_level(evaluate.terrain_level_curve(runs / "casbot_baseline" / "r")[1])
     )

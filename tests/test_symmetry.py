@@ -220,7 +220,7 @@ def test_teacher_trains_with_the_mirror_loss_and_the_student_refuses_it(tmp_path
     assert "TMPStudent has its own update" in capsys.readouterr().err
 
 
-def _random_symmetric_actor(obs: TensorDict, seed: int = 0):
+def _random_symmetric_actor(obs: TensorDict, seed: int = 0, distribution_cfg: dict | None = None):
     """A ``SymmetricMLPModel`` with random weights and a normaliser with random (asymmetric) statistics."""
     from tmp_rsl.models import SymmetricMLPModel
 
@@ -232,7 +232,7 @@ def _random_symmetric_actor(obs: TensorDict, seed: int = 0):
         12,
         hidden_dims=[64, 32],
         obs_normalization=True,
-        distribution_cfg={"class_name": "GaussianDistribution", "init_std": 1.0},
+        distribution_cfg=distribution_cfg or {"class_name": "GaussianDistribution", "init_std": 1.0},
         obs_mirror="envs.mdp.symmetry:mirror_group",
         action_mirror="envs.mdp.symmetry:mirror_actions",
     )
@@ -271,6 +271,45 @@ def test_symmetric_actor_is_its_own_mirror_image_and_loads_an_mlp_checkpoint():
     assert torch.allclose(jit(x), a, atol=1e-5)
 
 
+@pytest.mark.parametrize("std_type", ["scalar", "log"])
+def test_tied_std_makes_the_stochastic_policy_symmetric(std_type):
+    """``MirrorTiedGaussianDistribution``: each joint samples with the mean of its own learned std and
+    its mirror joint's, so with the symmetric mean the log-probability of the mirrored action at the
+    mirrored observation is that of the action itself; rsl-rl's free std breaks that, and both load
+    the same state dict."""
+    obs = TensorDict({"policy": torch.randn(8, 15 * 47), "privileged": torch.randn(8, 3 * 213)}, batch_size=[8])
+    tied_cfg = {
+        "class_name": "tmp_rsl.models:MirrorTiedGaussianDistribution",
+        "init_std": 1.0,
+        "std_type": std_type,
+        "action_mirror": "envs.mdp.symmetry:mirror_actions",
+    }
+    tied = _random_symmetric_actor(obs, distribution_cfg=tied_cfg)
+    free = _random_symmetric_actor(obs, distribution_cfg={"class_name": "GaussianDistribution", "std_type": std_type})
+    learned = torch.linspace(0.2, 0.9, 12)  # no joint has its mirror's value
+    key = "distribution.std_param" if std_type == "scalar" else "distribution.log_std_param"
+    state = dict(tied.state_dict(), **{key: learned if std_type == "scalar" else learned.log()})
+    assert set(state) == set(free.state_dict())  # no extra key: checkpoints load both ways
+    tied.load_state_dict(state)
+    free.load_state_dict(state)
+    perm, _ = S.joint_mirror()
+    a = torch.randn(8, 12)
+    with torch.no_grad():
+        lp = {}
+        for name, m in (("tied", tied), ("free", free)):
+            m(obs, stochastic_output=True)
+            std = m.output_std
+            lp[name] = m.distribution.log_prob(a)
+            m(S.mirror_obs(obs), stochastic_output=True)
+            lp[name + "_m"] = m.distribution.log_prob(S.mirror_actions(a))
+            if name == "tied":
+                want = 0.5 * (learned + learned[perm])
+                torch.testing.assert_close(std, want.expand(8, 12))
+                torch.testing.assert_close(m.output_std, std)  # the mirrored batch samples with the same std
+    torch.testing.assert_close(lp["tied_m"], lp["tied"], atol=1e-4, rtol=1e-5)
+    assert not torch.allclose(lp["free_m"], lp["free"], atol=1e-2)
+
+
 def test_bench_sym_variant_times_the_symmetric_actor():
     """``bench.py --teacher_variants sym --student_variants sym+graph`` builds the runners with
     ``agent.symmetric_actor`` on, and leaves the default variant plain."""
@@ -306,6 +345,16 @@ def test_symmetric_actor_cfg_wraps_ppo_and_tmp_student_mlp_actors_only():
     assert actor["class_name"] == "tmp_rsl.models:SymmetricMLPModel"
     assert actor["obs_mirror"] == "envs.mdp.symmetry:mirror_group"
     assert actor["hidden_dims"] == flat_runner_cfg().to_dict()["actor"]["hidden_dims"]
+    dist = actor["distribution_cfg"]
+    assert dist["class_name"] == "tmp_rsl.models:MirrorTiedGaussianDistribution"
+    assert dist["action_mirror"] == "envs.mdp.symmetry:mirror_actions"
+    assert dist["std_range"] == flat_runner_cfg().to_dict()["actor"]["distribution_cfg"]["std_range"]
+    agent.symmetric_actor.tie_std = False
+    assert agent.to_dict()["actor"]["distribution_cfg"]["class_name"] == "GaussianDistribution"
+    agent.symmetric_actor.tie_std = True
+    agent.actor["distribution_cfg"] = {"class_name": "HeteroscedasticGaussianDistribution"}
+    with pytest.raises(ValueError, match="tie_std=false"):
+        agent.to_dict()
     student = get_task("casbot_student").agent_cfg()
     student.symmetric_actor.enabled = True
     assert student.to_dict()["actor"]["class_name"] == "tmp_rsl.models:SymmetricMLPModel"
@@ -334,6 +383,7 @@ def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_p
     env, runner, ckpt, _ = play.load_run(ns)
     assert ckpt.name == "model_1.pt"
     assert type(runner.alg.get_policy()).__name__ == "SymmetricMLPModel"
+    assert type(runner.alg.get_policy().distribution).__name__ == "MirrorTiedGaussianDistribution"
     diffs = play.export(runner, run)
     assert diffs["torchscript_max_abs_diff"] < 1e-4 and diffs["onnx_max_abs_diff"] < 1e-4
     obs = env.get_observations().to("cpu")
@@ -365,4 +415,5 @@ def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_p
         assert torch.allclose(teacher(m_obs), S.mirror_actions(teacher(s_obs)), atol=1e-5)
         policy = s_runner.alg.get_policy()
         assert type(policy).__name__ == "SymmetricMLPModel"
+        assert type(policy.distribution).__name__ == "MirrorTiedGaussianDistribution"
         assert torch.allclose(policy(m_obs), S.mirror_actions(policy(s_obs)), atol=1e-5)

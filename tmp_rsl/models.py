@@ -10,7 +10,8 @@
   adapted iterations, see ``tmp_rsl.algorithms.roa``) and ``z = z_hist`` in eval mode (deployment).
 - :class:`SymmetricMLPModel` — not a baseline: an ``MLPModel`` that is left-right symmetric by
   construction, ``mean(o) = (f(o) + M_a f(M_o o)) / 2`` with the robot's mirror maps ``M_o``,
-  ``M_a`` given as callables (``"module:function"``), so that this package needs no env code.
+  ``M_a`` given as callables (``"module:function"``), so that this package needs no env code;
+  :class:`MirrorTiedGaussianDistribution` ties its exploration std across the legs.
 
 Both keep rsl-rl's contract: one observation normaliser over the concatenated groups, ``self.mlp``
 as the policy head, a distribution for stochastic outputs, and ``as_jit()`` / ``as_onnx()``
@@ -25,9 +26,10 @@ import copy
 import torch
 import torch.nn as nn
 from rsl_rl.models import MLPModel
-from rsl_rl.modules import MLP
+from rsl_rl.modules import MLP, GaussianDistribution
 from rsl_rl.utils import resolve_callable, unpad_trajectories
 from tensordict import TensorDict
+from torch.distributions import Normal
 
 
 def _group_slices(obs: TensorDict, groups: list[str]) -> dict[str, slice]:
@@ -201,6 +203,37 @@ def mirror_mean(y_both: torch.Tensor, perm: torch.Tensor, sign: torch.Tensor) ->
     return 0.5 * (y + y_m[:, perm] * sign)
 
 
+class MirrorTiedGaussianDistribution(GaussianDistribution):
+    """rsl-rl's ``GaussianDistribution`` with a mirror-symmetric std: action ``j`` samples with the mean
+    of the learned std of ``j`` and of its mirror image's entry (``perm[j]``, the other leg's joint).
+
+    With a symmetric mean (``SymmetricMLPModel``) the whole stochastic policy is then symmetric,
+    ``pi(M_a a | M_o o) = pi(a | o)``: exploration, log-probabilities and entropy included, not only
+    the deterministic (exported) action. Parameters and state-dict keys are the base class's
+    (``std_param`` or ``log_std_param`` ``(A,)``), so checkpoints load both ways; a learned std
+    that is already symmetric samples unchanged.
+
+    Args (beyond ``GaussianDistribution``'s):
+        action_mirror: ``"module:function"`` with ``function(a (..., A)) -> (..., A)``, a signed
+            permutation (the signs do not enter a std).
+    """
+
+    def __init__(self, output_dim: int, action_mirror: str = "", **kwargs) -> None:
+        super().__init__(output_dim, **kwargs)
+        if not action_mirror:
+            raise ValueError("MirrorTiedGaussianDistribution needs action_mirror ('module:function')")
+        perm, _ = signed_permutation(resolve_callable(action_mirror)(torch.eye(output_dim)), "action")
+        self.register_buffer("mirror_perm", perm, persistent=False)
+
+    def update(self, mlp_output: torch.Tensor) -> None:
+        """``Normal(mean = mlp_output (B, A), std = (s + s[perm]) / 2 (A,))``, ``s`` the clamped learned std."""
+        if self.std_type == "scalar":
+            std = self.std_param.clamp(self.std_range[0], self.std_range[1])
+        else:
+            std = torch.exp(self.log_std_param.clamp(self.log_std_range[0], self.log_std_range[1]))
+        self._distribution = Normal(mlp_output, 0.5 * (std + std[self.mirror_perm]))
+
+
 class SymmetricMLPModel(MLPModel):
     """An ``MLPModel`` whose output is left-right symmetric by construction.
 
@@ -209,9 +242,10 @@ class SymmetricMLPModel(MLPModel):
     ``g(M_o o) = M_a g(o)`` holds exactly for every weight (a symmetric robot's policy cannot learn a
     one-sided drift, e.g. an uncommanded turn). The two halves run as one batch of ``2B``; the
     parameters, state-dict keys and exports are ``MLPModel``'s, so an ``MLPModel`` checkpoint loads
-    into it (its symmetrised policy) and back. The Gaussian's exploration std stays one learned value
-    per joint (not tied across the legs); the mean, i.e. the deterministic and exported policy, is
-    symmetric.
+    into it (its symmetrised policy) and back. The mean, i.e. the deterministic and exported policy,
+    is symmetric; the exploration std is the distribution's (one learned value per joint with rsl-rl's
+    ``GaussianDistribution``; tied across the legs with :class:`MirrorTiedGaussianDistribution`, as
+    ``agent.symmetric_actor`` configures it).
 
     Args (beyond ``MLPModel``'s):
         obs_mirror: ``"module:function"`` with ``function(group: str, x (..., D)) -> (..., D)``, the

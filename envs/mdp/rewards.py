@@ -5,7 +5,8 @@ Terms read the per-step quantities the env computes once (all ``(N, ...)`` tenso
 (above the terrain below the base), ``commands`` (vx, vy, yaw rate), ``dof_pos``, ``default_dof_pos``,
 ``dof_names`` (the 12 leg joints, action order), ``dof_vel``, ``dof_acc``, ``torques``, ``actions``,
 ``last_actions``, ``last_last_actions``, ``foot_forces (N,2)``, ``foot_contact (N,2)``,
-``stance_mask (N,2)``, ``foot_height (N,2)``, ``swing_target (N,2)``, ``collision_forces (N,K)``.
+``stance_mask (N,2)``, ``foot_height (N,2)``, ``swing_target (N,2)``, ``collision_forces (N,K)``,
+``terminated (N,)``.
 The weights live in ``cfg.casbot.RewardsCfg``.
 
 ``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel.
@@ -169,3 +170,10 @@ def joint_torque(env) -> torch.Tensor:
 def joint_power(env) -> torch.Tensor:
     """sum_i |tau_i * theta_dot_i| [W] (penalised)."""
     return (env.torques * env.dof_vel).abs().sum(dim=-1)
+
+
+def termination(env) -> torch.Tensor:
+    """1 on the step a world terminates (fall or base contact; not a time-out or a physics fault),
+    else 0 (penalised; not in the paper's table). ``env.terminated (N,)`` bool is this step's
+    termination flag. Configure it with ``after_clip=True`` so that ``only_positive`` cannot clip it away."""
+    return env.terminated.float()
