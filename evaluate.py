@@ -13,7 +13,8 @@ one method are its seeds; ``--seeds 0 1 2`` expands ``{seed}`` in a PATH, e.g.
 - **tracking error** ``||CMD_xy - v_xy||`` and **cost of transport** ``E / (m g d)``: ``--num_envs``
   robots (10240 on CUDA, 8 on the CPU) spread uniformly over the 4 evaluation terrain types
   (discrete obstacles, rough slopes, slopes, stairs) and over ``--levels`` (default: every level),
-  linear velocity commands uniform in [-1.5, 1.5] m/s (vx and vy, no yaw), the training-time
+  linear velocity commands uniform in [-1.5, 1.5] m/s (vx and vy, no yaw; ``--command_range R``
+  for [-R, R]), the training-time
   randomization and noise, ``--steps`` control steps (one 20 s episode on CUDA). Robots that
   fall are respawned on their block with a new command; the step of a fall does not count.
 
@@ -43,6 +44,7 @@ TABLE_ROWS = (
 )
 """``table.md`` rows per terrain type: the paper's two metrics, then the falls per robot in the rollout."""
 COMMAND_RANGE = 1.5
+"""The paper's evaluation commands: vx and vy uniform in [-1.5, 1.5] m/s (``--command_range``)."""
 
 
 class EvalError(Exception):
@@ -62,6 +64,12 @@ def parse_args(argv=None):
     p.add_argument("--num_envs", type=int, default=None)
     p.add_argument("--steps", type=int, default=None)
     p.add_argument("--levels", type=int, nargs="+", default=None, help="terrain levels to spread robots over")
+    p.add_argument(
+        "--command_range",
+        type=float,
+        default=COMMAND_RANGE,
+        help=f"vx and vy commands uniform in [-R, R] m/s (default {COMMAND_RANGE}, the paper's)",
+    )
     p.add_argument("--device", default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--teacher", default=None, help="student runs: teacher run/checkpoint if moved")
@@ -139,18 +147,18 @@ def eval_placement(env, levels: list[int]):
     return lv[k % lv.numel()], cols, group, names
 
 
-def evaluate_rollout(env, policy, steps: int, levels: list[int]) -> dict:
+def evaluate_rollout(env, policy, steps: int, levels: list[int], command_range: float = COMMAND_RANGE) -> dict:
     """Tracking error, CoT and falls per evaluation terrain type (see the module docstring)."""
     import torch
 
     from envs.mdp.metrics import RolloutMetrics
 
-    env.cmd_lin_range.fill_(COMMAND_RANGE)
+    env.cmd_lin_range.fill_(command_range)
     env.cmd_yaw_range.fill_(0.0)
     lv, cols, group, names = eval_placement(env, levels)
     env.place_envs(lv, cols)
     u = torch.rand(env.num_envs, 2, device=env.device) * 2.0 - 1.0
-    env.commands.copy_(torch.cat([u * COMMAND_RANGE, torch.zeros_like(u[:, :1])], dim=-1))
+    env.commands.copy_(torch.cat([u * command_range, torch.zeros_like(u[:, :1])], dim=-1))
     obs = env.get_observations()
     acc = RolloutMetrics(env.num_envs, env.device)
     for _ in range(steps):
@@ -171,14 +179,14 @@ def evaluate_rollout(env, policy, steps: int, levels: list[int]) -> dict:
     return acc.reduce(group, names)
 
 
-def eval_env_overrides(num_envs: int, seed: int):
+def eval_env_overrides(num_envs: int, seed: int, command_range: float = COMMAND_RANGE):
     def apply(cfg) -> None:
         cfg.num_envs = num_envs
         cfg.seed = seed
         cfg.terrain.curriculum = False
         cfg.commands.curriculum = False
         cfg.commands.resample_time_s = 1e9
-        cfg.commands.init_lin_vel = COMMAND_RANGE
+        cfg.commands.init_lin_vel = command_range
         cfg.commands.init_yaw = 0.0
 
     return apply
@@ -189,6 +197,8 @@ def evaluate_run(task: str, path: Path, args) -> dict:
 
     device_is_cuda = _cuda(args.device)
     n = args.num_envs or (10240 if device_is_cuda else 8)
+    if not args.command_range > 0:
+        raise EvalError(f"--command_range must be > 0 m/s, got {args.command_range}")
     ns = argparse.Namespace(
         task=task,
         load_run=str(path),
@@ -201,7 +211,7 @@ def evaluate_run(task: str, path: Path, args) -> dict:
         teacher=args.teacher,
     )
     try:
-        env, runner, ckpt, _ = load_run(ns, eval_env_overrides(n, args.seed))
+        env, runner, ckpt, _ = load_run(ns, eval_env_overrides(n, args.seed, args.command_range))
     except PlayError as e:
         raise EvalError(str(e)) from e
     levels = args.levels if args.levels is not None else list(range(env.cfg.terrain.num_levels))
@@ -210,8 +220,15 @@ def evaluate_run(task: str, path: Path, args) -> dict:
         raise EvalError(f"--levels {bad} outside the run's terrain [0, {env.cfg.terrain.num_levels - 1}]")
     steps = args.steps or (env.max_episode_length if device_is_cuda else 20)
     policy = runner.get_inference_policy(device=env.device)
-    res = evaluate_rollout(env, policy, steps, levels)
-    return {"checkpoint": str(ckpt), "num_envs": n, "steps": steps, "levels": levels, "terrain": res}
+    res = evaluate_rollout(env, policy, steps, levels, args.command_range)
+    return {
+        "checkpoint": str(ckpt),
+        "num_envs": n,
+        "steps": steps,
+        "levels": levels,
+        "command_range": args.command_range,
+        "terrain": res,
+    }
 
 
 def _cuda(device: str | None) -> bool:

@@ -92,6 +92,33 @@ def test_evaluate_writes_table_plots_and_is_deterministic(runs, tmp_path, capsys
     )
 
 
+def test_command_range_bounds_the_evaluation_commands(runs, tmp_path, capsys):
+    """``--command_range R``: vx, vy uniform in [-R, R] (respawned robots draw from the same range);
+    recorded per run in results.json; R <= 0 is refused."""
+    from cfg import teacher_env_cfg
+    from envs.locomotion_env import CasbotLocomotionEnv
+    from tests.conftest import quiet, small
+
+    cfg = quiet(small(teacher_env_cfg(), num_envs=8))
+    evaluate.eval_env_overrides(8, 0, 0.4)(cfg)
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    seen = []
+
+    def policy(obs):  # records the command of each step; large random actions make robots fall and respawn
+        seen.append(env.commands[:, :2].clone())
+        return 0.8 * torch.randn(8, 12)
+
+    evaluate.evaluate_rollout(env, policy, 15, [0, 1], command_range=0.4)
+    cmds = torch.stack(seen)  # (15, 8, 2): the commands each step was given
+    assert cmds.abs().max() <= 0.4 and cmds.abs().max() > 0.2 and float(env.cmd_lin_range) == pytest.approx(0.4)
+    run = ["--run", str(runs / "casbot_roa" / "r"), "--num_envs", "4", "--steps", "2", "--device", "cpu"]
+    assert evaluate.main(run + ["--command_range", "0.4", "--out", str(tmp_path / "a")]) == 0
+    rec = json.loads((tmp_path / "a" / "results.json").read_text())["runs"]["roa"][0]
+    assert rec["command_range"] == 0.4
+    assert evaluate.main(run + ["--command_range", "0", "--out", str(tmp_path / "b")]) == 2
+    assert "--command_range must be > 0" in capsys.readouterr().err
+
+
 def test_training_curves_from_logs_only(runs, tmp_path):
     run = runs / "casbot_roa" / "r"
     assert evaluate.main(["--run", str(run), "--no_rollout", "--training_curves", "--out", str(tmp_path)]) == 0

@@ -239,11 +239,16 @@ def test_resume_and_play_warn_when_the_code_defaults_changed_since_the_run(tmp_p
     cfg = json.loads((log_dir / "config.json").read_text())
     del cfg["env"]["randomization"]["lag_step_s"]
     del cfg["env"]["commands"]["heading_command"]
+    del cfg["env"]["rewards"]["termination"]  # session 32's term and switch, as a run recorded before them
+    for term in cfg["env"]["rewards"].values():
+        if isinstance(term, dict):
+            del term["after_clip"]
     cfg["env"]["terrain"]["demotion"] = "legged_gym"
     (log_dir / "config.json").write_text(json.dumps(cfg))
     with pytest.warns(UserWarning, match=r"lag_step_s: 0.005 -> 0.001; terrain.demotion: \"legged_gym\" ->") as got:
         train.build(train.parse_args(resume))
-    assert "heading" not in str(got[0].message)  # added switches that keep the old behaviour are silent
+    msg = str(got[0].message)
+    assert "heading" not in msg and "after_clip" not in msg and "termination" not in msg  # added, old behaviour
     pargs = types.SimpleNamespace(
         task="casbot_teacher", load_run=str(log_dir), checkpoint=None, log_root=root, device="cpu",
         num_envs=2, seed=0, command=None, teacher=None,
