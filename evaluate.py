@@ -16,11 +16,14 @@ one method are its seeds; ``--seeds 0 1 2`` expands ``{seed}`` in a PATH, e.g.
   linear velocity commands uniform in [-1.5, 1.5] m/s (vx and vy, no yaw; ``--command_range R``
   for [-R, R]), the training-time
   randomization and noise, ``--steps`` control steps (one 20 s episode on CUDA). Robots that
-  fall are respawned on their block with a new command; the step of a fall does not count.
+  fall are respawned on their block with a new command; the step of a fall does not count. A world
+  whose physics diverged (``faults_per_robot`` in ``results.json``) is respawned the same way but
+  is not counted as a fall (before session 32 it was).
 
 Writes ``results.json``, ``table.md`` (methods side by side, mean +- std over runs, and the change
 of TMP relative to TS and ROA in %; per terrain type tracking error, cost of transport and the
-falls per robot in the rollout) and ``terrain_level.png``, ``tracking_error.png``, ``cot.png``.
+falls per robot in the rollout; ``results.json`` also splits each run's falls by cause, see
+``envs.locomotion_env.TERMINATION_CAUSES``) and ``terrain_level.png``, ``tracking_error.png``, ``cot.png``.
 The same checkpoints and ``--seed`` give the same numbers.
 """
 
@@ -37,6 +40,8 @@ sys.path.insert(0, str(ROOT))
 
 METHOD_ORDER = ("tmp", "ts", "roa", "baseline", "oracle", "teacher", "ts_teacher")
 METRICS = ("tracking_error", "cot")
+PER_ROBOT = ("falls_per_robot", "faults_per_robot")
+"""Counts per robot over the rollout, aggregated beside ``METRICS``: falls, and physics faults."""
 TABLE_ROWS = (
     ("tracking_error", "tracking error [m/s]"),
     ("cot", "cost of transport"),
@@ -151,6 +156,7 @@ def evaluate_rollout(env, policy, steps: int, levels: list[int], command_range: 
     """Tracking error, CoT and falls per evaluation terrain type (see the module docstring)."""
     import torch
 
+    from envs.locomotion_env import TERMINATION_CAUSES
     from envs.mdp.metrics import RolloutMetrics
 
     env.cmd_lin_range.fill_(command_range)
@@ -160,7 +166,7 @@ def evaluate_rollout(env, policy, steps: int, levels: list[int], command_range: 
     u = torch.rand(env.num_envs, 2, device=env.device) * 2.0 - 1.0
     env.commands.copy_(torch.cat([u * command_range, torch.zeros_like(u[:, :1])], dim=-1))
     obs = env.get_observations()
-    acc = RolloutMetrics(env.num_envs, env.device)
+    acc = RolloutMetrics(env.num_envs, env.device, TERMINATION_CAUSES)
     for _ in range(steps):
         with torch.inference_mode():
             actions = policy(obs)
@@ -174,7 +180,9 @@ def evaluate_rollout(env, policy, steps: int, levels: list[int], command_range: 
             env.total_mass,
             env.dt,
             valid=~dones,
-            fell=dones & ~extras["time_outs"],
+            fell=env.terminated,
+            causes=env.termination_causes,
+            faults=dones & ~extras["time_outs"] & ~env.terminated,
         )
     return acc.reduce(group, names)
 
@@ -323,7 +331,7 @@ def aggregate(results: dict[str, list[dict]]) -> dict:
         rolled = [r for r in runs if "terrain" in r]
         if rolled:
             for g in rolled[0]["terrain"]:
-                entry[g] = {k: mean_std([r["terrain"][g][k] for r in rolled]) for k in (*METRICS, "falls_per_robot")}
+                entry[g] = {k: mean_std([r["terrain"][g][k] for r in rolled]) for k in (*METRICS, *PER_ROBOT)}
         agg[method] = entry
     return agg
 

@@ -287,14 +287,15 @@ ENV_FIELDS_ADDED: dict[str, object] = {
         "weight": 0.0,
         "params": {"w": 2.0, "amplitude": 0.33},
     },
+    "rewards.termination": {  # session 32: a term that is off unless set
+        "func": "envs.mdp.rewards.termination",
+        "weight": 0.0,
+        "params": {},
+        "after_clip": True,
+    },
+    # session 32: every term gained after_clip (False: summed before the only_positive clip, as before)
+    **{f"rewards.{k}.after_clip": False for k in RewardsCfg().terms()},
 }
-ENV_FIELDS_ADDED["rewards.termination"] = {  # session 32: a term that is off unless set
-    "func": "envs.mdp.rewards.termination",
-    "weight": 0.0,
-    "params": {},
-    "after_clip": True,
-}
-ENV_FIELDS_ADDED.update({f"rewards.{k}.after_clip": False for k in RewardsCfg().terms()})  # session 32
 """EnvCfg fields added after runs were recorded, and the value that matches how the env behaved
 before each one existed. A run's ``config.json`` that lacks a field is read with this value when
 ``--resume`` / ``play.py`` compare it with today's defaults (``cfg.overrides.warn_env_changes``).

@@ -45,6 +45,9 @@ PROPRIO_DIM = 47
 PRIVILEGED_DIM = 213
 AUX_DIM = 48
 STATE_DIM = PROPRIO_DIM + PRIVILEGED_DIM
+TERMINATION_CAUSES = ("low_base", "tilt", "base_contact")
+"""Why a world terminates (``cfg.termination``): base below ``min_base_height`` above the terrain,
+|roll| or |pitch| above ``max_tilt``, pelvis touch force above ``base_contact_force``."""
 
 # Offsets of each component inside one frame (observation table order).
 PROPRIO_LAYOUT = {
@@ -148,6 +151,8 @@ class CasbotLocomotionEnv(VecEnv):
         self.terminated = torch.zeros(n, dtype=torch.bool, device=dev)
         """``(N,)`` this step's terminations (fall or base contact; not time-outs or faults), read by
         the ``termination`` reward term."""
+        self.termination_causes = torch.zeros(n, len(TERMINATION_CAUSES), dtype=torch.bool, device=dev)
+        """``(N, 3)`` which of ``TERMINATION_CAUSES`` held this step (several may; none for a fault)."""
         self._log: dict[str, torch.Tensor] = {}
         self._log_values = torch.zeros(0, device=dev)
         self._graphs: list = []
@@ -597,9 +602,12 @@ class CasbotLocomotionEnv(VecEnv):
         self.fault_count += faults.sum()
         self.overflow_count += overflow.sum()
         self._overflow_bit_counts += ((s.overflow[:, None] & self._overflow_bit_values) != 0).sum(dim=0)
-        fell = (self.base_height < tc.min_base_height) | (self.euler[:, :2].abs() > tc.max_tilt).any(dim=1)
+        low = self.base_height < tc.min_base_height
+        tilt = (self.euler[:, :2].abs() > tc.max_tilt).any(dim=1)
         base_contact = self.base_contact_force > tc.base_contact_force
-        terminated = (fell | base_contact) & ~faults
+        causes = torch.stack([low, tilt, base_contact], dim=-1) & ~faults[:, None]  # order: TERMINATION_CAUSES
+        self.termination_causes.copy_(causes)
+        terminated = causes.any(dim=-1)
         time_outs = (self.episode_length_buf >= self.max_episode_length) & ~terminated & ~faults
         return terminated, time_outs, faults
 

@@ -635,6 +635,8 @@ def test_termination_penalty_is_paid_on_falls_after_the_clip():
     _, rew, dones, extras = env.step(torch.zeros(4, 12))
     assert dones.all() and not extras["time_outs"].any() and env.terminated.all()
     assert (rew < 0).all() and (rew >= pen).all()
+    # the cause: a low base only (the robots stand upright, the pelvis touches nothing)
+    assert env.termination_causes.tolist() == [[True, False, False]] * 4
 
 
 def test_reward_breakdown_sums_to_the_step_reward():

@@ -47,6 +47,27 @@ def test_cost_of_transport_of_a_constructed_trajectory():
     assert torch.isnan(cost_of_transport(e, torch.tensor([2.0, 2.0]), torch.tensor([1.0, 0.0])))[1]
 
 
+def test_falls_by_cause_count_only_steps_that_fell():
+    # 3 robots in 2 groups; causes (low_base, tilt) given on every step, counted only where the step fell
+    acc = RolloutMetrics(3, "cpu", ("low_base", "tilt"))
+    z, v = torch.zeros(3, 2), torch.ones(3, 2)
+    steps = [  # (fell, causes)
+        ([True, False, False], [[True, True], [True, False], [False, False]]),
+        ([False, True, True], [[True, False], [False, True], [True, False]]),
+        ([True, False, True], [[False, True], [False, False], [True, True]]),
+    ]
+    for k, (fell, causes) in enumerate(steps):
+        f = torch.tensor(fell)
+        fault = torch.tensor([False, k == 0, False])  # robot 1 diverges once: a reset, not a fall
+        tau = torch.zeros(3, 1)
+        acc.add(z, v, tau, tau, torch.ones(3), 0.02, ~(f | fault), f, torch.tensor(causes), fault)
+    res = acc.reduce(torch.tensor([0, 1, 1]), ["a", "b"])
+    assert res["a"]["faults_per_robot"] == 0.0 and res["b"]["faults_per_robot"] == 0.5
+    assert res["a"]["falls_per_robot"] == 2.0 and res["a"]["falls_by_cause"] == {"low_base": 1.0, "tilt": 2.0}
+    assert res["b"]["falls_per_robot"] == 1.5 and res["b"]["falls_by_cause"] == {"low_base": 1.0, "tilt": 1.0}
+    assert "falls_by_cause" not in RolloutMetrics(3, "cpu").reduce(torch.zeros(3, dtype=torch.long), ["a"])["a"]
+
+
 def test_placement_spreads_robots_over_the_four_types(teacher_env):
     env = teacher_env
     levels, cols, group, names = evaluate.eval_placement(env, [0, 1])
@@ -115,6 +136,8 @@ def test_command_range_bounds_the_evaluation_commands(runs, tmp_path, capsys):
     assert evaluate.main(run + ["--command_range", "0.4", "--out", str(tmp_path / "a")]) == 0
     rec = json.loads((tmp_path / "a" / "results.json").read_text())["runs"]["roa"][0]
     assert rec["command_range"] == 0.4
+    assert list(rec["terrain"]["stairs"]["falls_by_cause"]) == ["low_base", "tilt", "base_contact"]
+    assert all("faults_per_robot" in rec["terrain"][g] for g in EVAL_GROUPS)
     assert evaluate.main(run + ["--command_range", "0", "--out", str(tmp_path / "b")]) == 2
     assert "--command_range must be > 0" in capsys.readouterr().err
 
