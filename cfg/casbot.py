@@ -294,7 +294,7 @@ ENV_FIELDS_ADDED: dict[str, object] = {
         "after_clip": True,
     },
     # session 32: every term gained after_clip (False: summed before the only_positive clip, as before)
-    **{f"rewards.{k}.after_clip": False for k in RewardsCfg().terms()},
+    **{f"rewards.{k}.after_clip": False for k, t in RewardsCfg().terms().items() if not t.after_clip},
 }
 """EnvCfg fields added after runs were recorded, and the value that matches how the env behaved
 before each one existed. A run's ``config.json`` that lacks a field is read with this value when

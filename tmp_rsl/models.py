@@ -226,12 +226,11 @@ class MirrorTiedGaussianDistribution(GaussianDistribution):
         self.register_buffer("mirror_perm", perm, persistent=False)
 
     def update(self, mlp_output: torch.Tensor) -> None:
-        """``Normal(mean = mlp_output (B, A), std = (s + s[perm]) / 2 (A,))``, ``s`` the clamped learned std."""
-        if self.std_type == "scalar":
-            std = self.std_param.clamp(self.std_range[0], self.std_range[1])
-        else:
-            std = torch.exp(self.log_std_param.clamp(self.log_std_range[0], self.log_std_range[1]))
-        self._distribution = Normal(mlp_output, 0.5 * (std + std[self.mirror_perm]))
+        """``Normal(mean = mlp_output (B, A), std = (s + s[perm]) / 2)``, ``s`` the std the base class
+        reads from its parameter (clamped to ``std_range``, either ``std_type``)."""
+        super().update(mlp_output)
+        std = self.std
+        self._distribution = Normal(mlp_output, 0.5 * (std + std[..., self.mirror_perm]))
 
 
 class SymmetricMLPModel(MLPModel):
