@@ -15,7 +15,9 @@ one method are its seeds; ``--seeds 0 1 2`` expands ``{seed}`` in a PATH, e.g.
   (discrete obstacles, rough slopes, slopes, stairs) and over ``--levels`` (default: every level),
   linear velocity commands uniform in [-1.5, 1.5] m/s (vx and vy, no yaw; ``--command_range R``
   for [-R, R]), the training-time
-  randomization and noise, ``--steps`` control steps (one 20 s episode on CUDA). Robots that
+  randomization and noise (``--set env.KEY=VALUE`` changes any other env setting for every run,
+  e.g. ``--set env.randomization.push_robots=false``), ``--steps`` control steps (one 20 s
+  episode on CUDA). Robots that
   fall are respawned on their block with a new command; the step of a fall does not count. A world
   whose physics diverged (``faults_per_robot`` in ``results.json``) is respawned the same way but
   is not counted as a fall (before session 32 it was).
@@ -50,6 +52,16 @@ TABLE_ROWS = (
 """``table.md`` rows per terrain type: the paper's two metrics, then the falls per robot in the rollout."""
 COMMAND_RANGE = 1.5
 """The paper's evaluation commands: vx and vy uniform in [-1.5, 1.5] m/s (``--command_range``)."""
+EVAL_OWNED = {
+    "env.num_envs": "--num_envs",
+    "env.seed": "--seed",
+    "env.commands.init_lin_vel": "--command_range",
+    "env.commands.init_yaw": "evaluation commands have no yaw",
+    "env.commands.curriculum": "evaluation keeps its commands",
+    "env.commands.resample_time_s": "evaluation keeps its commands",
+    "env.terrain.curriculum": "--levels",
+}
+"""Env keys that evaluate.py sets itself, and where to change them instead (``--set`` refuses them)."""
 
 
 class EvalError(Exception):
@@ -74,6 +86,14 @@ def parse_args(argv=None):
         type=float,
         default=COMMAND_RANGE,
         help=f"vx and vy commands uniform in [-R, R] m/s (default {COMMAND_RANGE}, the paper's)",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="env.KEY=VALUE",
+        help="change an env setting for every run's rollout, after the run's own (repeatable), "
+        "e.g. env.randomization.push_robots=false",
     )
     p.add_argument("--device", default=None)
     p.add_argument("--seed", type=int, default=0)
@@ -187,7 +207,36 @@ def evaluate_rollout(env, policy, steps: int, levels: list[int], command_range: 
     return acc.reduce(group, names)
 
 
+def check_sets(items: list[str], tasks: list[str]) -> list[str]:
+    """``--set`` items checked against each task's env config before any rollout; canonical form.
+
+    Only ``env.`` keys, none of ``EVAL_OWNED``; a key or value the config refuses raises ``EvalError``.
+    """
+    from cfg import get_task
+    from cfg.overrides import OverrideError, apply_overrides, parse_item
+
+    for item in items:
+        try:
+            key = parse_item(item)[0]
+        except OverrideError as e:
+            raise EvalError(str(e)) from e
+        if not key.startswith("env."):
+            raise EvalError(f"--set {key}: evaluate.py changes env settings only (keys start with env.)")
+        if key in EVAL_OWNED:
+            raise EvalError(f"--set {key}: evaluate.py sets it itself ({EVAL_OWNED[key]})")
+    done: list[str] = []
+    for task in dict.fromkeys(tasks):
+        try:
+            done = apply_overrides({"env": get_task(task).env_cfg()}, items)
+        except OverrideError as e:
+            raise EvalError(str(e)) from e
+    return done
+
+
 def eval_env_overrides(num_envs: int, seed: int, command_range: float = COMMAND_RANGE):
+    """The env edits of an evaluation rollout (``play.load_run``'s ``env_overrides``; ``--set`` items
+    reach ``load_run`` as ``args.set`` and never touch ``EVAL_OWNED`` keys, so the order is free)."""
+
     def apply(cfg) -> None:
         cfg.num_envs = num_envs
         cfg.seed = seed
@@ -217,6 +266,7 @@ def evaluate_run(task: str, path: Path, args) -> dict:
         seed=args.seed,
         command=None,
         teacher=args.teacher,
+        set=list(args.set),
     )
     try:
         env, runner, ckpt, _ = load_run(ns, eval_env_overrides(n, args.seed, args.command_range))
@@ -235,6 +285,7 @@ def evaluate_run(task: str, path: Path, args) -> dict:
         "steps": steps,
         "levels": levels,
         "command_range": args.command_range,
+        "overrides": list(args.set),
         "terrain": res,
     }
 
@@ -418,6 +469,7 @@ def main(argv=None) -> int:
     args = parse_args(argv)
     try:
         runs = parse_runs(expand_seeds(args.run, args.seeds))
+        args.set = check_sets(args.set, [task for _, task, _ in runs])
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         results: dict[str, list[dict]] = {}

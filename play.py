@@ -4,8 +4,11 @@
     python play.py --task casbot_student --load_run RUN --terrain stairs --level 5 --command 1.0 0 0
     python play.py --task casbot_student --load_run RUN --video out.mp4   # MUJOCO_GL=egl on GPU machines
     python play.py --task casbot_student --load_run RUN --export          # policy.pt + policy.onnx in the run
+    python play.py --task casbot_teacher --load_run RUN --set env.randomization.push_robots=false
 
-``--load_run`` is a run name under ``logs/<task>/``, a run folder, or a checkpoint file. Export writes
+``--load_run`` is a run name under ``logs/<task>/``, a run folder, or a checkpoint file. The env is
+the one the run was last trained in (its recorded ``--set``); ``--set env.KEY=VALUE`` changes it on
+top for this rollout (pushes off, noise off, another friction...). Export writes
 the deployable actor (observation normaliser + MLP, deterministic) and prints the max abs difference
 of both files' actions against the in-memory policy on random inputs.
 """
@@ -51,6 +54,13 @@ def parse_args(argv=None):
     p.add_argument("--terrain", choices=TERRAIN_CHOICES, default="any")
     p.add_argument("--level", type=int, default=None, help="terrain level for every env (default: curriculum)")
     p.add_argument("--command", type=float, nargs=3, default=None, metavar=("VX", "VY", "YAW"))
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="env.KEY=VALUE",
+        help="change an env setting for this rollout, after the run's own (repeatable)",
+    )
     p.add_argument("--device", default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--video", default=None, help="write an mp4 of env 0 (MuJoCo offscreen renderer)")
@@ -67,7 +77,8 @@ class PlayError(Exception):
 def load_run(args, env_overrides=None):
     """Env + policy of a run. Returns ``(env, runner, ckpt_path, run_dir)``.
 
-    ``args`` needs ``task, load_run, checkpoint, log_root, device, num_envs, seed, command``;
+    ``args`` needs ``task, load_run, checkpoint, log_root, device, num_envs, seed, command`` (and may
+    carry ``set``: ``env.KEY=VALUE`` items applied after the run's recorded ones);
     ``env_overrides(env_cfg)`` may edit the env config before the env is built (evaluation).
     """
     import torch
@@ -100,7 +111,15 @@ def load_run(args, env_overrides=None):
         apply_overrides({"env": env_cfg}, trained)
     except OverrideError as e:
         raise PlayError(f"run {run_dir}: its recorded --set no longer applies: {e}") from e
-    warn_env_changes(run_dir, cfg.get("env"), env_cfg)
+    extra = list(getattr(args, "set", None) or [])  # this rollout's --set, on top of the run's own
+    bad = [o for o in extra if not o.strip().startswith("env.")]
+    if bad:
+        raise PlayError(f"--set {bad[0]}: a rollout changes env settings only (keys start with env.)")
+    try:
+        apply_overrides({"env": env_cfg}, extra)
+    except OverrideError as e:
+        raise PlayError(str(e)) from e
+    warn_env_changes(run_dir, cfg.get("env"), env_cfg, extra)  # the keys set here are no surprise
     env_cfg.num_envs = args.num_envs or (64 if device.startswith("cuda") else 4)
     env_cfg.seed = args.seed
     env_cfg.terrain.num_levels = cfg["env"]["terrain"]["num_levels"]

@@ -131,7 +131,9 @@ class RandomizationCfg:
     Interpretations (the table gives ranges, not the mapping onto a simulator):
     - friction: contact friction coefficient mu = 1.0 x U[0.2, 1.3], set on terrain and robot geoms.
     - restitution e = 0 + U[0, 0.4] -> MuJoCo contact damping ratio zeta = -ln e / sqrt(pi^2 + ln^2 e)
-      (zeta = 1 for e = 0), the bounce of a mass-spring-damper contact.
+      (zeta = 1 for e = 0), the bounce of a mass-spring-damper contact; with
+      ``restitution_keeps_stiffness`` the contact time constant becomes timeconst / zeta, so that
+      only the damping drops (``envs.mdp.randomization.restitution_solref``).
     - push: every ``push_interval_s`` (table: [8, inf): 8 s, ``push_robots=False`` is inf) a
       velocity change U[-0.4, 0.4] m/s (x, y) and U[-0.6, 0.6] rad/s (3 axes) is applied as a
       base force/torque over ``push_duration_s``; that force/torque is the privileged
@@ -147,6 +149,11 @@ class RandomizationCfg:
     enabled: bool = True
     friction: tuple[float, float] = (0.2, 1.3)  # scaling of mu = 1
     restitution: tuple[float, float] = (0.0, 0.4)  # additive
+    restitution_keeps_stiffness: bool = True
+    """Restitution lowers the contact's damping at the nominal stiffness (solref timeconst / zeta).
+    False: the damping ratio alone changes at the MJCF's time constant, as up to session 32, which
+    also stiffens the contact (13x at e = 0.4) until a 1 m/s foot impact bounces back at 0.71
+    instead of 0.4 (docs/results.md, session 33)."""
     push_robots: bool = True
     push_interval_s: float = 8.0
     push_duration_s: float = 0.1
@@ -282,6 +289,7 @@ ENV_FIELDS_ADDED: dict[str, object] = {
     "rewards.tracking_ang_vel.params.filter_s": 0.0,  # session 13: 0 = the raw yaw rate
     "commands.curriculum_interval_s": 0.0,  # session 14: 0 = the ranges could widen at every step
     "commands.curriculum_window": False,  # session 16: False = the first lucky step after the interval widened
+    "randomization.restitution_keeps_stiffness": False,  # session 33: False = the damping ratio alone
     "rewards.ref_joint_pos": {  # session 11: a term that is off unless set
         "func": "envs.mdp.rewards.ref_joint_pos",
         "weight": 0.0,

@@ -514,6 +514,15 @@ def test_domain_randomization_ranges_and_spread():
         check(lag.float(), *(dr_lag(k, r.lag_step_s, cfg.sim.dt) for k in rng))
     zeta = f["geom_solref"][:, env.contact_geom_ids[0], 1]
     check(zeta, 0.28, 1.0)  # restitution 0.4 -> damping ratio 0.28, restitution 0 -> 1
+    # restitution_keeps_stiffness: time constant / zeta, so timeconst x dampratio (the spring's time
+    # scale) stays the MJCF's on every contact geom; no other geom is written
+    g = env.contact_geom_ids
+    sr, sr0 = f["geom_solref"], f0["geom_solref"]
+    assert torch.allclose(sr[:, g, 0] * sr[:, g, 1], sr0[:, g, 0], rtol=1e-5)
+    assert sr[:, g, 0].max() > 2.5 * sr0[:, g, 0].max()
+    other = torch.ones(sr.shape[1], dtype=torch.bool)
+    other[g] = False
+    assert torch.equal(sr[:, other], sr0[:, other])
     # resampled on reset: only the reset world changes
     before = env.friction.clone()
     from envs.mdp import randomization as dr
@@ -654,3 +663,27 @@ def test_reward_breakdown_sums_to_the_step_reward():
     want = (env.foot_forces - 400.0).clamp(0.0, 100.0).sum(-1) * cf.weight * env.dt
     torch.testing.assert_close(r[env.active_reward_names.index("contact_forces")], want)
     assert float(want[0]) == pytest.approx(150.0 * -0.05 * env.dt)
+
+
+def test_restitution_keeps_stiffness_bounces_near_the_table_value():
+    """A 1 m/s impact (a foot strike) with the solref of restitution e: keeping the nominal
+    stiffness bounces within 0.16 of e; the damping ratio alone at the nominal time constant
+    (up to session 32) bounces at 0.71 for e = 0.4, the table's top value (session 33). The drop
+    test is ``docs/scripts/restitution_bounce.rebound`` (MuJoCo C)."""
+    import sys
+    from pathlib import Path
+
+    from envs.mdp.randomization import restitution_solref
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "scripts"))
+    from restitution_bounce import rebound as _bounce
+
+    tc0 = torch.tensor(0.02)  # MuJoCo's default, the robot MJCF's
+    for e in (0.2, 0.4):
+        new = [float(x) for x in restitution_solref(torch.tensor(e), tc0, keep_stiffness=True)]
+        old = [float(x) for x in restitution_solref(torch.tensor(e), tc0, keep_stiffness=False)]
+        assert new[0] * new[1] == pytest.approx(0.02) and old[0] == pytest.approx(0.02)
+        e_new, e_old = _bounce(tuple(new), 1.0), _bounce(tuple(old), 1.0)
+        assert abs(e_new - e) < 0.16, (e, e_new)
+        assert abs(e_new - e) < abs(e_old - e), (e, e_new, e_old)
+    assert _bounce(tuple(float(x) for x in restitution_solref(torch.tensor(0.4), tc0, False)), 1.0) > 0.65

@@ -163,3 +163,28 @@ def test_seed_expansion():
 def test_evaluate_rejects_a_folder_that_is_no_run(tmp_path, capsys):
     assert evaluate.main(["--run", str(tmp_path), "--no_rollout", "--out", str(tmp_path / "o")]) == 2
     assert "no config.json" in capsys.readouterr().err
+
+
+def test_set_changes_every_rollout_env_and_refuses_what_evaluate_owns(runs, tmp_path, capsys):
+    """``--set env.KEY=VALUE`` edits the rollout env after the run's own settings and is recorded;
+    a base-height floor of 5 m makes every robot fall on every step (``low_base`` alone). Keys that
+    evaluate.py sets itself, non-env keys and unknown fields are refused before any rollout."""
+    run = ["--run", str(runs / "casbot_roa" / "r"), "--num_envs", "4", "--steps", "2", "--device", "cpu"]
+    sets = ["--set", "env.termination.min_base_height=5.0", "--set", "env.randomization.push_robots=false"]
+    assert evaluate.main(run + sets + ["--out", str(tmp_path / "a")]) == 0
+    rec = json.loads((tmp_path / "a" / "results.json").read_text())["runs"]["roa"][0]
+    assert rec["overrides"] == ["env.termination.min_base_height=5.0", "env.randomization.push_robots=false"]
+    for g in EVAL_GROUPS:  # one robot per type, 2 steps, a fall on each
+        assert rec["terrain"][g]["falls_per_robot"] == 2.0
+        assert rec["terrain"][g]["falls_by_cause"]["low_base"] == 2.0
+    capsys.readouterr()
+    for bad, msg in (
+        ("env.seed=4", "evaluate.py sets it itself (--seed)"),
+        ("env.commands.init_lin_vel=0.5", "(--command_range)"),
+        ("agent.algorithm.gamma=0.9", "env settings only"),
+        ("env.termination.max_tlt=0.5", "did you mean max_tilt"),
+    ):
+        out = tmp_path / bad.split("=")[0]
+        assert evaluate.main(run + ["--set", bad, "--out", str(out)]) == 2
+        assert msg in capsys.readouterr().err
+        assert not out.exists()

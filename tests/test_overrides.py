@@ -133,6 +133,19 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
     env, _, _, _ = play.load_run(pargs)
     assert env.cfg.rewards.only_positive is True and env.cfg.observations.noise.enabled is False
     assert not env.cfg.terrain.curriculum and not env.cfg.commands.curriculum  # a rollout moves neither
+    # ... and play.py --set changes it on top for one rollout; config.json stays as it was
+    pargs.set = ["env.observations.noise.enabled=true", "env.randomization.push_robots=false"]
+    env, _, _, _ = play.load_run(pargs)
+    assert env.cfg.observations.noise.enabled is True and env.cfg.randomization.push_robots is False
+    assert env.cfg.rewards.only_positive is True
+    assert json.loads((log_dir / "config.json").read_text()) == cfg
+    for bad, msg in (
+        ("agent.algorithm.gamma=0.9", "env settings only"),
+        ("env.randomization.pushrobots=0", "push_robots"),
+    ):
+        pargs.set = [bad]
+        with pytest.raises(play.PlayError, match=msg):
+            play.load_run(pargs)
 
 
 def test_action_std_range_bounds_the_policy_noise_and_is_recorded(tmp_path):
@@ -255,6 +268,12 @@ def test_resume_and_play_warn_when_the_code_defaults_changed_since_the_run(tmp_p
     )  # fmt: skip
     with pytest.warns(UserWarning, match="lag_step_s: 0.005 -> 0.001"):
         play.load_run(pargs)
+    # play.py --set that restores the old value: that key is no longer reported, the others are
+    pargs.set = ["env.randomization.lag_step_s=0.005"]
+    with pytest.warns(UserWarning) as got:
+        env, _, _, _ = play.load_run(pargs)
+    assert "lag_step_s" not in str(got[0].message) and "demotion" in str(got[0].message)
+    assert env.cfg.randomization.lag_step_s == 0.005
     # a key the resume sets itself is not reported (and the rewritten config.json records the env now)
     with pytest.warns(UserWarning) as got:
         train.build(train.parse_args(resume + ["--set", "env.terrain.demotion=legged_gym"]))

@@ -24,6 +24,26 @@ def restitution_to_damping_ratio(e: torch.Tensor) -> torch.Tensor:
     return torch.where(e <= 1e-6, torch.ones_like(zeta), zeta).clamp(max=1.0)
 
 
+def restitution_solref(
+    e: torch.Tensor, timeconst: torch.Tensor, keep_stiffness: bool = True
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """MuJoCo ``solref = (timeconst, dampratio)`` of a contact with coefficient of restitution ``e``.
+
+    The damping ratio is ``restitution_to_damping_ratio(e)``. MuJoCo's reference spring has
+    stiffness ``k ~ 1 / (timeconst * dampratio)^2`` and damping ``b ~ 2 / timeconst``, so lowering
+    the damping ratio at a fixed ``timeconst`` also makes the contact stiffer: at e = 0.4 (ratio
+    0.28) by 13x, with a time scale ``timeconst * dampratio`` of 5.6 ms, about one 5 ms physics
+    step, where a 1 m/s impact bounces back at 0.71 (session 33's drop test). With
+    ``keep_stiffness`` the time constant becomes ``timeconst / dampratio``: the spring keeps the
+    nominal contact's stiffness, only its damping drops, and its time scale never falls below the
+    nominal ``timeconst``. ``e`` and ``timeconst`` broadcast; returns ``(timeconst, dampratio)`` of
+    their broadcast shape.
+    """
+    zeta = restitution_to_damping_ratio(e)
+    tc, zeta = torch.broadcast_tensors(timeconst / zeta if keep_stiffness else timeconst, zeta)
+    return tc, zeta
+
+
 LAG_ROWS = ("action_lag", "obs_motor_lag", "obs_action_lag", "obs_imu_lag")
 """The four lag rows: ``RandomizationCfg`` range fields and the env's per-world lag tensors alike."""
 
@@ -132,9 +152,10 @@ def sample(env, mask: torch.Tensor) -> None:
     sel = _selector(env, "geom_friction", tuple(f["geom_friction"].shape[1:]), (geoms, 0))
     _put(f["geom_friction"], mask, torch.where(sel, mu[:, None, None], f["geom_friction"]))
     _put(env.friction, mask, mu)
-    zeta = restitution_to_damping_ratio(d["restitution"][:, 0])
-    sel = _selector(env, "geom_solref", tuple(f["geom_solref"].shape[1:]), (geoms, 1))
-    _put(f["geom_solref"], mask, torch.where(sel, zeta[:, None, None], f["geom_solref"]))
+    tc0 = f0["geom_solref"][:, :, :1]  # (N or 1, ngeom, 1): the MJCF's contact time constants
+    tc, zeta = restitution_solref(d["restitution"][:, :, None], tc0, cfg.restitution_keeps_stiffness)
+    sel = _selector(env, "geom_solref", tuple(f["geom_solref"].shape[1:]), (geoms,))
+    _put(f["geom_solref"], mask, torch.where(sel, torch.cat([tc, zeta], dim=-1), f["geom_solref"]))
 
     # --- masses: base additive, links multiplicative (inertia scaled with the mass), COM shift
     base = env.base_body_id

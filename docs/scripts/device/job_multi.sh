@@ -6,6 +6,8 @@
 # cache when the carried one already holds every kernel (no hot-path change since it was kept).
 # TEACHER was the s12d pack (resources/teachers/casbot_teacher at 8c1c903) for the s13* runs of
 # docs/results.md and the s13f pack (the same folder at 2ea8547) for the s14* runs; it is s14y since (s15*).
+# Since session 33 every run here trains with restitution at the nominal contact stiffness (the env's default,
+# randomization.restitution_keeps_stiffness); a run resumed from before warns and takes it too.
 source docs/scripts/device/common.sh
 NE=${NE:-4096}
 RUNS=${RUNS:-"s16n"}
