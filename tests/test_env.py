@@ -686,4 +686,4 @@ def test_restitution_keeps_stiffness_bounces_near_the_table_value():
         e_new, e_old = _bounce(tuple(new), 1.0), _bounce(tuple(old), 1.0)
         assert abs(e_new - e) < 0.16, (e, e_new)
         assert abs(e_new - e) < abs(e_old - e), (e, e_new, e_old)
-    assert _bounce(tuple(float(x) for x in restitution_solref(torch.tensor(0.4), tc0, False)), 1.0) > 0.65
+    assert e_old > 0.65  # the old mapping at e = 0.4, the loop's last

@@ -13,19 +13,28 @@ ratio and the rebound ratio with the damping ratio alone at the MJCF's time cons
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 
-def rebound(solref: tuple[float, float], v0: float, warp: bool = False) -> float:
-    """Rebound speed / impact speed ``v0`` of the sphere on the plane, both geoms with ``solref``."""
+@functools.cache
+def _robot_opt():
+    """The robot MJCF's ``mjOption`` (compiled once)."""
     import mujoco
 
     from envs.robots.casbot_se import ROBOT_XML
 
-    robot = mujoco.MjModel.from_xml_path(str(ROBOT_XML))
+    return mujoco.MjModel.from_xml_path(str(ROBOT_XML)).opt
+
+
+def rebound(solref: tuple[float, float], v0: float, warp: bool = False) -> float:
+    """Rebound speed / impact speed ``v0`` of the sphere on the plane, both geoms with ``solref``."""
+    import mujoco
+
+    robot_opt = _robot_opt()
     tc, dr = solref
     xml = (
         f"<mujoco><worldbody><geom type='plane' size='5 5 .1' solref='{tc} {dr}'/>"
@@ -34,7 +43,7 @@ def rebound(solref: tuple[float, float], v0: float, warp: bool = False) -> float
     )
     m = mujoco.MjModel.from_xml_string(xml)
     for k in ("timestep", "integrator", "cone", "iterations", "ls_iterations"):
-        setattr(m.opt, k, getattr(robot.opt, k))
+        setattr(m.opt, k, getattr(robot_opt, k))
     m.opt.gravity[:] = 0.0
     d = mujoco.MjData(m)
     d.qvel[2] = -v0
