@@ -12,7 +12,8 @@ one method are its seeds; ``--seeds 0 1 2`` expands ``{seed}`` in a PATH, e.g.
   TensorBoard log (``/terrain/level``); mean +- std over the method's runs, one PNG (Fig. 4);
 - **tracking error** ``||CMD_xy - v_xy||`` and **cost of transport** ``E / (m g d)``: ``--num_envs``
   robots (10240 on CUDA, 8 on the CPU) spread uniformly over the 4 evaluation terrain types
-  (discrete obstacles, rough slopes, slopes, stairs) and over ``--levels`` (default: every level),
+  (discrete obstacles, rough slopes, slopes, stairs; ``--split_types`` reports slopes and stairs
+  up and down apart, 6 types) and over ``--levels`` (default: every level),
   linear velocity commands uniform in [-1.5, 1.5] m/s (vx and vy, no yaw; ``--command_range R``
   for [-R, R]), the training-time
   randomization and noise (``--set env.KEY=VALUE`` changes any other env setting for every run,
@@ -95,6 +96,11 @@ def parse_args(argv=None):
         help="change an env setting for every run's rollout, after the run's own (repeatable), "
         "e.g. env.randomization.push_robots=false",
     )
+    p.add_argument(
+        "--split_types",
+        action="store_true",
+        help="report slopes and stairs up and down apart (6 terrain types instead of the paper's 4)",
+    )
     p.add_argument("--device", default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--teacher", default=None, help="student runs: teacher run/checkpoint if moved")
@@ -142,22 +148,25 @@ def parse_runs(specs: list[str]) -> list[tuple[str, str, Path]]:
 
 
 # ---------------------------------------------------------------------- placement
-def eval_placement(env, levels: list[int]):
-    """Spread the envs uniformly over ``EVAL_GROUPS`` x ``levels``.
+def eval_placement(env, levels: list[int], groups: dict | None = None):
+    """Spread the envs uniformly over ``groups`` x ``levels``.
 
-    Env ``i`` goes to group ``i % 4``, to the group's columns in turn, and to ``levels[(i // 4) %
-    len(levels)]``. Returns ``(levels (N,), cols (N,), group (N,), group_names)``.
+    ``groups`` maps a name to its terrain types (``envs.terrain.EVAL_GROUPS``, the paper's 4, when
+    None; ``SPLIT_GROUPS`` has the up and down halves apart). With ``G`` groups, env ``i`` goes to
+    group ``i % G``, to the group's columns in turn, and to ``levels[(i // G) % len(levels)]``.
+    Returns ``(levels (N,), cols (N,), group (N,), group_names)``.
     """
     import torch
 
     from envs.terrain import EVAL_GROUPS
 
+    groups = EVAL_GROUPS if groups is None else groups
     dev, n = env.device, env.num_envs
-    names = list(EVAL_GROUPS)
+    names = list(groups)
     types = env.tterrain.types
     group_cols = []
     for name in names:
-        cols = torch.cat([(types == int(t)).nonzero().flatten() for t in EVAL_GROUPS[name]])
+        cols = torch.cat([(types == int(t)).nonzero().flatten() for t in groups[name]])
         if cols.numel() == 0:
             raise EvalError(f"the terrain grid has no column of evaluation type {name!r}")
         group_cols.append(cols.sort().values)
@@ -172,8 +181,11 @@ def eval_placement(env, levels: list[int]):
     return lv[k % lv.numel()], cols, group, names
 
 
-def evaluate_rollout(env, policy, steps: int, levels: list[int], command_range: float = COMMAND_RANGE) -> dict:
-    """Tracking error, CoT and falls per evaluation terrain type (see the module docstring)."""
+def evaluate_rollout(
+    env, policy, steps: int, levels: list[int], command_range: float = COMMAND_RANGE, groups: dict | None = None
+) -> dict:
+    """Tracking error, CoT and falls per evaluation terrain type (see the module docstring);
+    ``groups`` as in ``eval_placement``."""
     import torch
 
     from envs.locomotion_env import TERMINATION_CAUSES
@@ -181,7 +193,7 @@ def evaluate_rollout(env, policy, steps: int, levels: list[int], command_range: 
 
     env.cmd_lin_range.fill_(command_range)
     env.cmd_yaw_range.fill_(0.0)
-    lv, cols, group, names = eval_placement(env, levels)
+    lv, cols, group, names = eval_placement(env, levels, groups)
     env.place_envs(lv, cols)
     u = torch.rand(env.num_envs, 2, device=env.device) * 2.0 - 1.0
     env.commands.copy_(torch.cat([u * command_range, torch.zeros_like(u[:, :1])], dim=-1))
@@ -278,7 +290,10 @@ def evaluate_run(task: str, path: Path, args) -> dict:
         raise EvalError(f"--levels {bad} outside the run's terrain [0, {env.cfg.terrain.num_levels - 1}]")
     steps = args.steps or (env.max_episode_length if device_is_cuda else 20)
     policy = runner.get_inference_policy(device=env.device)
-    res = evaluate_rollout(env, policy, steps, levels, args.command_range)
+    from envs.terrain import EVAL_GROUPS, SPLIT_GROUPS
+
+    groups = SPLIT_GROUPS if args.split_types else EVAL_GROUPS
+    res = evaluate_rollout(env, policy, steps, levels, args.command_range, groups)
     return {
         "checkpoint": str(ckpt),
         "num_envs": n,
@@ -286,6 +301,7 @@ def evaluate_run(task: str, path: Path, args) -> dict:
         "levels": levels,
         "command_range": args.command_range,
         "overrides": list(args.set),
+        "split_types": bool(args.split_types),
         "terrain": res,
     }
 

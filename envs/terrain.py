@@ -41,6 +41,16 @@ EVAL_GROUPS: dict[str, tuple[TerrainType, ...]] = {
     "stairs": (TerrainType.STAIRS_UP, TerrainType.STAIRS_DOWN),
 }
 
+# The same with the up and down halves apart (``evaluate.py --split_types``): one group per terrain type.
+SPLIT_GROUPS: dict[str, tuple[TerrainType, ...]] = {
+    "discrete": (TerrainType.DISCRETE,),
+    "rough_slope": (TerrainType.ROUGH,),
+    "slope_up": (TerrainType.SLOPE_UP,),
+    "slope_down": (TerrainType.SLOPE_DOWN,),
+    "stairs_up": (TerrainType.STAIRS_UP,),
+    "stairs_down": (TerrainType.STAIRS_DOWN,),
+}
+
 
 @dataclass
 class TerrainCfg:

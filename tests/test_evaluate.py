@@ -10,7 +10,7 @@ import torch
 import evaluate
 import train
 from envs.mdp.metrics import RolloutMetrics, cost_of_transport, mechanical_power, tracking_error
-from envs.terrain import EVAL_GROUPS
+from envs.terrain import EVAL_GROUPS, SPLIT_GROUPS
 
 ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
 
@@ -68,17 +68,23 @@ def test_falls_by_cause_count_only_steps_that_fell():
     assert "falls_by_cause" not in RolloutMetrics(3, "cpu").reduce(torch.zeros(3, dtype=torch.long), ["a"])["a"]
 
 
-def test_placement_spreads_robots_over_the_four_types(teacher_env):
+@pytest.mark.parametrize("split", [False, True])
+def test_placement_spreads_robots_over_the_four_types(teacher_env, split):
+    """The paper's 4 types, or (``--split_types``) 6 with the up and down halves apart."""
     env = teacher_env
-    levels, cols, group, names = evaluate.eval_placement(env, [0, 1])
-    assert names == list(EVAL_GROUPS)
-    counts = torch.bincount(group, minlength=4)
+    groups = SPLIT_GROUPS if split else EVAL_GROUPS
+    levels, cols, group, names = evaluate.eval_placement(env, [0, 1], SPLIT_GROUPS if split else None)
+    assert names == list(groups) and len(names) == (6 if split else 4)
+    counts = torch.bincount(group, minlength=len(names))
     assert counts.max() - counts.min() <= 1
     types = env.tterrain.types[cols]
     for g, name in enumerate(names):
-        allowed = torch.tensor([int(t) for t in EVAL_GROUPS[name]])
+        allowed = torch.tensor([int(t) for t in groups[name]])
         assert torch.isin(types[group == g], allowed).all()
     assert set(levels.tolist()) <= {0, 1}
+    if split:  # each paper type is the union of its halves
+        for name, members in EVAL_GROUPS.items():
+            assert set(members) == {t for k, ts in SPLIT_GROUPS.items() if k.startswith(name.split("_")[0]) for t in ts}
 
 
 @pytest.fixture(scope="module")
@@ -177,6 +183,14 @@ def test_set_changes_every_rollout_env_and_refuses_what_evaluate_owns(runs, tmp_
     for g in EVAL_GROUPS:  # one robot per type, 2 steps, a fall on each
         assert rec["terrain"][g]["falls_per_robot"] == 2.0
         assert rec["terrain"][g]["falls_by_cause"]["low_base"] == 2.0
+    assert rec["split_types"] is False
+    split = ["--split_types", "--num_envs", "6", "--out", str(tmp_path / "s")]  # one robot per type
+    assert evaluate.main(run + sets + split) == 0
+    rec = json.loads((tmp_path / "s" / "results.json").read_text())["runs"]["roa"][0]
+    assert rec["split_types"] is True and list(rec["terrain"]) == list(SPLIT_GROUPS)
+    assert all(rec["terrain"][g]["falls_per_robot"] == 2.0 and rec["terrain"][g]["robots"] == 1 for g in SPLIT_GROUPS)
+    table = (tmp_path / "s" / "table.md").read_text()
+    assert "| falls per robot | stairs_down |" in table and "| stairs |" not in table
     capsys.readouterr()
     for bad, msg in (
         ("env.seed=4", "evaluate.py sets it itself (--seed)"),
@@ -188,3 +202,36 @@ def test_set_changes_every_rollout_env_and_refuses_what_evaluate_owns(runs, tmp_
         assert evaluate.main(run + ["--set", bad, "--out", str(out)]) == 2
         assert msg in capsys.readouterr().err
         assert not out.exists()
+
+
+def test_falls_by_command_bins_every_step_by_its_commanded_speed(runs, capsys):
+    """``docs/scripts/falls_by_command.py``: with a 5 m base-height floor every step falls, so each
+    bin that holds time has exactly 60 / dt falls per robot-minute, and the robot-minutes of the 6
+    types add up to robots x steps x dt."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "scripts"))
+    import falls_by_command
+
+    run = str(runs / "casbot_roa" / "r")
+    floor = ["--set", "env.termination.min_base_height=5.0"]
+    argv = [run, "--num_envs", "12", "--steps", "5", "--levels", "0", "1"] + floor
+    assert falls_by_command.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "stairs_down" in out and "1.5-2.2 m/s" in out
+    from cfg import get_task
+    from envs.locomotion_env import CasbotLocomotionEnv
+    from tests.conftest import quiet, small
+
+    cfg = quiet(small(get_task("casbot_roa").env_cfg(), num_envs=12))
+    evaluate.eval_env_overrides(12, 0)(cfg)
+    cfg.termination.min_base_height = 5.0
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    table = falls_by_command.falls_by_command(env, lambda obs: torch.zeros(12, 12), 5, [0, 1], 1.5)
+    assert list(table) == list(SPLIT_GROUPS)
+    cells = [c for v in table.values() for c in v if c[1] > 0]
+    assert all(f / t == pytest.approx(60.0 / env.dt) for f, t in cells)
+    assert sum(t for _, t in cells) == pytest.approx(12 * 5 * env.dt / 60.0)
+    assert falls_by_command.main([run, "--set", "env.seed=1"]) == 2
+    assert "evaluate.py sets it itself" in capsys.readouterr().err

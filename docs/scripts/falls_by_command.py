@@ -1,0 +1,99 @@
+"""Falls by commanded speed, per terrain type: the session-34 diagnostic behind docs/results.md.
+
+The rollout is evaluate.py's (``evaluate_rollout``'s placement, commands and respawns, the run's
+training-time randomization and noise), with the 6 terrain types of ``--split_types``. Each control
+step is binned by the speed ``|cmd_xy|`` its robot was commanded; per type and bin it prints the
+falls per robot-minute spent in that bin and the robot-minutes themselves.
+
+    python docs/scripts/falls_by_command.py resources/teachers/casbot_teacher --levels 0
+    python docs/scripts/falls_by_command.py RUN --levels 0 2 4 6 --num_envs 768 --steps 300 \\
+        --set env.randomization.restitution_keeps_stiffness=false
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT))
+
+BINS = (0.0, 0.5, 1.0, 1.5, 2.2)
+"""Commanded-speed bin edges [m/s]; evaluate.py's commands reach 1.5 * sqrt(2) = 2.12 m/s."""
+
+
+def falls_by_command(env, policy, steps: int, levels: list[int], command_range: float) -> dict:
+    """``{type: [(falls, robot-minutes) per BINS bin]}`` of evaluate.py's rollout on the 6 split types."""
+    import torch
+
+    import evaluate
+    from envs.terrain import SPLIT_GROUPS
+
+    speeds, fell_before = [], []
+
+    def recording(obs):  # the command of the step about to be taken, and whether the previous step fell
+        speeds.append(env.commands[:, :2].norm(dim=-1).clone())
+        fell_before.append(env.terminated.clone())
+        return policy(obs)
+
+    _, _, group, names = evaluate.eval_placement(env, levels, SPLIT_GROUPS)
+    evaluate.evaluate_rollout(env, recording, steps, levels, command_range, SPLIT_GROUPS)
+    falls = torch.stack(fell_before[1:] + [env.terminated.clone()])  # (T, N): step t fell
+    speed = torch.stack(speeds)  # (T, N): the speed step t was commanded
+    b = (torch.bucketize(speed, torch.tensor(BINS, device=speed.device), right=True) - 1).clamp(0, len(BINS) - 2)
+    minutes = env.dt / 60.0
+    out = {}
+    for g, name in enumerate(names):
+        m = (group == g).expand_as(b)
+        out[name] = [
+            (float(falls[m & (b == k)].sum()), float((m & (b == k)).sum()) * minutes) for k in range(len(BINS) - 1)
+        ]
+    return out
+
+
+def main(argv=None) -> int:
+    import evaluate
+    from play import PlayError, load_run
+
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("run", help="run folder, checkpoint file or teacher pack (with its config.json)")
+    p.add_argument("--levels", type=int, nargs="+", default=[0])
+    p.add_argument("--num_envs", type=int, default=768)
+    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--command_range", type=float, default=evaluate.COMMAND_RANGE)
+    p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args(argv)
+    try:
+        ((_, task, _),) = evaluate.parse_runs([a.run])  # the task its config.json names
+        ns = argparse.Namespace(
+            task=task,
+            load_run=a.run,
+            checkpoint=None,
+            log_root=str(ROOT / "logs"),
+            device=a.device,
+            num_envs=a.num_envs,
+            seed=a.seed,
+            command=None,
+            teacher=None,
+            set=evaluate.check_sets(a.set, [task]),
+        )
+        env, runner, _, _ = load_run(ns, evaluate.eval_env_overrides(a.num_envs, a.seed, a.command_range))
+    except (evaluate.EvalError, PlayError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    table = falls_by_command(env, runner.get_inference_policy(device=env.device), a.steps, a.levels, a.command_range)
+    head = " | ".join(f"{lo:.1f}-{hi:.1f} m/s" for lo, hi in zip(BINS[:-1], BINS[1:], strict=True))
+    print(f"{a.run}, levels {a.levels}: falls per robot-minute (robot-minutes) by commanded speed")
+    print(f"{'type':12s} | {head} | all")
+    for name, cells in table.items():
+        total = (sum(f for f, _ in cells), sum(t for _, t in cells))
+        text = [f"{f / t:5.2f} ({t:5.1f})" if t > 0 else "  n/a" for f, t in (*cells, total)]
+        print(f"{name:12s} | " + " | ".join(text))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
