@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 import torch
@@ -230,7 +231,15 @@ def test_falls_by_command_bins_every_step_by_its_commanded_speed(runs, capsys):
     env = CasbotLocomotionEnv(cfg, "cpu")
     table = falls_by_command.falls_by_command(env, lambda obs: torch.zeros(12, 12), 5, [0, 1], 1.5)
     assert list(table) == list(SPLIT_GROUPS)
-    cells = [c for v in table.values() for c in v if c[1] > 0]
+    cells = [c for v in table.values() for c in v["bins"] if c[1] > 0]
+    for v in table.values():  # every fall has one lean
+        assert sum(v["lean"].values()) == sum(f for f, _ in v["bins"])
+    # lean by hand: pitched forward 0.3 rad at yaw 90 deg, so leaning along world +y = heading +x
+    c1, s1, c2, s2 = math.cos(math.pi / 4), math.sin(math.pi / 4), math.cos(0.15), math.sin(0.15)
+    quat = torch.tensor([[c1 * c2, -s1 * s2, c1 * s2, c2 * s1]]).expand(3, 4)  # (yaw +90 deg) x (pitch +0.3 rad)
+    cmd = torch.tensor([[1.0, 0.0], [0.0, 1.0], [-2.0, 0.0]])
+    cos = falls_by_command.lean_against_command(quat, torch.full((3,), math.pi / 2), cmd)
+    assert torch.allclose(cos, torch.tensor([1.0, 0.0, -1.0]), atol=1e-4)
     assert all(f / t == pytest.approx(60.0 / env.dt) for f, t in cells)
     assert sum(t for _, t in cells) == pytest.approx(12 * 5 * env.dt / 60.0)
     assert falls_by_command.main([run, "--set", "env.seed=1"]) == 2
