@@ -6,7 +6,7 @@ step is binned by the speed ``|cmd_xy|`` its robot was commanded; per type and b
 falls per robot-minute spent in that bin and the robot-minutes themselves. Then, per type, which
 way the robots were leaning at the start of the step that fell (the horizontal part of the base's
 up axis, in the heading frame), against the commanded direction: toward it (within 45 deg, a fall
-forward along the walk), away from it, or to the side.
+forward along the command), away from it, or to the side.
 
     python docs/scripts/falls_by_command.py resources/teachers/casbot_teacher --levels 0
     python docs/scripts/falls_by_command.py RUN --levels 0 2 4 6 --num_envs 768 --steps 300 \\
@@ -27,7 +27,8 @@ BINS = (0.0, 0.5, 1.0, 1.5, 2.2)
 
 
 LEAN = ("toward", "side", "away")
-"""Lean of a falling robot against its command: cosine above cos 45 deg, between, below -cos 45 deg."""
+"""Lean of a falling robot against its command: cosine above cos 45 deg, between, below -cos 45 deg
+(a zero command, which evaluate.py's commands rarely are, counts as side)."""
 
 
 def lean_against_command(base_quat, yaw, cmd_xy):
