@@ -261,6 +261,44 @@ def eval_env_overrides(num_envs: int, seed: int, command_range: float = COMMAND_
     return apply
 
 
+def add_rollout_args(p: argparse.ArgumentParser) -> None:
+    """The arguments of a diagnostic script over evaluate.py's rollout of one run
+    (``docs/scripts/falls_by_command.py``, ``docs/scripts/footholds.py``)."""
+    p.add_argument("run", help="run folder, checkpoint file or teacher pack (with its config.json)")
+    p.add_argument("--levels", type=int, nargs="+", default=[0])
+    p.add_argument("--num_envs", type=int, default=768)
+    p.add_argument("--steps", type=int, default=300)
+    p.add_argument("--command_range", type=float, default=COMMAND_RANGE)
+    p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--seed", type=int, default=0)
+
+
+def load_rollout_policy(a: argparse.Namespace):
+    """``(env, policy)`` for evaluate.py's rollout of the run ``a.run`` (``add_rollout_args``'s
+    namespace), the task its config.json names; bad input raises ``EvalError``."""
+    from play import PlayError, load_run
+
+    ((_, task, _),) = parse_runs([a.run])
+    ns = argparse.Namespace(
+        task=task,
+        load_run=a.run,
+        checkpoint=None,
+        log_root=str(ROOT / "logs"),
+        device=a.device,
+        num_envs=a.num_envs,
+        seed=a.seed,
+        command=None,
+        teacher=None,
+        set=check_sets(a.set, [task]),
+    )
+    try:
+        env, runner, _, _ = load_run(ns, eval_env_overrides(a.num_envs, a.seed, a.command_range))
+    except PlayError as e:
+        raise EvalError(str(e)) from e
+    return env, runner.get_inference_policy(device=env.device)
+
+
 def evaluate_run(task: str, path: Path, args) -> dict:
     from play import PlayError, load_run
 

@@ -918,13 +918,26 @@ class CasbotLocomotionEnv(VecEnv):
         (so each rank of a multi-GPU run keeps its own).
         With a different env count the saved levels are resampled with replacement, which keeps
         their distribution.
+
+        The config's command ranges (``commands.init_lin_vel``, ``init_yaw``) are a floor: a resume
+        given wider ones (``--set env.commands.init_lin_vel=1.5``) trains at them, never past
+        ``lin_vel_limit`` / ``yaw_limit``, and a curriculum that had widened further keeps its
+        range. With ``commands.curriculum`` off the config's ranges are taken as they are, since
+        nothing would widen them. (Before session 35 the saved ranges always won.)
         """
         levels = state["terrain_levels"].to(self.device).long()
         if levels.shape[0] != self.num_envs:
             levels = levels[torch.randint(0, levels.shape[0], (self.num_envs,), device=self.device)]
         levels = levels.clamp(0, self.cfg.terrain.num_levels - 1)
-        self.cmd_lin_range.copy_(state["cmd_lin_range"].to(self.device))
-        self.cmd_yaw_range.copy_(state["cmd_yaw_range"].to(self.device))
+        cc = self.cfg.commands
+        if cc.curriculum:
+            lin = state["cmd_lin_range"].to(self.device).clamp(min=min(cc.init_lin_vel, cc.lin_vel_limit))
+            yaw = state["cmd_yaw_range"].to(self.device).clamp(min=min(cc.init_yaw, cc.yaw_limit))
+            self.cmd_lin_range.copy_(lin)
+            self.cmd_yaw_range.copy_(yaw)
+        else:
+            self.cmd_lin_range.fill_(cc.init_lin_vel)
+            self.cmd_yaw_range.fill_(cc.init_yaw)
         self.place_envs(levels, self.terrain_cols.clone())
 
     def terrain_type_of_envs(self) -> torch.Tensor:

@@ -244,3 +244,58 @@ def test_falls_by_command_bins_every_step_by_its_commanded_speed(runs, capsys):
     assert sum(t for _, t in cells) == pytest.approx(12 * 5 * env.dt / 60.0)
     assert falls_by_command.main([run, "--set", "env.seed=1"]) == 2
     assert "evaluate.py sets it itself" in capsys.readouterr().err
+
+
+def test_footholds_classes_spheres_and_counts_the_steps_before_each_fall(runs, capsys):
+    """``docs/scripts/footholds.py``: the class of a foot from its 4 spheres' clearances by hand,
+    the window before falls by hand, and two rollouts: under a 5 m base-height floor every step
+    falls, so every loaded foot-step lies before a fall; robots standing on their level-0 spawn
+    platforms (zero actions, the default pose) have all 4 spheres of their loaded feet on the ground."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "scripts"))
+    import footholds
+
+    # toe, toe, heel, heel clearance beyond the tolerance: > 0 is over a drop
+    clearance = torch.tensor(
+        [
+            [-0.01, -0.01, -0.01, -0.01],
+            [0.03, -0.01, -0.01, -0.01],
+            [-0.01, -0.01, -0.01, 0.02],
+            [0.01, -0.01, 0.05, -0.01],
+        ]
+    )
+    assert footholds.foothold_class(clearance).tolist() == [0, 1, 2, 3]
+    assert [footholds.CLASSES[c] for c in (1, 2)] == ["heel_only", "toe_only"]
+    falls = torch.zeros(8, 2, dtype=torch.bool)
+    falls[5, 0] = falls[1, 1] = falls[7, 1] = True
+    before = footholds.window_before(falls, 3)
+    assert before[:, 0].tolist() == [False, False, False, True, True, True, False, False]
+    assert before[:, 1].tolist() == [True, True, False, False, False, True, True, True]
+    lead = footholds.window_before(falls, 2, lead=2)  # the steps t - 3 .. t - 2
+    assert lead[:, 0].tolist() == [False, False, True, True, False, False, False, False]
+    assert lead[:, 1].tolist() == [False, False, False, False, True, True, False, False]
+
+    from cfg import get_task
+    from envs.locomotion_env import CasbotLocomotionEnv
+    from tests.conftest import quiet, small
+
+    def env_of(floor: bool) -> CasbotLocomotionEnv:
+        cfg = quiet(small(get_task("casbot_roa").env_cfg(), num_envs=12))
+        evaluate.eval_env_overrides(12, 0)(cfg)
+        cfg.termination.min_base_height = 5.0 if floor else cfg.termination.min_base_height
+        return CasbotLocomotionEnv(cfg, "cpu")
+
+    stand = lambda obs: torch.zeros(12, 12)  # noqa: E731
+    table = footholds.footholds_before_falls(env_of(True), stand, 6, [0, 1], 1.5, 5.0, 0.02, 0.1)
+    assert list(table) == list(SPLIT_GROUPS)
+    assert sum(v["falls"] for v in table.values()) == 12 * 6
+    assert all(v["before_falls"] == v["all"] for v in table.values())
+    table = footholds.footholds_before_falls(env_of(False), stand, 25, [0], 0.0, 100.0, 0.01, 0.5)
+    counts = torch.tensor([v["all"] for v in table.values()]).sum(0)
+    assert counts.sum() > 12 * 10 and counts[0] >= 0.95 * counts.sum()  # loaded, and flat on the platform
+    run = str(runs / "casbot_roa" / "r")
+    argv = [run, "--num_envs", "12", "--steps", "5", "--levels", "0", "--set", "env.termination.min_base_height=5.0"]
+    assert footholds.main(argv) == 0
+    assert "stairs_down" in capsys.readouterr().out

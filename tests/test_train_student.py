@@ -480,6 +480,28 @@ def test_checkpoints_carry_the_curriculum_and_resume_restores_it(tmp_path):
     assert set(env8.terrain_levels.tolist()) <= {1, 2} and float(env8.cmd_lin_range) == pytest.approx(0.9)
 
 
+def test_resume_floors_the_saved_command_ranges_at_the_configs():
+    """A resume given wider initial command ranges than the checkpoint's trains at them (up to the
+    limits); a curriculum that had widened past them keeps its own; with the curriculum off the
+    config's ranges hold, narrower or not."""
+    state = {"terrain_levels": torch.tensor([1, 0])}
+    state.update(cmd_lin_range=torch.tensor(1.1), cmd_yaw_range=torch.tensor(0.7))
+
+    def restored(**commands) -> tuple[float, float]:
+        cfg = small(teacher_env_cfg(), num_envs=2, levels=3)
+        for k, v in commands.items():
+            setattr(cfg.commands, k, v)
+        env = CasbotLocomotionEnv(cfg, "cpu")
+        env.load_curriculum_state(dict(state))
+        assert env.terrain_levels.tolist() == [1, 0]
+        return float(env.cmd_lin_range), float(env.cmd_yaw_range)
+
+    assert restored() == pytest.approx((1.1, 0.7))  # defaults 0.5 / 0.5: the saved ranges are wider
+    assert restored(init_lin_vel=1.5, init_yaw=0.6) == pytest.approx((1.5, 0.7))
+    assert restored(init_lin_vel=2.0, init_yaw=3.0) == pytest.approx((1.5, 1.0))  # never past the limits
+    assert restored(curriculum=False, init_lin_vel=0.8, init_yaw=0.4) == pytest.approx((0.8, 0.4))
+
+
 def test_static_buffer_update_path_equals_the_regular_update():
     """``_update_static`` (what ``cuda_graph_update`` captures on CUDA) run eagerly gives the same
     parameters and logged terms as the regular mini-batch loop, and the observation normalisers

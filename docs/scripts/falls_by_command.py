@@ -86,37 +86,16 @@ def falls_by_command(env, policy, steps: int, levels: list[int], command_range: 
 
 def main(argv=None) -> int:
     import evaluate
-    from play import PlayError, load_run
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run", help="run folder, checkpoint file or teacher pack (with its config.json)")
-    p.add_argument("--levels", type=int, nargs="+", default=[0])
-    p.add_argument("--num_envs", type=int, default=768)
-    p.add_argument("--steps", type=int, default=300)
-    p.add_argument("--command_range", type=float, default=evaluate.COMMAND_RANGE)
-    p.add_argument("--set", action="append", default=[], metavar="env.KEY=VALUE")
-    p.add_argument("--device", default="cpu")
-    p.add_argument("--seed", type=int, default=0)
+    evaluate.add_rollout_args(p)
     a = p.parse_args(argv)
     try:
-        ((_, task, _),) = evaluate.parse_runs([a.run])  # the task its config.json names
-        ns = argparse.Namespace(
-            task=task,
-            load_run=a.run,
-            checkpoint=None,
-            log_root=str(ROOT / "logs"),
-            device=a.device,
-            num_envs=a.num_envs,
-            seed=a.seed,
-            command=None,
-            teacher=None,
-            set=evaluate.check_sets(a.set, [task]),
-        )
-        env, runner, _, _ = load_run(ns, evaluate.eval_env_overrides(a.num_envs, a.seed, a.command_range))
-    except (evaluate.EvalError, PlayError) as e:
+        env, policy = evaluate.load_rollout_policy(a)
+    except evaluate.EvalError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    table = falls_by_command(env, runner.get_inference_policy(device=env.device), a.steps, a.levels, a.command_range)
+    table = falls_by_command(env, policy, a.steps, a.levels, a.command_range)
     head = " | ".join(f"{lo:.1f}-{hi:.1f} m/s" for lo, hi in zip(BINS[:-1], BINS[1:], strict=True))
     print(f"{a.run}, levels {a.levels}: falls per robot-minute (robot-minutes) by commanded speed")
     print(f"{'type':12s} | {head} | all")
