@@ -274,9 +274,19 @@ def add_rollout_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
 
 
-def load_rollout_policy(a: argparse.Namespace):
-    """``(env, policy)`` for evaluate.py's rollout of the run ``a.run`` (``add_rollout_args``'s
-    namespace), the task its config.json names; bad input raises ``EvalError``."""
+def rollout_from_args(p: argparse.ArgumentParser, argv=None):
+    """``(args, env, policy)`` for evaluate.py's rollout of the run that ``p`` (with
+    ``add_rollout_args``) parses from ``argv``, the task its config.json names; on bad input it
+    prints one ``error:`` line and returns None (the script exits 2)."""
+    a = p.parse_args(argv)
+    try:
+        return (a, *_rollout_policy(a))
+    except EvalError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return None
+
+
+def _rollout_policy(a: argparse.Namespace):
     from play import PlayError, load_run
 
     ((_, task, _),) = parse_runs([a.run])

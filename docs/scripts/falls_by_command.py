@@ -89,12 +89,10 @@ def main(argv=None) -> int:
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     evaluate.add_rollout_args(p)
-    a = p.parse_args(argv)
-    try:
-        env, policy = evaluate.load_rollout_policy(a)
-    except evaluate.EvalError as e:
-        print(f"error: {e}", file=sys.stderr)
+    loaded = evaluate.rollout_from_args(p, argv)
+    if loaded is None:
         return 2
+    a, env, policy = loaded
     table = falls_by_command(env, policy, a.steps, a.levels, a.command_range)
     head = " | ".join(f"{lo:.1f}-{hi:.1f} m/s" for lo, hi in zip(BINS[:-1], BINS[1:], strict=True))
     print(f"{a.run}, levels {a.levels}: falls per robot-minute (robot-minutes) by commanded speed")

@@ -118,12 +118,10 @@ def main(argv=None) -> int:
     p.add_argument("--tol", type=float, default=0.01, help="clearance [m] above which a sphere is over a drop")
     p.add_argument("--window", type=float, default=0.5, help="seconds before a fall that count as before it")
     p.add_argument("--lead", type=float, default=0.0, help="seconds right before a fall left out of the window")
-    a = p.parse_args(argv)
-    try:
-        env, policy = evaluate.load_rollout_policy(a)
-    except evaluate.EvalError as e:
-        print(f"error: {e}", file=sys.stderr)
+    loaded = evaluate.rollout_from_args(p, argv)
+    if loaded is None:
         return 2
+    a, env, policy = loaded
     table = footholds_before_falls(env, policy, a.steps, a.levels, a.command_range, a.stance_n, a.tol, a.window, a.lead)
     print(f"{a.run}, levels {a.levels}: share of loaded foot-steps per foothold ({' / '.join(CLASSES)})")
     span = f"{a.lead + a.window:.1f}-{a.lead:.1f} s" if a.lead else f"{a.window:.1f} s"
