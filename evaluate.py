@@ -287,51 +287,55 @@ def rollout_from_args(p: argparse.ArgumentParser, argv=None):
 
 
 def _rollout_policy(a: argparse.Namespace):
-    from play import PlayError, load_run
-
     ((_, task, _),) = parse_runs([a.run])
-    ns = argparse.Namespace(
-        task=task,
-        load_run=a.run,
-        checkpoint=None,
-        log_root=str(ROOT / "logs"),
-        device=a.device,
-        num_envs=a.num_envs,
-        seed=a.seed,
-        command=None,
-        teacher=None,
-        set=check_sets(a.set, [task]),
+    env, runner, _ = load_for_rollout(
+        task, a.run, a.num_envs, a.seed, a.command_range, a.device, check_sets(a.set, [task])
     )
-    try:
-        env, runner, _, _ = load_run(ns, eval_env_overrides(a.num_envs, a.seed, a.command_range))
-    except PlayError as e:
-        raise EvalError(str(e)) from e
     return env, runner.get_inference_policy(device=env.device)
 
 
-def evaluate_run(task: str, path: Path, args) -> dict:
+def load_for_rollout(
+    task: str,
+    run,
+    num_envs: int,
+    seed: int,
+    command_range: float,
+    device: str | None,
+    sets: list[str],
+    log_root: str = str(ROOT / "logs"),
+    teacher: str | None = None,
+):
+    """``(env, runner, checkpoint)`` of ``play.load_run`` for an evaluation rollout of ``run``
+    (``eval_env_overrides`` plus the ``--set`` items); a bad run raises ``EvalError``."""
     from play import PlayError, load_run
 
+    ns = argparse.Namespace(
+        task=task,
+        load_run=str(run),
+        checkpoint=None,
+        log_root=log_root,
+        device=device,
+        num_envs=num_envs,
+        seed=seed,
+        command=None,
+        teacher=teacher,
+        set=list(sets),
+    )
+    try:
+        env, runner, ckpt, _ = load_run(ns, eval_env_overrides(num_envs, seed, command_range))
+    except PlayError as e:
+        raise EvalError(str(e)) from e
+    return env, runner, ckpt
+
+
+def evaluate_run(task: str, path: Path, args) -> dict:
     device_is_cuda = _cuda(args.device)
     n = args.num_envs or (10240 if device_is_cuda else 8)
     if not args.command_range > 0:
         raise EvalError(f"--command_range must be > 0 m/s, got {args.command_range}")
-    ns = argparse.Namespace(
-        task=task,
-        load_run=str(path),
-        checkpoint=None,
-        log_root=args.log_root,
-        device=args.device,
-        num_envs=n,
-        seed=args.seed,
-        command=None,
-        teacher=args.teacher,
-        set=list(args.set),
+    env, runner, ckpt = load_for_rollout(
+        task, path, n, args.seed, args.command_range, args.device, args.set, args.log_root, args.teacher
     )
-    try:
-        env, runner, ckpt, _ = load_run(ns, eval_env_overrides(n, args.seed, args.command_range))
-    except PlayError as e:
-        raise EvalError(str(e)) from e
     levels = args.levels if args.levels is not None else list(range(env.cfg.terrain.num_levels))
     bad = [lv for lv in levels if not 0 <= lv < env.cfg.terrain.num_levels]
     if bad:

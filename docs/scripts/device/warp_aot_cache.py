@@ -101,6 +101,8 @@ def compile_for_arch(module, block_dim: int, arch: int, cache_dir: Path) -> bool
     directory name a CUDA device looks up; False if it was there already."""
     import warp as wp
 
+    # Warp's private Module._compile: the public compile_aot_module compiles only the module's default
+    # block size, and the tiled kernels need theirs (warp 1.19; a rename there fails loudly here)
     options = module.resolve_options(wp.config, block_dim=block_dim)
     ident = module.get_module_identifier(block_dim=block_dim)
     return module._compile(None, str(cache_dir / ident), output_arch=arch, use_ptx=False, options=options)
