@@ -75,6 +75,11 @@ spec_for() {  # sets TASK and SETS for a new run
     s30s) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
                                      --set env.commands.init_lin_vel=1.0 --set env.rewards.tracking_lin_vel.weight=5.6
                                      --set env.rewards.ref_joint_pos.weight=0.0 --set agent.symmetric_actor.enabled=true) ;;
+    # session 36: s30s with the command range at lin_vel_limit (1.5 m/s) from the start: both teachers fall mostly
+    # at commands above 1 m/s, on stairs on the way down (docs/results.md, "Session 34"); does training there help?
+    s36f) TASK=casbot_teacher; SETS=("${S16N[@]}" --set 'agent.actor.distribution_cfg.std_range=[0.2,0.3]'
+                                     --set env.commands.init_lin_vel=1.5 --set env.rewards.tracking_lin_vel.weight=5.6
+                                     --set env.rewards.ref_joint_pos.weight=0.0 --set agent.symmetric_actor.enabled=true) ;;
     # session 31: s15s with a symmetric student actor (TMPStudent runs it since session 31); TEACHER may be a
     # symmetric teacher run (s30s): the student queries it as its config names it
     s31y) TASK=casbot_student; SETS=(--teacher "$TEACHER" "${S12D_ENV[@]}" --set env.rewards.action_smoothness.weight=-0.01
