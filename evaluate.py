@@ -306,9 +306,11 @@ def load_for_rollout(
     teacher: str | None = None,
 ):
     """``(env, runner, checkpoint)`` of ``play.load_run`` for an evaluation rollout of ``run``
-    (``eval_env_overrides`` plus the ``--set`` items); a bad run raises ``EvalError``."""
+    (``eval_env_overrides`` plus the ``--set`` items); a bad run or command range raises ``EvalError``."""
     from play import PlayError, load_run
 
+    if not command_range > 0:
+        raise EvalError(f"--command_range must be > 0 m/s, got {command_range}")
     ns = argparse.Namespace(
         task=task,
         load_run=str(run),
@@ -331,8 +333,6 @@ def load_for_rollout(
 def evaluate_run(task: str, path: Path, args) -> dict:
     device_is_cuda = _cuda(args.device)
     n = args.num_envs or (10240 if device_is_cuda else 8)
-    if not args.command_range > 0:
-        raise EvalError(f"--command_range must be > 0 m/s, got {args.command_range}")
     env, runner, ckpt = load_for_rollout(
         task, path, n, args.seed, args.command_range, args.device, args.set, args.log_root, args.teacher
     )
