@@ -28,6 +28,13 @@ of TMP relative to TS and ROA in %; per terrain type tracking error, cost of tra
 falls per robot in the rollout; ``results.json`` also splits each run's falls by cause, see
 ``envs.locomotion_env.TERMINATION_CAUSES``) and ``terrain_level.png``, ``tracking_error.png``, ``cot.png``.
 The same checkpoints and ``--seed`` give the same numbers.
+
+    python evaluate.py --from_results results/eval/results.json            # redraw table and plots
+    python evaluate.py --from_results a/results.json --from_results b/results.json --out results/ab
+
+``--from_results`` rolls nothing out: it redraws ``table.md`` and the PNGs from earlier
+``results.json`` files, merging their runs by method (seeds evaluated in different calls or on
+different machines), when all rollouts share one setting (``ROLLOUT_SETTING``, seed, terrain types).
 """
 
 from __future__ import annotations
@@ -71,14 +78,22 @@ class EvalError(Exception):
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--run", action="append", required=True, metavar="[METHOD=]PATH")
+    p.add_argument("--run", action="append", default=[], metavar="[METHOD=]PATH")
+    p.add_argument(
+        "--from_results",
+        action="append",
+        default=[],
+        metavar="RESULTS_JSON",
+        help="no rollouts: redraw table.md and the plots from earlier results.json files (repeatable: "
+        "their runs are merged by method; the rollouts must share one setting)",
+    )
     p.add_argument(
         "--seeds",
         nargs="+",
         default=None,
         help="expand '{seed}' in every --run PATH once per seed (e.g. --run tmp=logs/casbot_student/s{seed})",
     )
-    p.add_argument("--out", default=str(ROOT / "results" / "eval"))
+    p.add_argument("--out", default=None, help="default results/eval; with one --from_results, that file's folder")
     p.add_argument("--num_envs", type=int, default=None)
     p.add_argument("--steps", type=int, default=None)
     p.add_argument("--levels", type=int, nargs="+", default=None, help="terrain levels to spread robots over")
@@ -330,6 +345,48 @@ def load_for_rollout(
     return env, runner, ckpt
 
 
+ROLLOUT_SETTING = ("num_envs", "steps", "levels", "command_range", "overrides", "split_types")
+"""A run record's rollout setting: ``--from_results`` merges only records that share it (and ``--seed``)."""
+
+
+def load_results(paths: list[str]) -> dict[str, list[dict]]:
+    """``results.json`` files -> ``{method: [run record]}``, merged in the order given.
+
+    Raises ``EvalError`` for a missing or unreadable file, and for rollouts made under different
+    settings (``ROLLOUT_SETTING``, the seed, the terrain types), whose numbers share no table."""
+    merged: dict[str, list[dict]] = {}
+    settings: dict[tuple, str] = {}
+    for name in paths:
+        f = Path(name)
+        try:
+            data = json.loads(f.read_text())
+            runs, seed = data["runs"], data["args"]["seed"]
+            if not isinstance(runs, dict) or not all(isinstance(v, list) for v in runs.values()):
+                raise TypeError("'runs' is not {method: [run, ...]}")
+            for method, recs in runs.items():
+                for r in recs:
+                    missing = [k for k in ("final_level", "curve_it", "curve_level") if k not in r]
+                    if missing:
+                        raise KeyError(f"run record of {method!r} lacks {missing}")
+                    if "terrain" in r:
+                        key = (seed, *(json.dumps(r.get(k)) for k in ROLLOUT_SETTING), tuple(r["terrain"]))
+                        settings.setdefault(key, f"{f}: {method} {r.get('run')}")
+                    merged.setdefault(method, []).append(r)
+        except FileNotFoundError as e:
+            raise EvalError(f"--from_results {name}: no such file") from e
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
+            raise EvalError(f"--from_results {name}: not an evaluate.py results.json ({type(e).__name__}: {e})") from e
+    if len(settings) > 1:
+        a, b = list(settings.values())[:2]
+        raise EvalError(
+            f"--from_results: rollouts under different settings ({', '.join(ROLLOUT_SETTING)}, seed or "
+            f"terrain types) cannot share one table: {a} vs {b}"
+        )
+    if not merged:
+        raise EvalError("--from_results: the files hold no runs")
+    return merged
+
+
 def evaluate_run(task: str, path: Path, args) -> dict:
     device_is_cuda = _cuda(args.device)
     n = args.num_envs or (10240 if device_is_cuda else 8)
@@ -533,12 +590,49 @@ def write_plots(results: dict[str, list[dict]], agg: dict, out: Path) -> list[Pa
     return written
 
 
+def write_report(results: dict[str, list[dict]], agg: dict, out: Path) -> None:
+    """``table.md`` (printed) and the PNGs of ``write_plots`` into ``out``."""
+    print(write_table(agg, out / "table.md"))
+    for p in write_plots(results, agg, out):
+        print(f"wrote {p}")
+
+
+def redraw(args: argparse.Namespace) -> int:
+    """``--from_results``: table and plots from earlier ``results.json`` files, no rollouts.
+
+    Writes ``table.md``, the PNGs and ``results.json`` (the merged runs and their aggregate) into
+    ``--out``; an input ``results.json`` is never rewritten (redrawn in place, one file keeps its own)."""
+    if args.seeds or args.set or args.training_curves or args.no_rollout:
+        raise EvalError("--from_results takes only --out (the rollouts' settings are in the files)")
+    results = load_results(args.from_results)
+    out = Path(args.out) if args.out else Path(args.from_results[0]).parent
+    out.mkdir(parents=True, exist_ok=True)
+    agg = aggregate(results)
+    dest = out / "results.json"
+    inputs = {Path(f).resolve() for f in args.from_results}
+    if dest.resolve() not in inputs:
+        merged = {"args": {**vars(args), "seed": _seed_of(args.from_results[0])}, "runs": results, "aggregate": agg}
+        dest.write_text(json.dumps(merged, indent=2))
+    elif len(inputs) > 1:
+        raise EvalError(f"--from_results: merging would overwrite the input {dest}; give another --out")
+    write_report(results, agg, out)
+    return 0
+
+
+def _seed_of(path: str) -> int:
+    return json.loads(Path(path).read_text())["args"]["seed"]
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     try:
+        if bool(args.run) == bool(args.from_results):
+            raise EvalError("give either --run (evaluate checkpoints) or --from_results (redraw earlier results)")
+        if args.from_results:
+            return redraw(args)
         runs = parse_runs(expand_seeds(args.run, args.seeds))
         args.set = check_sets(args.set, [task for _, task, _ in runs])
-        out = Path(args.out)
+        out = Path(args.out or ROOT / "results" / "eval")
         out.mkdir(parents=True, exist_ok=True)
         results: dict[str, list[dict]] = {}
         for method, task, path in runs:
@@ -554,9 +648,7 @@ def main(argv=None) -> int:
         return 2
     agg = aggregate(results)
     (out / "results.json").write_text(json.dumps({"args": vars(args), "runs": results, "aggregate": agg}, indent=2))
-    print(write_table(agg, out / "table.md"))
-    for p in write_plots(results, agg, out):
-        print(f"wrote {p}")
+    write_report(results, agg, out)
     if args.training_curves:
         labelled = [(f"{m}: {Path(r['run']).name}", Path(r["run"])) for m, rs in results.items() for r in rs]
         labelled = [(k, p.parent if p.is_file() else p) for k, p in labelled]

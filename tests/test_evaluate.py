@@ -120,6 +120,52 @@ def test_evaluate_writes_table_plots_and_is_deterministic(runs, tmp_path, capsys
     )
 
 
+def test_from_results_redraws_and_merges_without_rollouts(runs, tmp_path, capsys):
+    """``--from_results``: table.md from a results.json equals the one its rollout wrote; several
+    files merge by method (aggregate over the merged runs); mixed settings and bad files are refused."""
+    run = lambda m, t: ["--run", f"{m}={runs / t / 'r'}"]  # noqa: E731
+    common = ["--num_envs", "4", "--steps", "3", "--device", "cpu", "--log_root", str(runs)]
+    assert evaluate.main(run("tmp", "casbot_baseline") + common + ["--out", str(tmp_path / "a")]) == 0
+    assert (
+        evaluate.main(run("tmp", "casbot_roa") + run("roa", "casbot_roa") + common + ["--out", str(tmp_path / "b")])
+        == 0
+    )
+    fa, fb = tmp_path / "a" / "results.json", tmp_path / "b" / "results.json"
+    table_a, json_a = (tmp_path / "a" / "table.md").read_text(), fa.read_text()
+    (tmp_path / "a" / "table.md").unlink()
+    assert evaluate.main(["--from_results", str(fa)]) == 0  # in place: table redrawn, results.json kept
+    assert (tmp_path / "a" / "table.md").read_text() == table_a and fa.read_text() == json_a
+    assert (tmp_path / "a" / "cot.png").stat().st_size > 0
+    assert evaluate.main(["--from_results", str(fa), "--from_results", str(fb), "--out", str(tmp_path / "m")]) == 0
+    merged = json.loads((tmp_path / "m" / "results.json").read_text())
+    ra, rb = json.loads(json_a)["runs"], json.loads(fb.read_text())["runs"]
+    assert [r["run"] for r in merged["runs"]["tmp"]] == [ra["tmp"][0]["run"], rb["tmp"][0]["run"]]
+    errs = [ra["tmp"][0]["terrain"]["stairs"]["tracking_error"], rb["tmp"][0]["terrain"]["stairs"]["tracking_error"]]
+    assert merged["aggregate"]["tmp"]["stairs"]["tracking_error"] == pytest.approx(list(evaluate.mean_std(errs)))
+    assert merged["aggregate"]["tmp"]["runs"] == 2 and merged["aggregate"]["roa"]["runs"] == 1
+    assert "TMP vs ROA (%)" in (tmp_path / "m" / "table.md").read_text()
+    capsys.readouterr()
+    assert (
+        evaluate.main(
+            common[:2] + ["--steps", "2", "--device", "cpu"] + run("roa", "casbot_roa") + ["--out", str(tmp_path / "c")]
+        )
+        == 0
+    )
+    bad = [
+        (["--from_results", str(fa), "--from_results", str(tmp_path / "c" / "results.json")], "different settings"),
+        (["--from_results", str(fa), "--from_results", str(fb), "--out", str(tmp_path / "a")], "overwrite the input"),
+        (["--from_results", str(tmp_path / "none.json")], "no such file"),
+        (["--from_results", str(tmp_path / "a" / "table.md")], "not an evaluate.py results.json"),
+        (["--from_results", str(fa)] + run("tmp", "casbot_roa"), "either --run"),
+        ([], "either --run"),
+    ]
+    for argv, msg in bad:
+        capsys.readouterr()
+        assert evaluate.main(argv) == 2, argv
+        assert msg in capsys.readouterr().err, argv
+    assert fa.read_text() == json_a  # the refused merge into a/ left its results.json as it was
+
+
 def test_command_range_bounds_the_evaluation_commands(runs, tmp_path, capsys):
     """``--command_range R``: vx, vy uniform in [-R, R] (respawned robots draw from the same range);
     recorded per run in results.json; R <= 0 is refused."""

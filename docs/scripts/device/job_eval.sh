@@ -31,6 +31,7 @@ if [[ ${EVAL_BIG:-1} == 1 ]]; then
   python evaluate.py "${runs[@]}" --num_envs "${NE_BIG:-4096}" --steps "${STEPS_BIG:-1000}" --levels 0 2 4 6 \
     --split_types --device "$DEVICE" --out "$EV/eval4096" 2>&1 | tail -30
 fi
-# one file back ($OUT holds 8): the tables and results.json; the PNGs stay here (the tables hold their numbers)
+# one file back ($OUT holds 8): the tables and results.json; the PNGs stay here (redraw them where the
+# file lands: python evaluate.py --from_results eval768/results.json)
 tar -C "$EV" --exclude='*.png' -cJf "$OUT/eval.tar.xz" .
 echo "$(date +%T) done"
