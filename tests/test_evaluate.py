@@ -158,6 +158,7 @@ def test_from_results_redraws_and_merges_without_rollouts(runs, tmp_path, capsys
         (["--from_results", str(tmp_path / "a" / "table.md")], "not an evaluate.py results.json"),
         (["--from_results", str(fa)] + run("tmp", "casbot_roa"), "either --run"),
         ([], "either --run"),
+        (["--from_results", str(fa), "--set", "env.randomization.push_robots=false"], "takes only --out"),
     ]
     for argv, msg in bad:
         capsys.readouterr()
