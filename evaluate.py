@@ -602,7 +602,8 @@ def redraw(args: argparse.Namespace) -> int:
 
     Writes ``table.md``, the PNGs and ``results.json`` (the merged runs and their aggregate) into
     ``--out``; an input ``results.json`` is never rewritten (redrawn in place, one file keeps its own)."""
-    if args.seeds or args.set or args.training_curves or args.no_rollout:
+    rollout_flags = (args.seeds, args.set, args.training_curves, args.no_rollout, args.split_types, args.teacher)
+    if any(rollout_flags) or any(x is not None for x in (args.num_envs, args.steps, args.levels, args.device)):
         raise EvalError("--from_results takes only --out (the rollouts' settings are in the files)")
     results = load_results(args.from_results)
     out = Path(args.out) if args.out else Path(args.from_results[0]).parent

@@ -159,6 +159,7 @@ def test_from_results_redraws_and_merges_without_rollouts(runs, tmp_path, capsys
         (["--from_results", str(fa)] + run("tmp", "casbot_roa"), "either --run"),
         ([], "either --run"),
         (["--from_results", str(fa), "--set", "env.randomization.push_robots=false"], "takes only --out"),
+        (["--from_results", str(fa), "--num_envs", "8"], "takes only --out"),
     ]
     for argv, msg in bad:
         capsys.readouterr()
