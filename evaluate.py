@@ -349,18 +349,21 @@ ROLLOUT_SETTING = ("num_envs", "steps", "levels", "command_range", "overrides", 
 """A run record's rollout setting: ``--from_results`` merges only records that share it (and ``--seed``)."""
 
 
-def load_results(paths: list[str]) -> dict[str, list[dict]]:
-    """``results.json`` files -> ``{method: [run record]}``, merged in the order given.
+def load_results(paths: list[str]) -> tuple[dict[str, list[dict]], int]:
+    """``results.json`` files -> ``({method: [run record]}, seed)``, merged in the order given (the
+    seed of the first file: rollouts of different seeds are refused).
 
     Raises ``EvalError`` for a missing or unreadable file, and for rollouts made under different
     settings (``ROLLOUT_SETTING``, the seed, the terrain types), whose numbers share no table."""
     merged: dict[str, list[dict]] = {}
     settings: dict[tuple, str] = {}
+    seeds = []
     for name in paths:
         f = Path(name)
         try:
             data = json.loads(f.read_text())
             runs, seed = data["runs"], data["args"]["seed"]
+            seeds.append(seed)
             if not isinstance(runs, dict) or not all(isinstance(v, list) for v in runs.values()):
                 raise TypeError("'runs' is not {method: [run, ...]}")
             for method, recs in runs.items():
@@ -384,7 +387,7 @@ def load_results(paths: list[str]) -> dict[str, list[dict]]:
         )
     if not merged:
         raise EvalError("--from_results: the files hold no runs")
-    return merged
+    return merged, seeds[0]
 
 
 def evaluate_run(task: str, path: Path, args) -> dict:
@@ -605,23 +608,19 @@ def redraw(args: argparse.Namespace) -> int:
     rollout_flags = (args.seeds, args.set, args.training_curves, args.no_rollout, args.split_types, args.teacher)
     if any(rollout_flags) or any(x is not None for x in (args.num_envs, args.steps, args.levels, args.device)):
         raise EvalError("--from_results takes only --out (the rollouts' settings are in the files)")
-    results = load_results(args.from_results)
+    results, seed = load_results(args.from_results)
     out = Path(args.out) if args.out else Path(args.from_results[0]).parent
-    out.mkdir(parents=True, exist_ok=True)
-    agg = aggregate(results)
     dest = out / "results.json"
     inputs = {Path(f).resolve() for f in args.from_results}
-    if dest.resolve() not in inputs:
-        merged = {"args": {**vars(args), "seed": _seed_of(args.from_results[0])}, "runs": results, "aggregate": agg}
-        dest.write_text(json.dumps(merged, indent=2))
-    elif len(inputs) > 1:
+    in_place = dest.resolve() in inputs
+    if in_place and len(inputs) > 1:
         raise EvalError(f"--from_results: merging would overwrite the input {dest}; give another --out")
+    out.mkdir(parents=True, exist_ok=True)
+    agg = aggregate(results)
+    if not in_place:
+        dest.write_text(json.dumps({"args": {**vars(args), "seed": seed}, "runs": results, "aggregate": agg}, indent=2))
     write_report(results, agg, out)
     return 0
-
-
-def _seed_of(path: str) -> int:
-    return json.loads(Path(path).read_text())["args"]["seed"]
 
 
 def main(argv=None) -> int:
