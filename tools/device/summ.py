@@ -1,13 +1,13 @@
 """Print key training scalars of run folders (TensorBoard events, read by ``evaluate.scalar_curve``)
 at a few iterations, as a table in the device call's output.
 
-usage: python docs/scripts/device/summ.py RUN_DIR [RUN_DIR ...]
+usage: python tools/device/summ.py RUN_DIR [RUN_DIR ...]
 """
 
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from evaluate import scalar_curve  # noqa: E402
 
 TAGS = [

@@ -2,7 +2,7 @@
 # After job_multi.sh on the same warm GPU machine: the `sym` bench variant, then evaluate.py over
 # the runs it trained and the shipped teacher, at the CPU sessions' setting (768 robots, 300 steps,
 # levels 0 2 4 6, --split_types: docs/results.md "Session 34") and at 4096 robots over one episode.
-#   EVAL_RUNS="s30s s36f" BENCH=1 bash docs/scripts/device/job_eval.sh
+#   EVAL_RUNS="s30s s36f" BENCH=1 bash tools/device/job_eval.sh
 # Writes $OUT/bench_sym.json and $OUT/eval.tar.xz (eval768/ and eval4096/: results.json + table.md each).
 # DEVICE=cpu NE_SMALL=8 NE_BIG=8 STEPS=10 STEPS_BIG=10 BENCH_NE=8 tries it on a CPU.
 set -u
@@ -20,7 +20,7 @@ if [[ ${BENCH:-1} == 1 ]]; then
     --teacher_variants default sym --student_variants default graph+bf16 sym+graph+bf16 \
     --device "$DEVICE" --out "$OUT/bench_sym.json" > /tmp/bench_sym.log 2>&1
   grep -vE "load on device|^Module" /tmp/bench_sym.log | tail -25
-  # the carried Warp cache (docs/scripts/device/warp_aot_cache.py) at work: modules loaded against compiled here
+  # the carried Warp cache (tools/device/warp_aot_cache.py) at work: modules loaded against compiled here
   echo "warp modules on $DEVICE: $(grep -c "load on device '$DEVICE'.*(cached)" /tmp/bench_sym.log) cached," \
     "$(grep -c "load on device '$DEVICE'.*(compiled)" /tmp/bench_sym.log) compiled"
 fi

@@ -18,7 +18,7 @@ sizes, every such size is compiled. A kernel that mujoco-warp builds only on CUD
 and compiles on the device as before; the device job's log (``load on device 'cuda:0' ... (cached)`` against
 ``(compiled)``) shows the share.
 
-    python docs/scripts/device/warp_aot_cache.py --out /tmp/aot/warpcache.tar.xz
+    python tools/device/warp_aot_cache.py --out /tmp/aot/warpcache.tar.xz
     ../shared/device/bundle.sh keep-cache /tmp/aot/warpcache.tar.xz && ../shared/device/bundle.sh stage
 """
 
@@ -32,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[3]
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 CUDA_DEFAULT_BLOCK_DIM = 256

@@ -2,7 +2,7 @@
 state dict through ``tmp_rsl.teacher.half_weights`` (float16, normaliser statistics float32),
 every optimiser state dropped (the runner then loads the networks and starts the optimisers fresh).
 
-usage: python docs/scripts/device/slim.py IN.pt OUT.pt
+usage: python tools/device/slim.py IN.pt OUT.pt
 """
 
 import sys
@@ -10,7 +10,7 @@ from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[3]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from tmp_rsl.teacher import half_weights  # noqa: E402
 
 d = torch.load(sys.argv[1], weights_only=False, map_location="cpu")

@@ -37,6 +37,6 @@ pack_run() {  # RUN TASK
   [[ -d $d ]] || return 0
   local last
   last=$(ls "$d"/model_*.pt 2>/dev/null | sed 's/.*model_\([0-9]*\)\.pt/\1/' | sort -n | tail -1)
-  [[ -n $last ]] && python3 docs/scripts/device/slim.py "$d/model_$last.pt" "$OUT/${run}__model_$last.pt"
+  [[ -n $last ]] && python3 tools/device/slim.py "$d/model_$last.pt" "$OUT/${run}__model_$last.pt"
   tar -C "$TASKDIR" --exclude='model_*.pt' -cJf "$OUT/${run}_run.tar.xz" "$run"
 }
