@@ -7,8 +7,8 @@
 Raw physics = the same model and terrain stepped by ``envs.sim.Simulation`` alone (same CUDA graph
 of ``decimation`` substeps), so ``env / raw`` is the cost of everything the env adds. On CUDA each
 env count is measured with the whole env step in one CUDA graph (``graph_scope=env``, the default)
-and with only the physics captured (``graph_scope=physics``, the old path) unless ``--graph_scope``
-narrows it. All numbers of one call come from the same process and device.
+and with only the physics captured (``graph_scope=physics``: the torch work launched eagerly around
+the physics graph) unless ``--graph_scope`` narrows it. All numbers of one call come from the same process and device.
 """
 
 from __future__ import annotations

@@ -21,13 +21,22 @@ one method are its seeds; ``--seeds 0 1 2`` expands ``{seed}`` in a PATH, e.g.
   episode on CUDA). Robots that
   fall are respawned on their block with a new command; the step of a fall does not count. A world
   whose physics diverged (``faults_per_robot`` in ``results.json``) is respawned the same way but
-  is not counted as a fall (before session 32 it was).
+  is not counted as a fall.
 
 Writes ``results.json``, ``table.md`` (methods side by side, mean +- std over runs, and the change
 of TMP relative to TS and ROA in %; per terrain type tracking error, cost of transport and the
 falls per robot in the rollout; ``results.json`` also splits each run's falls by cause, see
 ``envs.locomotion_env.TERMINATION_CAUSES``) and ``terrain_level.png``, ``tracking_error.png``, ``cot.png``.
 The same checkpoints and ``--seed`` give the same numbers.
+
+    python evaluate.py --run resources/teachers/casbot_teacher --held 0.5 1.0 1.5   # gait health
+
+``--held VX [VX ...]`` rolls out each run on the nominal robot (no randomization, no pushes) at
+terrain level 0 under each held forward command and reports the gait health of
+``envs.mdp.metrics.held_command_health`` (speed along the command over the command, share of
+torques at their limit, p50/p90 foot contact force over body weight, action rate, falls per robot)
+over ``--steps`` control steps (default 300, the first 50 not counted) of ``--num_envs`` robots
+(default 64): ``held.json`` and ``held.md`` in ``--out``.
 
     python evaluate.py --from_results results/eval/results.json            # redraw table and plots
     python evaluate.py --from_results a/results.json --from_results b/results.json --out results/ab
@@ -125,8 +134,51 @@ def parse_args(argv=None):
         action="store_true",
         help="also plot terrain level, episode length, tracking reward and total reward of every run",
     )
+    p.add_argument(
+        "--held",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="VX",
+        help="gait health on the nominal robot at level 0 under these held forward commands [m/s] instead",
+    )
     p.add_argument("--log_root", default=str(ROOT / "logs"))
     return p.parse_args(argv)
+
+
+HELD_COLUMNS = ("speed_ratio", "speed", "torque_at_limit", "foot_force_p50", "foot_force_p90", "action_rate", "falls")
+
+
+def held_health(runs: list[tuple[str, str, Path]], args: argparse.Namespace, out: Path) -> int:
+    """``--held``: each run on the nominal robot at level 0 under each held forward command;
+    writes ``held.json`` (one record per run and command) and ``held.md``, prints the table."""
+    from envs.mdp.metrics import held_command_health
+    from play import PlayError, load_run, place
+
+    nominal = ["env.randomization.enabled=false", "env.randomization.push_robots=false"]
+    rows, lines = [], ["| run | vx [m/s] | " + " | ".join(HELD_COLUMNS) + " |", "|---" * (len(HELD_COLUMNS) + 2) + "|"]
+    for method, task, path in runs:
+        for vx in args.held:
+            ns = argparse.Namespace(
+                task=task, load_run=str(path), checkpoint=None, log_root=args.log_root, device=args.device,
+                num_envs=args.num_envs or 64, seed=args.seed, command=[vx, 0.0, 0.0], teacher=args.teacher,
+                set=nominal + list(args.set), terrain="any", level=0,
+            )  # fmt: skip
+            try:
+                env, runner, ckpt, _ = load_run(ns)
+                place(env, ns)
+            except PlayError as e:
+                raise EvalError(str(e)) from e
+            h = held_command_health(
+                env, runner.get_inference_policy(device=env.device), (vx, 0.0, 0.0), args.steps or 300
+            )
+            env.close()
+            rows.append({"method": method, "run": str(path), "checkpoint": ckpt.name, "vx": vx, **h})
+            lines.append(f"| {method} | {vx:g} | " + " | ".join(f"{h[k]:.3f}" for k in HELD_COLUMNS) + " |")
+    (out / "held.json").write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2))
+    (out / "held.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    return 0
 
 
 # ---------------------------------------------------------------------- runs
@@ -238,6 +290,8 @@ def check_sets(items: list[str], tasks: list[str]) -> list[str]:
     """``--set`` items checked against each task's env config before any rollout; canonical form.
 
     Only ``env.`` keys, none of ``EVAL_OWNED``; a key or value the config refuses raises ``EvalError``.
+    This checks keys and types, which a run's record shares with its task's config; ``play.load_run``
+    then applies the items on top of each run's recorded env.
     """
     from cfg import get_task
     from cfg.overrides import OverrideError, apply_overrides, parse_item
@@ -634,6 +688,8 @@ def main(argv=None) -> int:
         args.set = check_sets(args.set, [task for _, task, _ in runs])
         out = Path(args.out or ROOT / "results" / "eval")
         out.mkdir(parents=True, exist_ok=True)
+        if args.held is not None:
+            return held_health(runs, args, out)
         results: dict[str, list[dict]] = {}
         for method, task, path in runs:
             run_dir = path.parent if path.is_file() else path

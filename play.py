@@ -3,12 +3,13 @@
     python play.py --task casbot_teacher --load_run RUN [--checkpoint model_100.pt]
     python play.py --task casbot_student --load_run RUN --terrain stairs --level 5 --command 1.0 0 0
     python play.py --task casbot_student --load_run RUN --video out.mp4   # MUJOCO_GL=egl on GPU machines
-    python play.py --task casbot_student --load_run RUN --export          # policy.pt + policy.onnx in the run
+    python play.py --load_run RUN --export        # policy.pt, policy.onnx, policy.json in the run (deploy/)
     python play.py --task casbot_teacher --load_run RUN --set env.randomization.push_robots=false
 
 ``--load_run`` is a run name under ``logs/<task>/``, a run folder, or a checkpoint file. The env is
-the one the run was last trained in (its recorded ``--set``); ``--set env.KEY=VALUE`` changes it on
-top for this rollout (pushes off, noise off, another friction...). Export writes
+the one the run was last trained in, built from its ``config.json`` (``cfg.records``), not from the
+task's current defaults; ``--set env.KEY=VALUE`` changes it on top for this rollout (pushes off,
+noise off, another friction...). Export writes
 the deployable actor (observation normaliser + MLP, deterministic) and prints the max abs difference
 of both files' actions against the in-memory policy on random inputs.
 """
@@ -17,26 +18,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 from pathlib import Path
 
-
-def headless_gl() -> str | None:
-    """Pick MuJoCo's headless GL backend (EGL, else OSMesa) if none is set; must run before ``import mujoco``.
-
-    Returns the backend, or None where neither library exists (rendering is then unavailable, but
-    everything else works: mujoco fails at import if told to use a backend it cannot load).
-    """
-    import ctypes.util
-
-    if "MUJOCO_GL" not in os.environ:
-        for backend, lib in (("egl", "EGL"), ("osmesa", "OSMesa")):
-            if ctypes.util.find_library(lib):
-                os.environ["MUJOCO_GL"] = backend
-                break
-    return os.environ.get("MUJOCO_GL")
-
+from deploy.render import headless_gl, write_video
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
@@ -46,7 +31,7 @@ TERRAIN_CHOICES = ("any", "rough", "discrete", "slope_up", "slope_down", "stairs
 
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--task", required=True)
+    p.add_argument("--task", default=None, help="default: the task the run's config.json names")
     p.add_argument("--load_run", required=True)
     p.add_argument("--checkpoint", default=None)
     p.add_argument("--num_envs", type=int, default=None)
@@ -64,7 +49,8 @@ def parse_args(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--video", default=None, help="write an mp4 of env 0 (MuJoCo offscreen renderer)")
-    p.add_argument("--export", action="store_true")
+    p.add_argument("--export", action="store_true", help="write policy.pt, policy.onnx and policy.json (deploy/)")
+    p.add_argument("--export_dir", default=None, help="with --export: write there instead of into the run folder")
     p.add_argument("--teacher", default=None, help="student runs: teacher run/checkpoint if not where training saw it")
     p.add_argument("--log_root", default=str(ROOT / "logs"))
     return p.parse_args(argv)
@@ -77,14 +63,16 @@ class PlayError(Exception):
 def load_run(args, env_overrides=None):
     """Env + policy of a run. Returns ``(env, runner, ckpt_path, run_dir)``.
 
-    ``args`` needs ``task, load_run, checkpoint, log_root, device, num_envs, seed, command`` (and may
-    carry ``set``: ``env.KEY=VALUE`` items applied after the run's recorded ones);
+    The env config is the run's recorded one (``config.json`` ``env``; fields it lacks take the
+    task's defaults, with a warning). ``args`` needs ``task, load_run, checkpoint, log_root, device,
+    num_envs, seed, command`` (and may carry ``set``: ``env.KEY=VALUE`` items applied on top);
     ``env_overrides(env_cfg)`` may edit the env config before the env is built (evaluation).
     """
     import torch
 
     from cfg import UnknownTaskError, get_task
-    from cfg.overrides import OverrideError, apply_overrides, warn_env_changes
+    from cfg.overrides import OverrideError, apply_overrides
+    from cfg.records import RecordError, env_from_record, read_record
     from envs.locomotion_env import CasbotLocomotionEnv
     from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
     from tmp_rsl.teacher import TeacherError, load_teacher_spec, resolve_teacher
@@ -98,19 +86,20 @@ def load_run(args, env_overrides=None):
         run_dir, ckpt = resolve_teacher(args.load_run, Path(args.log_root) / task.name, args.checkpoint)
     except TeacherError as e:
         raise PlayError(str(e).replace("teacher ", "")) from e
-    cfg = json.loads((run_dir / "config.json").read_text())
+    try:
+        cfg = read_record(run_dir)
+    except RecordError as e:
+        raise PlayError(str(e)) from e
     if cfg.get("task", task.name) != task.name:
         raise PlayError(f"run {run_dir} was trained as {cfg.get('task')!r}, not {task.name!r}")
     try:
         device = pick_device(args.device)
     except CliError as e:
         raise PlayError(str(e)) from e
-    env_cfg = task.env_cfg()
-    trained = [o for o in cfg.get("overrides", []) if o.startswith("env.")]  # the run's train.py --set
-    try:
-        apply_overrides({"env": env_cfg}, trained)
-    except OverrideError as e:
-        raise PlayError(f"run {run_dir}: its recorded --set no longer applies: {e}") from e
+    try:  # the env the run trained in, as its config.json records it
+        env_cfg = env_from_record(cfg["env"], task.env_cfg(), source=str(run_dir / "config.json"))
+    except RecordError as e:
+        raise PlayError(str(e)) from e
     extra = list(getattr(args, "set", None) or [])  # this rollout's --set, on top of the run's own
     bad = [o for o in extra if not o.strip().startswith("env.")]
     if bad:
@@ -119,10 +108,8 @@ def load_run(args, env_overrides=None):
         apply_overrides({"env": env_cfg}, extra)
     except OverrideError as e:
         raise PlayError(str(e)) from e
-    warn_env_changes(run_dir, cfg.get("env"), env_cfg, extra)  # the keys set here are no surprise
     env_cfg.num_envs = args.num_envs or (64 if device.startswith("cuda") else 4)
     env_cfg.seed = args.seed
-    env_cfg.terrain.num_levels = cfg["env"]["terrain"]["num_levels"]
     env_cfg.terrain.curriculum = False
     env_cfg.commands.curriculum = False  # a rollout keeps the command ranges it starts with
     if getattr(args, "command", None) is not None:
@@ -216,19 +203,52 @@ def rollout(env, policy, steps: int, frames_cb=None) -> dict:
     }
 
 
-def export(runner, run_dir: Path) -> dict:
-    """TorchScript + ONNX of the deployable actor; returns max abs diffs on random inputs.
+def export_onnx(actor, path: Path) -> None:
+    """The deployable actor as one ONNX file with a dynamic batch axis (``obs (B, D) -> actions (B, A)``)."""
+    import torch
+
+    model = actor.as_onnx(verbose=False).to("cpu").eval()
+    (x,) = model.get_dummy_inputs()
+    torch.onnx.export(
+        model,
+        (x.expand(2, -1).clone(),),  # a batch of 2: torch.export specialises a dimension traced at 1
+        str(path),
+        input_names=model.input_names,
+        output_names=model.output_names,
+        dynamic_shapes=({0: torch.export.Dim("batch")},),
+        opset_version=18,
+        external_data=False,
+        verbose=False,
+    )
+    import onnx
+
+    dim = onnx.load(str(path), load_external_data=False).graph.input[0].type.tensor_type.shape.dim[0]
+    if not dim.dim_param:  # an op of the actor specialised the batch under torch.export
+        raise PlayError(f"{path.name}: the exported graph has a fixed batch of {dim.dim_value}, not a dynamic one")
+
+
+def export(runner, run_dir: Path, out_dir: Path | None = None, training: dict | None = None) -> dict:
+    """TorchScript + ONNX of the deployable actor and its ``policy.json``; returns max abs diffs on
+    random inputs.
 
     The exported files take the concatenation of the deployable observation groups (for ROA only
     the proprio history, its leading group) and are compared against the in-memory policy in eval
-    mode on the same random observations.
+    mode on the same 64 random observations (onnxruntime where installed, else ONNX's reference
+    evaluator). ``policy.json`` (``deploy.spec``) holds the observation layout, the control and the
+    actuator table of ``runner.env``; ``training`` (task, run, checkpoint) goes into it too. It is
+    left out for an input that no deployment builds (``policy_json`` in the result says why).
+    Files go into ``out_dir`` (default ``run_dir``).
     """
     import torch
     from tensordict import TensorDict
 
-    runner.export_policy_to_jit(str(run_dir), "policy.pt")
-    runner.export_policy_to_onnx(str(run_dir), "policy.onnx")
+    from deploy.spec import layout_from_env, write_spec
+
+    out_dir = Path(out_dir or run_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    runner.export_policy_to_jit(str(out_dir), "policy.pt")
     actor = runner.alg.get_policy().to("cpu").eval()
+    export_onnx(actor, out_dir / "policy.onnx")
     obs = runner.env.get_observations().to("cpu")
     x = torch.randn(64, actor.obs_dim) * 2.0
     groups, start = {}, 0
@@ -240,22 +260,44 @@ def export(runner, run_dir: Path) -> dict:
     x_in = x[:, :deploy_dim]
     with torch.no_grad():
         ref = actor(TensorDict(groups, batch_size=[64]))
-        jit = torch.jit.load(str(run_dir / "policy.pt"))(x_in)
+        jit = torch.jit.load(str(out_dir / "policy.pt"))(x_in)
     out = {"torchscript_max_abs_diff": float((jit - ref).abs().max()), "input_dim": int(x_in.shape[1])}
     try:
         import onnxruntime as ort
 
-        sess = ort.InferenceSession(str(run_dir / "policy.onnx"))
+        sess = ort.InferenceSession(str(out_dir / "policy.onnx"), providers=["CPUExecutionProvider"])
         onnx_out = sess.run(None, {"obs": x_in.numpy()})[0]
+        out["onnx_checked_with"] = "onnxruntime"
     except ImportError:
         import onnx
         from onnx.reference import ReferenceEvaluator
 
-        model = onnx.load(str(run_dir / "policy.onnx"))
+        model = onnx.load(str(out_dir / "policy.onnx"))
         onnx_out = ReferenceEvaluator(model).run(None, {"obs": x_in.numpy()})[0]
+        out["onnx_checked_with"] = "onnx.reference"
     out["onnx_max_abs_diff"] = float(abs(torch.as_tensor(onnx_out) - ref).max())
     runner.alg.get_policy().to(runner.device)
+    try:
+        layout = layout_from_env(runner.env, list(actor.obs_groups), deploy_dim, training)
+    except ValueError as e:  # an input no deployment builds (the oracle's full state): no layout file
+        out["policy_json"] = f"not written: {e}"
+    else:
+        write_spec(out_dir / "policy.json", layout)
+        out["policy_json"] = "written"
     return out
+
+
+def task_of_run(load_run: str) -> str:
+    """The task named by the ``config.json`` of a run folder or checkpoint path (``--task`` not given)."""
+    p = Path(load_run)
+    record = (p if p.is_dir() else p.parent) / "config.json"
+    try:
+        task = json.loads(record.read_text()).get("task")
+    except (OSError, ValueError, AttributeError):
+        task = None
+    if not isinstance(task, str):
+        raise PlayError(f"--task is needed: {load_run} is not a run folder (or checkpoint) whose config.json names one")
+    return task
 
 
 def main(argv=None) -> int:
@@ -264,10 +306,15 @@ def main(argv=None) -> int:
         print("error: --video needs EGL or OSMesa for headless rendering (neither found)", file=sys.stderr)
         return 2
     try:
+        if args.task is None:
+            args.task = task_of_run(args.load_run)
         env, runner, ckpt, run_dir = load_run(args)
         if args.export:
-            diffs = export(runner, run_dir)
-            print(f"exported {run_dir / 'policy.pt'} and {run_dir / 'policy.onnx'}")
+            out_dir = Path(args.export_dir) if args.export_dir else run_dir
+            training = {"task": args.task, "run": str(run_dir), "checkpoint": ckpt.name}
+            diffs = export(runner, run_dir, out_dir, training)
+            files = ("policy.pt", "policy.onnx") + (("policy.json",) if diffs["policy_json"] == "written" else ())
+            print(f"exported {', '.join(str(out_dir / f) for f in files)}")
             print(json.dumps(diffs))
             return 0
         place(env, args)
@@ -300,22 +347,6 @@ def main(argv=None) -> int:
         write_video(args.video, frames, fps=int(round(1.0 / env.dt)))
         print(f"video: {args.video} ({len(frames)} frames)")
     return 0
-
-
-def write_video(path: str, frames, fps: int) -> None:
-    """mp4 through imageio/ffmpeg if present, else a folder of PNG frames next to ``path``."""
-    try:
-        import imageio.v2 as imageio
-
-        imageio.mimwrite(path, frames, fps=fps)
-    except Exception:
-        import numpy as np
-
-        out = Path(path).with_suffix("")
-        out.mkdir(parents=True, exist_ok=True)
-        for i, f in enumerate(frames):
-            np.save(out / f"frame_{i:05d}.npy", f)
-        print(f"imageio/ffmpeg unavailable: raw frames in {out}")
 
 
 if __name__ == "__main__":

@@ -8,6 +8,11 @@
 
 Logs go to ``logs/<task>/<run>/``: TensorBoard events, ``config.json`` (resolved env + agent
 config), ``model_<it>.pt`` checkpoints (written atomically). Errors print one line and exit 2.
+
+``--resume`` builds the env from the run's ``config.json`` (``cfg.records``), not from the task's
+current defaults, so a run continues in the env it trained in; the agent config is the task's with
+the run's recorded ``agent.*`` ``--set`` items replayed. This command's ``--set`` items go on top of
+both, and ``config.json`` is rewritten where the resolved config differs from the record.
 """
 
 from __future__ import annotations
@@ -20,6 +25,11 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from cfg import Task
+    from cfg.casbot import EnvCfg
 
 ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
@@ -118,8 +128,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         metavar="KEY=VALUE",
         help="override a config field (repeatable): env.<path> into the task's EnvCfg, agent.<path> into its "
         "RunnerCfg; VALUE is JSON (e.g. --set env.rewards.only_positive=false --set "
-        "agent.algorithm.learning_rate=5e-4); recorded in config.json, reapplied by --resume (new items on "
-        "top) and play.py",
+        "agent.algorithm.learning_rate=5e-4); recorded in config.json. --resume continues in the env the run "
+        "recorded and replays its agent.* items, with this command's items on top",
     )
     return p.parse_args(argv)
 
@@ -168,31 +178,47 @@ def _resume_dir(args: argparse.Namespace, task_dir: Path) -> Path:
     return Path(args.load_run) if Path(args.load_run).is_dir() else task_dir / args.load_run
 
 
-def _recorded_config(args: argparse.Namespace, task_dir: Path) -> dict:
-    """The ``config.json`` of the run ``--resume`` continues (``{}`` for a new run, or where it
-    cannot be read: a resume without --load_run or a run folder fails later in build)."""
-    if not args.resume or not args.load_run:
+def _recorded_config(args: argparse.Namespace, task_dir: Path, task: str) -> dict:
+    """The ``config.json`` of the run ``--resume`` continues (``{}`` for a new run, or where the run
+    folder is missing: build then names what is wrong). A folder whose record cannot be read, or
+    that was trained as another task, raises ``CliError``."""
+    if not args.resume or not args.load_run or not _resume_dir(args, task_dir).is_dir():
         return {}
+    from cfg.records import RecordError, read_record
+
     try:
-        cfg = json.loads((_resume_dir(args, task_dir) / "config.json").read_text())
-    except (OSError, ValueError):
-        return {}
-    return cfg if isinstance(cfg, dict) else {}
+        recorded = read_record(_resume_dir(args, task_dir))
+    except RecordError as e:
+        raise CliError(f"--load_run {args.load_run}: {e}") from e
+    if recorded.get("task", task) != task:
+        raise CliError(f"--load_run {args.load_run}: the run was trained as {recorded.get('task')!r}, not {task!r}")
+    return recorded
 
 
-def _overrides(args: argparse.Namespace, recorded: dict) -> list[str]:
-    """The ``--set`` items of this run: the ones the resumed run's ``config.json`` (``recorded``)
-    holds, then the command line's on top (a later item wins)."""
-    return list(recorded.get("overrides", [])) + list(args.overrides)
+def _env_cfg(args: argparse.Namespace, task: Task, recorded: dict, defaults: dict, task_dir: Path) -> EnvCfg:
+    """The env config of this run before its ``--set`` items: a resumed run's recorded env (its
+    own env count and terrain grid included), else the task's with the device's defaults; then
+    ``--num_envs`` / ``--terrain_levels`` where given."""
+    if recorded:
+        from cfg.records import RecordError, env_from_record
 
-
-def _recorded_size(recorded: dict) -> dict[str, int]:
-    """``num_envs`` and ``num_levels`` (terrain levels) of a resumed run's ``config.json`` ``env``
-    section, where recorded as positive integers (``{}`` for a new run)."""
-    env = recorded.get("env") if isinstance(recorded.get("env"), dict) else {}
-    terrain = env.get("terrain") if isinstance(env.get("terrain"), dict) else {}
-    out = {"num_envs": env.get("num_envs"), "num_levels": terrain.get("num_levels")}
-    return {k: v for k, v in out.items() if isinstance(v, int) and not isinstance(v, bool) and v > 0}
+        try:
+            env_cfg = env_from_record(
+                recorded["env"], task.env_cfg(), source=str(_resume_dir(args, task_dir) / "config.json")
+            )
+        except RecordError as e:
+            raise CliError(str(e)) from e
+    else:
+        env_cfg = task.env_cfg()
+        env_cfg.num_envs = defaults["num_envs"]
+        env_cfg.terrain.num_levels = min(defaults["levels"], env_cfg.terrain.num_levels)
+    if args.num_envs is not None:
+        env_cfg.num_envs = args.num_envs
+    if args.terrain_levels is not None:
+        if args.terrain_levels < 1:
+            raise CliError(f"--terrain_levels must be >= 1, got {args.terrain_levels}")
+        env_cfg.terrain.num_levels = args.terrain_levels
+    return env_cfg
 
 
 def env_dims(env) -> dict[str, int]:
@@ -210,27 +236,26 @@ def build(args: argparse.Namespace):
     rank, world, local = distributed_setup(args)
     device = f"cuda:{local}" if args.distributed else pick_device(args.device)
     defaults = GPU_DEFAULTS if device.startswith("cuda") else CPU_DEFAULTS
-    env_cfg = task.env_cfg()
-    agent_cfg = task.agent_cfg()
-    recorded = _recorded_config(args, Path(args.log_root) / task.name)
-    # a resume keeps the run's env count and terrain grid unless the flags are given again (a CPU
-    # resume of a 20-level run must not fall back to the CPU default of 2 levels)
-    kept = _recorded_size(recorded)
-    env_cfg.num_envs = args.num_envs if args.num_envs is not None else kept.get("num_envs", defaults["num_envs"])
+    task_dir = Path(args.log_root) / task.name
+    recorded = _recorded_config(args, task_dir, task.name)
+    # a resume continues in the env the run recorded (not today's defaults), its env count and
+    # terrain grid included (a CPU resume of a 20-level run must not fall back to 2 levels)
+    env_cfg = _env_cfg(args, task, recorded, defaults, task_dir)
     env_cfg.seed = args.seed + rank
-    if args.terrain_levels is not None:
-        if args.terrain_levels < 1:
-            raise CliError(f"--terrain_levels must be >= 1, got {args.terrain_levels}")
-        env_cfg.terrain.num_levels = args.terrain_levels
-    elif "num_levels" in kept:
-        env_cfg.terrain.num_levels = kept["num_levels"]
-    else:
-        env_cfg.terrain.num_levels = min(defaults["levels"], env_cfg.terrain.num_levels)
+    agent_cfg = task.agent_cfg()
     from cfg.overrides import OverrideError, apply_overrides, jsonable
 
-    overrides = _overrides(args, recorded)
+    # the agent config is the task's with the run's recorded agent.* items replayed; this
+    # command's --set items go on top of both (a later item wins)
+    trained = [o for o in recorded.get("overrides", []) if o.startswith("agent.")]
     try:
-        overrides = apply_overrides({"env": env_cfg, "agent": agent_cfg}, overrides)
+        apply_overrides({"agent": agent_cfg}, trained)
+    except OverrideError as e:
+        raise CliError(f"--load_run {args.load_run}: its recorded --set no longer applies: {e}") from e
+    try:
+        overrides = list(recorded.get("overrides", [])) + apply_overrides(
+            {"env": env_cfg, "agent": agent_cfg}, args.overrides
+        )
         agent_cfg.to_dict()  # validates combinations (symmetry_cfg on a non-PPO algorithm, ...)
     except (OverrideError, ValueError) as e:
         raise CliError(str(e)) from e
@@ -297,9 +322,6 @@ def build(args: argparse.Namespace):
             raise CliError(str(e).replace("teacher run", "run")) from e
         if not resume_ckpt.is_file():
             raise CliError(f"checkpoint {resume_ckpt} not found")
-        from cfg.overrides import warn_env_changes
-
-        warn_env_changes(log_dir, recorded.get("env"), env_cfg, args.overrides)
     else:
         stamp = _dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
         log_dir = task_dir / (args.run_name or stamp)
@@ -312,7 +334,6 @@ def build(args: argparse.Namespace):
     from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
 
     torch.manual_seed(args.seed + rank)
-    explicit_tf32 = args.tf32
     if args.tf32 is None:  # a resume keeps the run's recorded choice; a new run defaults to on
         args.tf32 = bool(recorded.get("tf32", True))
     torch.backends.cuda.matmul.allow_tf32 = args.tf32
@@ -363,9 +384,9 @@ def build(args: argparse.Namespace):
     config["tf32"] = args.tf32
     if rank == 0:
         log_dir.mkdir(parents=True, exist_ok=True)
-    switched = any(v is not None for v in (args.cuda_graph_update, args.mixed_precision, explicit_tf32))
-    resized = bool(kept) and kept != _recorded_size(config)  # a resume given another --num_envs/--terrain_levels
-    if (not args.resume or args.overrides or switched or resized) and rank == 0:  # a resume records what it changes
+    # a resume records the config it now trains with where that differs from the record (new --set
+    # items, flags, env size, fields the record lacked)
+    if rank == 0 and (not args.resume or json.loads(json.dumps(config, default=str)) != recorded):
         tmp = log_dir / "config.json.tmp"
         tmp.write_text(json.dumps(config, indent=2, default=str))
         os.replace(tmp, log_dir / "config.json")

@@ -66,7 +66,8 @@ class SymmetricActorCfg:
     tie_std: bool = True
     """The exploration std of each joint is the mean of its own learned value and its mirror joint's
     (``tmp_rsl.models.MirrorTiedGaussianDistribution``), so the stochastic policy is symmetric too;
-    ``false``: rsl-rl's ``GaussianDistribution``, one free value per joint (runs before session 32)."""
+    ``false``: rsl-rl's ``GaussianDistribution``, one free value per joint, so only the mean action
+    is symmetric."""
 
 
 @dataclass
@@ -117,9 +118,9 @@ class TMPStudentCfg(PPOCfg):
     """Experimental: capture the mini-batch step (student + discriminator, fused capturable Adam) as
     one CUDA graph and replay it over static mini-batch buffers (CUDA, one GPU, fixed learning rate
     only; elsewhere ignored). The static-buffer path is tested equal to the eager one on the CPU;
-    on an H100 (session 6) it captures and saves 5 % of the learning phase alone, and with
-    ``use_mixed_precision`` the student iteration is 1.28x the teacher's (docs/results.md). A capture
-    that fails warns and the update goes on eagerly (same step, no graph)."""
+    on an H100 it captures and saves 5 % of the learning phase alone, and with
+    ``use_mixed_precision`` the student iteration is 1.25x the teacher's (docs/results.md,
+    "Throughput"). A capture that fails warns and the update goes on eagerly (same step, no graph)."""
 
 
 @dataclass
@@ -149,7 +150,8 @@ def _gaussian(init_std: float = 1.0) -> dict:
     """rsl-rl's ``GaussianDistribution`` with a state-independent std. ``std_range`` is rsl-rl's own
     clamp, written out at its default (no bound) so that ``--set`` can reach it: e.g.
     ``--set agent.actor.distribution_cfg.std_range=[0.2,1.0]`` keeps the action noise between 0.2
-    and 1.0 (session 12: entropy 0.01 let it grow to 3.2; the paper's 0.001 let it fall to 0.12)."""
+    and 1.0 (unbounded, entropy 0.01 let it grow to 3.2 and the paper's 0.001 let it fall to 0.12 in
+    GPU teacher runs: docs/paper_mapping.md, "Action noise")."""
     return {"class_name": "GaussianDistribution", "init_std": init_std, "std_type": "scalar", "std_range": [1e-6, 1e6]}
 
 

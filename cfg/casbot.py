@@ -102,7 +102,7 @@ class RewardsCfg:
     contact_pattern: RewardTerm = _term(R.contact_pattern, 1.4, w=float("inf"))
     feet_clearance: RewardTerm = _term(R.feet_clearance, 1.6, w=500.0)
     collision: RewardTerm = _term(R.collision, -0.5, threshold=0.1)
-    action_smoothness: RewardTerm = _term(R.action_smoothness, -0.003)
+    action_smoothness: RewardTerm = _term(R.action_smoothness, -0.003, first=0.0, magnitude=0.0)
     joint_acceleration: RewardTerm = _term(R.joint_acceleration, -1e-9)
     joint_torque: RewardTerm = _term(R.joint_torque, -1e-9)
     # The table prints +2e-5 for joint power, a regularisation term; a penalty needs a negative weight.
@@ -114,6 +114,10 @@ class RewardsCfg:
     # or touches the ground with its base (not on time-outs), added after the clip
     # (--set env.rewards.termination.weight=-200.0: -4 per fall at dt 0.02). See envs.mdp.rewards.termination.
     termination: RewardTerm = _term(R.termination, 0.0, after_clip=True)
+    # Not in the paper's table (off): the source codebases' terms that pay for walking at the commanded
+    # speed (humanoid-gym / EngineAI weights 0.5 and 0.2). See envs.mdp.rewards.track_vel_hard, low_speed.
+    track_vel_hard: RewardTerm = _term(R.track_vel_hard, 0.0, w=10.0, linear=0.2)
+    low_speed: RewardTerm = _term(R.low_speed, 0.0, low=0.5, high=1.2, min_command=0.1)
     scale_by_dt: bool = True
     """Multiply weights by the control dt (legged_gym convention)."""
     only_positive: bool = True
@@ -151,9 +155,9 @@ class RandomizationCfg:
     restitution: tuple[float, float] = (0.0, 0.4)  # additive
     restitution_keeps_stiffness: bool = True
     """Restitution lowers the contact's damping at the nominal stiffness (solref timeconst / zeta).
-    False: the damping ratio alone changes at the MJCF's time constant, as up to session 32, which
-    also stiffens the contact (13x at e = 0.4) until a 1 m/s foot impact bounces back at 0.71
-    instead of 0.4 (docs/results.md, session 33)."""
+    False: the damping ratio alone changes at the MJCF's time constant, which also stiffens the
+    contact (13x at e = 0.4) until a 1 m/s foot impact bounces back at 0.71 instead of 0.4
+    (``docs/scripts/restitution_bounce.py``); the shipped teacher was trained that way."""
     push_robots: bool = True
     push_interval_s: float = 8.0
     push_duration_s: float = 0.1
@@ -180,7 +184,7 @@ class RandomizationCfg:
     step is 1 ms here: action 5-20 ms, motor obs 5-20 ms, action obs 2-5 ms, IMU 1-10 ms. A lag of
     k table steps becomes round(k x lag_step_s / sim.dt) physics steps (at 5 ms: 1-4, 1-4, 0-1,
     0-2). ``lag_step_s = sim.dt`` (0.005) counts the rows in this env's physics steps (25-100 ms
-    of action lag), as every run up to session 8 did."""
+    of action lag)."""
     coulomb_friction: tuple[float, float] = (0.1, 0.9)  # [Nm]
     viscous_friction: tuple[float, float] = (0.05, 0.1)  # [Nm s/rad]
 
@@ -205,12 +209,12 @@ class CommandsCfg:
     """At most one widening per this many seconds of env time (legged_gym: once per episode
     length). Finished episodes report on commands drawn up to an episode earlier, so a shorter
     interval widens again before the last widening shows in the tracking. 0: at every step where
-    the tracking is good (the behaviour before session 14). With ``curriculum_window`` it is the
+    the tracking is good. With ``curriculum_window`` it is the
     length of the window that each decision averages over."""
     curriculum_window: bool = True
     """Decide once per ``curriculum_interval_s`` on the mean of every time-out in that window.
     False: widen at the first step after the interval whose own time-outs (a handful of the
-    worlds) track well enough, which widens on lucky samples (the behaviour before session 16)."""
+    worlds) track well enough, which widens on lucky samples."""
     zero_below: float = 0.1
     """Commands with |v_xy| below this are zeroed (standing)."""
     heading_command: bool = False
@@ -234,8 +238,26 @@ class GaitCfg:
 
 @dataclass
 class ControlCfg:
+    """PD position control of the 12 leg joints: ``q* = q0 + action_scale_j * a + motor offset``.
+
+    The paper says only that actions pass through a PD controller. Its gains follow mjlab's rule
+    (``envs.robots.casbot_se.derived_actuators``, table in resources/robots/casbot_se/README.md):
+    per joint ``kp = armature w^2`` with ``w = 2 pi natural_freq_hz``, ``kd = 2 damping_ratio
+    armature w``, and ``action_scale_j = action_scale x torque_limit_j / kp_j``, so that one action
+    unit of position error asks for a quarter of the joint's torque limit.
+    """
+
+    actuator: str = "derived"
+    """"derived": gains from each drive's reflected inertia (above). "stiff": the hand-tuned servos
+    of 120-600 Nm/rad (``casbot_se.STIFF_SERVOS``) that hold the robot up under PD alone, with
+    ``action_scale`` rad per action unit for every joint."""
     action_scale: float = 0.25
-    """q* = q0 + action_scale * a + motor offset [rad]."""
+    """"derived": share of the torque limit that one action unit of position error commands.
+    "stiff": joint-target offset per action unit [rad]."""
+    natural_freq_hz: float = 10.0
+    """Natural frequency of each drive's position loop with the rotor alone ("derived")."""
+    damping_ratio: float = 2.0
+    """Damping ratio of that loop ("derived"; > 1: overdamped, as mjlab's 2.0)."""
     clip_actions: float = 18.0
     contact_threshold: float = 5.0
     """Foot touch force [N] above which a foot counts as in contact (I_d)."""
@@ -275,37 +297,3 @@ class EnvCfg:
     env_id_offset: int = 0
     """Global index of this process's first env (multi-GPU: rank x num_envs): env ``i`` starts in
     terrain column ``(i + env_id_offset) % num_terrains``, so the ranks together cover the columns."""
-
-
-# ----------------------------------------------------------------------------- config history
-ENV_FIELDS_ADDED: dict[str, object] = {
-    "terrain.demotion": "legged_gym",  # session 7: "commanded_path" became the default
-    "commands.heading_command": False,  # session 7
-    "commands.heading_stiffness": 0.5,  # session 7
-    "randomization.lag_step_s": 0.005,  # session 8: the lag rows were physics steps before
-    "rewards.tracking_lin_vel.params.planar": False,  # session 8
-    "rewards.tracking_ang_vel.params.yaw_only": False,  # session 8
-    "rewards.default_joint_pos.params.joints": None,  # session 11: None = all 12 joints
-    "rewards.tracking_ang_vel.params.filter_s": 0.0,  # session 13: 0 = the raw yaw rate
-    "commands.curriculum_interval_s": 0.0,  # session 14: 0 = the ranges could widen at every step
-    "commands.curriculum_window": False,  # session 16: False = the first lucky step after the interval widened
-    "randomization.restitution_keeps_stiffness": False,  # session 33: False = the damping ratio alone
-    "rewards.ref_joint_pos": {  # session 11: a term that is off unless set
-        "func": "envs.mdp.rewards.ref_joint_pos",
-        "weight": 0.0,
-        "params": {"w": 2.0, "amplitude": 0.33},
-    },
-    "rewards.termination": {  # session 32: a term that is off unless set
-        "func": "envs.mdp.rewards.termination",
-        "weight": 0.0,
-        "params": {},
-        "after_clip": True,
-    },
-    # session 32: every term gained after_clip (False: summed before the only_positive clip, as before)
-    **{f"rewards.{k}.after_clip": False for k, t in RewardsCfg().terms().items() if not t.after_clip},
-}
-"""EnvCfg fields added after runs were recorded, and the value that matches how the env behaved
-before each one existed. A run's ``config.json`` that lacks a field is read with this value when
-``--resume`` / ``play.py`` compare it with today's defaults (``cfg.overrides.warn_env_changes``).
-So only real changes of behaviour are reported: ``lag_step_s: 0.005 -> 0.001``, but not the
-new ``heading_command`` switch, which is off as before. Add an entry with every new EnvCfg field."""

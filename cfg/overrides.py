@@ -16,7 +16,6 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import json
-import warnings
 from typing import Any
 
 
@@ -130,83 +129,3 @@ def jsonable(x: Any) -> Any:
     if callable(x):
         return f"{x.__module__}.{x.__name__}"
     return x
-
-
-_MISSING = object()
-
-
-def _flatten(tree: Any, prefix: str, out: dict[str, Any]) -> dict[str, Any]:
-    if isinstance(tree, dict) and tree:
-        for k, v in tree.items():
-            _flatten(v, f"{prefix}.{k}" if prefix else str(k), out)
-    else:
-        out[prefix] = tree
-    return out
-
-
-def config_changes(recorded: dict, current: dict, skip: tuple[str, ...] = ()) -> list[str]:
-    """Where two JSON config trees differ: ``"key: OLD -> NEW"`` per dotted leaf key (``missing``
-    for a key one side lacks), sorted; keys in ``skip`` (and below them) are left out.
-
-    ``recorded`` is a run's ``config.json`` section, ``current`` the same config built now, e.g.
-    ``jsonable(dataclasses.asdict(env_cfg))``: what changed in the code's defaults since the run.
-    """
-    a, b = _flatten(recorded, "", {}), _flatten(current, "", {})
-    out = []
-    for key in sorted(a.keys() | b.keys()):
-        if any(key == s or key.startswith(s + ".") for s in skip):
-            continue
-        old, new = a.get(key, _MISSING), b.get(key, _MISSING)
-        if old != new:
-            show = ["missing" if v is _MISSING else json.dumps(v, default=str) for v in (old, new)]
-            out.append(f"{key}: {show[0]} -> {show[1]}")
-    return out
-
-
-def describe_changes(changes: list[str], limit: int = 6) -> str:
-    """``changes`` on one line: the first ``limit`` items and how many more."""
-    more = f"; and {len(changes) - limit} more" if len(changes) > limit else ""
-    return "; ".join(changes[:limit]) + more
-
-
-ENV_CHANGE_SKIP = ("num_envs", "seed", "env_id_offset", "terrain.num_levels")
-"""Env fields a resume or a rollout sets on purpose (left out of ``warn_env_changes``)."""
-
-
-def _with_added_fields(recorded: dict, added: dict[str, Any]) -> dict:
-    """``recorded`` with each dotted key of ``added`` filled in where the record lacks it."""
-    out = json.loads(json.dumps(recorded, default=str))
-    for key, value in added.items():
-        node, parts = out, key.split(".")
-        for p in parts[:-1]:
-            if not isinstance(node.get(p), dict):
-                break
-            node = node[p]
-        else:
-            node.setdefault(parts[-1], jsonable(value))
-    return out
-
-
-def warn_env_changes(
-    run_dir: Any, recorded: Any, env_cfg: Any, new_items: list[str] | None = None, added: dict | None = None
-) -> list[str]:
-    """Warn once when the env config built now (``env_cfg``, a dataclass) differs from the run's
-    recorded ``config.json`` ``env`` section, i.e. the code's defaults changed since the run was
-    trained. Fields the record lacks are read with their value in ``added`` (default:
-    ``cfg.casbot.ENV_FIELDS_ADDED``, how the env behaved before the field existed). Keys set by this
-    command's own ``--set`` items (``new_items``) and ``ENV_CHANGE_SKIP`` are left out. Returns the
-    changes."""
-    if not isinstance(recorded, dict):
-        return []
-    if added is None:
-        from cfg.casbot import ENV_FIELDS_ADDED as added
-    mine = tuple(parse_item(i)[0].removeprefix("env.") for i in new_items or [] if i.startswith("env."))
-    current = jsonable(dataclasses.asdict(env_cfg))
-    changes = config_changes(_with_added_fields(recorded, added), current, ENV_CHANGE_SKIP + mine)
-    if changes:
-        warnings.warn(
-            f"{run_dir}: the env differs from the one this run recorded (code defaults changed since it was "
-            f"trained): {describe_changes(changes)}",
-            stacklevel=2,
-        )
-    return changes

@@ -37,6 +37,7 @@ from envs.mdp.math import (
     rotate_xy_by_yaw,
     yaw_from_quat,
 )
+from envs.mdp.metrics import GRAVITY, HEALTH_NAMES, health
 from envs.robots import casbot_se as robot
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
 from envs.terrain import Terrain, TorchTerrain
@@ -99,7 +100,10 @@ class CasbotLocomotionEnv(VecEnv):
 
         # --- terrain and model
         self.terrain = Terrain(cfg.terrain)
-        self.mjm = robot.build_model(self.terrain, cfg.static_friction)
+        c = cfg.control
+        self.actuators = robot.actuator_table(c.actuator, c.action_scale, c.natural_freq_hz, c.damping_ratio)
+        """Nominal per-joint kp, kd, armature, torque limit and action scale (``cfg.control``)."""
+        self.mjm = robot.build_model(self.terrain, cfg.static_friction, self.actuators)
         self.sim = Simulation(self.mjm, n, cfg.sim, device)
         self.tterrain = TorchTerrain(self.terrain, dev)
         self._resolve_ids()
@@ -253,11 +257,14 @@ class CasbotLocomotionEnv(VecEnv):
         self._log_names = [f"/rew/{k}" for k in names]
         self._log_names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
         self._log_names += ["/rew/clipped_fraction", "/rew/clipped_by_contact_forces"]
+        self._log_names += [f"/health/{k}" for k in HEALTH_NAMES]
+        self._health = torch.zeros(len(HEALTH_NAMES), device=dev)
+        """This step's ``envs.mdp.metrics.health`` scalars, taken before the resets."""
         self._clipped_fraction = torch.zeros((), device=dev)
         """Share of worlds whose summed reward was negative this step and clipped to 0 (``only_positive``)."""
         self._clipped_by_contact = torch.zeros((), device=dev)
         """Share of worlds clipped this step whose sum without the contact-force term is >= 0: the
-        steps that penalty alone sends to 0 (docs/results.md, session 9)."""
+        steps that penalty alone sends to 0."""
         self._active_names = [names[i] for i, _ in active]
         self._contact_row = (
             self._active_names.index("contact_forces") if "contact_forces" in self._active_names else None
@@ -304,6 +311,8 @@ class CasbotLocomotionEnv(VecEnv):
         col = [i for i in range(m.ngeom) if m.geom_contype[i] or m.geom_conaffinity[i]]
         self.contact_geom_ids = torch.tensor(col, device=dev)
         self.default_dof_pos = torch.as_tensor(robot.DEFAULT_JOINT_POS, device=dev)
+        self.action_scale = torch.as_tensor(self.actuators.action_scale, dtype=torch.float32, device=dev)
+        """Joint-target offset per action unit [rad], ``(12,)``."""
         key = m.key("stand").id
         self.default_qpos = torch.as_tensor(m.key_qpos[key], dtype=torch.float32, device=dev)
         self.base_inertia = torch.as_tensor(m.body_inertia[self.base_body_id], dtype=torch.float32, device=dev)
@@ -440,7 +449,7 @@ class CasbotLocomotionEnv(VecEnv):
             lag = self.action_lag[None, :] - self._substeps[:, None] + self._dec - 1
             delay = torch.div(lag, self._dec, rounding_mode="floor").clamp(min=0)
             a = self.action_hist.get_many(delay)
-            self.sim.ctrl_sub.copy_(self.default_dof_pos + c.control.action_scale * a + self.motor_offset)
+            self.sim.ctrl_sub.copy_(self.default_dof_pos + self.action_scale * a + self.motor_offset)
             self._apply_pushes()
 
     def _post_physics(self) -> None:
@@ -471,6 +480,7 @@ class CasbotLocomotionEnv(VecEnv):
             # a faulted world's state is garbage: no reward and no contribution to the term logs
             rewards = self._compute_rewards(exclude=faults)
             self._update_episode_logs(dones)
+            self._health.copy_(self._health_scalars())
         with record_function("env/reset"):
             # commands due on the timer are drawn with the reset worlds' (one draw for both)
             self._reset(
@@ -566,6 +576,20 @@ class CasbotLocomotionEnv(VecEnv):
             total = total.clamp(min=0.0)
         return total if after is None else total + after
 
+    def _health_scalars(self) -> torch.Tensor:
+        """``envs.mdp.metrics.health`` of this step's state (before resets), ``(5,)``."""
+        return health(
+            self.torques,
+            self.sim.model_fields["actuator_forcerange"][..., 1],
+            self.foot_forces,
+            self.foot_contact,
+            self.total_mass * GRAVITY,
+            self.actions,
+            self.last_actions,
+            self.commands[:, :2],
+            self.base_lin_vel[:, :2],
+        )
+
     def _update_episode_logs(self, dones: torch.Tensor) -> None:
         secs = ((self.episode_length_buf - self._episode_start).float() * self.dt).clamp(min=self.dt)
         self._last_episode_means.copy_(torch.where(dones, self._episode_sums / secs, self._last_episode_means))
@@ -588,7 +612,7 @@ class CasbotLocomotionEnv(VecEnv):
                 self._clipped_by_contact,
             ]
         )
-        self._log_values = torch.cat([per_term, other])
+        self._log_values = torch.cat([per_term, other, self._health])
         return dict(zip(self._log_names, self._log_values.unbind(0), strict=True))
 
     # ------------------------------------------------------------------ terminations
@@ -720,13 +744,12 @@ class CasbotLocomotionEnv(VecEnv):
         With ``curriculum_window`` (the default) the mean is over every time-out of the last
         ``curriculum_interval_s``, and the rule decides once at the end of each such window.
         Without it, the first step after the interval whose own few time-outs average above the
-        threshold widens, which picks a lucky handful (before session 16). No host sync."""
+        threshold widens, which picks a lucky handful. No host sync."""
         cc = self.cfg.commands
         if not cc.curriculum:
             return
         # weighted reward per second of the episode that just ended (``_update_episode_logs`` has
-        # stored it and zeroed the running sum before the reset; before session 15 this read the
-        # zeroed sum, so the ranges never widened)
+        # stored it and zeroed the running sum before the reset)
         per_sec = self.last_episode_means["tracking_lin_vel"]
         full = (mask & (self.episode_length_buf >= self.max_episode_length)).float()
         step_sum, step_count = (per_sec * full).sum(), full.sum()  # this step's time-outs
@@ -923,7 +946,7 @@ class CasbotLocomotionEnv(VecEnv):
         given wider ones (``--set env.commands.init_lin_vel=1.5``) trains at them, never past
         ``lin_vel_limit`` / ``yaw_limit``, and a curriculum that had widened further keeps its
         range. With ``commands.curriculum`` off the config's ranges are taken as they are, since
-        nothing would widen them. (Before session 35 the saved ranges always won.)
+        nothing would widen them.
         """
         levels = state["terrain_levels"].to(self.device).long()
         if levels.shape[0] != self.num_envs:

@@ -104,7 +104,7 @@ class TerrainCfg:
     demoted. ``"legged_gym"``: robots closer to the block centre than ``|cmd_xy| x
     episode_length_s / 2`` for the last command (legged_gym, Isaac Lab); with yaw-rate commands
     resampled every 10 s it demotes 42 % of perfect trackers at the initial 0.5 m/s range
-    (docs/results.md, session 7)."""
+    (``python docs/scripts/curriculum_oracle.py``; docs/paper_mapping.md, "Terrain curriculum")."""
     max_init_level: int = 0
     """Robots start at levels ``[0, max_init_level]`` (paper: all start at level 0)."""
     curriculum: bool = True

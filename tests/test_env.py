@@ -89,9 +89,12 @@ def test_policy_noise_has_the_configured_std_in_observation_units():
             assert d.mean().abs() < 4 * std / d.numel() ** 0.5, key
 
 
-def test_standing_under_pd_keeps_base_height():
-    """Robot sanity: at the default pose under PD, 2 s of standing keeps the base within 5 cm."""
+def test_stiff_servos_stand_under_pd_alone():
+    """Robot sanity with the stiff-servo ablation (control.actuator = "stiff"): at the default pose
+    under PD alone, 2 s of standing keeps the base within 5 cm. The derived servos leave balance to
+    the policy (their ankles are softer than the body's gravity stiffness), as on a real humanoid."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=2))
+    cfg.control.actuator = "stiff"
     cfg.terrain.kind = "flat"
     cfg.terrain.curriculum = False
     env = CasbotLocomotionEnv(cfg, "cpu")
@@ -125,7 +128,7 @@ def test_action_lag_and_motor_obs_lag_delay_by_sampled_steps():
     for a in acts:
         env.step(a)
     # ctrl of the last step's substep k: action issued ceil((L - k) / 4) control steps ago
-    scale = cfg.control.action_scale
+    scale = env.action_scale
     q0 = env.default_dof_pos
     for k in range(4):
         for e, lag in enumerate([0, 5, 8]):
@@ -225,7 +228,7 @@ def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
     window, and widens by ``curriculum_step`` when it exceeds ``curriculum_threshold`` x its
     maximum (weight 1.4 /s), never past the limits. Episodes that did not run to the time-out do
     not count. A window whose steps alternate 0.95 and 0.55 of the maximum averages 0.75 and
-    does not widen, where the rule before session 16 widened at the first 0.95 step."""
+    does not widen, where the rule without the window widens at the first 0.95 step."""
     cfg, env, full, w, means = _command_curriculum_env(window=True)
     for _ in range(49):  # the first window is still open
         env._update_command_curriculum(full)
@@ -257,7 +260,7 @@ def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
 
 
 def test_command_curriculum_without_window_widens_at_the_first_good_step_after_the_interval():
-    """``curriculum_window=False`` (the rule before session 16): at most one widening per
+    """``curriculum_window=False``: at most one widening per
     interval, at the first step after it whose own time-outs track above the threshold, so the
     same alternating 0.95 / 0.55 tracking that a window rejects widens here."""
     _, env, full, w, means = _command_curriculum_env(window=False)
@@ -280,9 +283,8 @@ def test_command_curriculum_without_window_widens_at_the_first_good_step_after_t
 
 def test_command_curriculum_sees_the_tracking_of_episodes_that_end_in_a_step():
     """Through ``env.step``: at the time-out the ranges widen by one ``curriculum_step`` exactly
-    when the ended episodes' mean planar tracking per second exceeds the threshold x its maximum.
-    Before session 15 the step zeroed the episode sums before the curriculum read them, so the
-    ranges never widened in any run."""
+    when the ended episodes' mean planar tracking per second exceeds the threshold x its maximum
+    (the curriculum reads the ended episodes' sums before the reset zeroes them)."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=4, levels=2))
     cfg.episode_length_s = 0.3  # 15 control steps
     cfg.commands.curriculum_interval_s = 0.0
@@ -668,7 +670,7 @@ def test_reward_breakdown_sums_to_the_step_reward():
 def test_restitution_keeps_stiffness_bounces_near_the_table_value():
     """A 1 m/s impact (a foot strike) with the solref of restitution e: keeping the nominal
     stiffness bounces within 0.16 of e; the damping ratio alone at the nominal time constant
-    (up to session 32) bounces at 0.71 for e = 0.4, the table's top value (session 33). The drop
+    bounces at 0.71 for e = 0.4, the table's top value. The drop
     test is ``docs/scripts/restitution_bounce.rebound`` (MuJoCo C)."""
     import sys
     from pathlib import Path

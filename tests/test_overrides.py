@@ -1,5 +1,5 @@
 """``--set KEY=VALUE`` config overrides: typed edits of the real task configs, clear errors, and the
-train.py / play.py round trip (recorded in config.json, reapplied on resume, new ones on top, and in play)."""
+train.py / play.py round trip (recorded in config.json, kept on resume and in play, new ones on top)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import play
 import train
 from cfg import teacher_env_cfg
 from cfg.agents import teacher_runner_cfg
-from cfg.overrides import OverrideError, apply_overrides, config_changes, describe_changes, parse_item
+from cfg.overrides import OverrideError, apply_overrides, parse_item
 
 ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
 
@@ -32,7 +32,7 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
             "env.commands.resample_time_s=20",  # float from an int
             "env.terrain.num_levels=5",  # int
             "env.randomization.friction=[0.3, 1.0]",  # tuple from a list
-            "env.randomization.lag_step_s=0.005",  # the old lag reading
+            "env.randomization.lag_step_s=0.005",  # lag rows read as 5 ms physics steps
             "env.rewards.tracking_ang_vel.params.yaw_only=true",  # reward-term switch
             "agent.algorithm.learning_rate=5e-4",
             "agent.actor.hidden_dims=[256, 128]",  # list in the actor dict
@@ -150,7 +150,7 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
 
 def test_action_std_range_bounds_the_policy_noise_and_is_recorded(tmp_path):
     """``agent.actor.distribution_cfg.std_range`` reaches rsl-rl's clamp: a std parameter driven
-    below / above the range (entropy 0.001 / 0.01 in sessions 10 / 12) samples at the bounds."""
+    below / above the range (where entropy 0.001 / 0.01 drive it in training) samples at the bounds."""
     import torch
 
     sets = ["--set", "agent.actor.distribution_cfg.std_range=[0.2, 1.0]"]
@@ -179,7 +179,7 @@ def test_a_std_outside_its_range_is_projected_into_it_and_keeps_learning(tmp_pat
 
     pack = torch.load("resources/teachers/casbot_teacher/model_962.pt", map_location="cpu", weights_only=False)
     raw = pack["actor_state_dict"]["distribution.std_param"].float()
-    assert int((raw > 1.0).sum()) == 11 and float(raw.max()) > 10.0  # what session 15 found
+    assert int((raw > 1.0).sum()) == 11 and float(raw.max()) > 10.0  # the pack's unbounded std entries
     # the problem: rsl-rl's read-time clamp gives the entries above the bound no gradient
     param = torch.nn.Parameter(raw.clone())
     param.clamp(0.2, 1.0).sum().backward()
@@ -195,7 +195,7 @@ def test_a_std_outside_its_range_is_projected_into_it_and_keeps_learning(tmp_pat
     runner.learn_for(1)
     after = runner.alg.actor.distribution.std_param.detach()
     assert bool(((after >= 0.2) & (after <= 1.0)).all())  # still in range after the optimiser steps
-    assert bool((after[raw > 1.0] != 1.0).any())  # entries at the bound learn (before: frozen at 11.0 etc.)
+    assert bool((after[raw > 1.0] != 1.0).any())  # entries at the bound learn (unprojected they stay frozen)
     assert std_projection(torch.nn.Linear(2, 2)) is None  # no distribution: nothing to project
 
 
@@ -213,69 +213,3 @@ def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error: invalid env config:") and "['elbow'] match no joint" in err
     assert not list(tmp_path.rglob("config.json"))  # nothing written for a run that never started
-
-
-def test_config_changes_list_differing_and_missing_leaves():
-    old = {"a": {"b": 1, "c": [1, 2]}, "d": "x", "gone": 3, "n": 1}
-    new = {"a": {"b": 2, "c": [1, 2]}, "d": "x", "added": 0.5, "n": 2}
-    assert config_changes(old, new) == ["a.b: 1 -> 2", "added: missing -> 0.5", "gone: 3 -> missing", "n: 1 -> 2"]
-    assert config_changes(old, new, skip=("a", "n")) == ["added: missing -> 0.5", "gone: 3 -> missing"]
-    assert describe_changes(["p", "q", "r"], limit=2) == "p; q; and 1 more"
-
-
-def test_every_added_env_field_exists_with_a_value_of_its_type():
-    import dataclasses
-
-    from cfg.casbot import ENV_FIELDS_ADDED
-    from cfg.overrides import jsonable
-
-    now = jsonable(dataclasses.asdict(teacher_env_cfg()))
-    for key, old in ENV_FIELDS_ADDED.items():
-        node = now
-        for part in key.split("."):
-            node = node[part]
-        assert type(node) is type(old), key
-
-
-def test_resume_and_play_warn_when_the_code_defaults_changed_since_the_run(tmp_path):
-    root = str(tmp_path)
-    args = train.parse_args(["--task", "casbot_teacher", "--run_name", "old", "--log_root", root] + ARGS)
-    runner, log_dir, _ = train.build(args)
-    runner.learn_for(1)
-    resume = ["--task", "casbot_teacher", "--resume", "--load_run", "old", "--log_root", root] + ARGS
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # the run's own defaults: no warning
-        train.build(train.parse_args(resume))
-    # a run recorded before lag_step_s existed, trained with the legged_gym demotion rule
-    cfg = json.loads((log_dir / "config.json").read_text())
-    del cfg["env"]["randomization"]["lag_step_s"]
-    del cfg["env"]["commands"]["heading_command"]
-    del cfg["env"]["rewards"]["termination"]  # session 32's term and switch, as a run recorded before them
-    for term in cfg["env"]["rewards"].values():
-        if isinstance(term, dict):
-            del term["after_clip"]
-    cfg["env"]["terrain"]["demotion"] = "legged_gym"
-    (log_dir / "config.json").write_text(json.dumps(cfg))
-    with pytest.warns(UserWarning, match=r"lag_step_s: 0.005 -> 0.001; terrain.demotion: \"legged_gym\" ->") as got:
-        train.build(train.parse_args(resume))
-    msg = str(got[0].message)
-    assert "heading" not in msg and "after_clip" not in msg and "termination" not in msg  # added, old behaviour
-    pargs = types.SimpleNamespace(
-        task="casbot_teacher", load_run=str(log_dir), checkpoint=None, log_root=root, device="cpu",
-        num_envs=2, seed=0, command=None, teacher=None,
-    )  # fmt: skip
-    with pytest.warns(UserWarning, match="lag_step_s: 0.005 -> 0.001"):
-        play.load_run(pargs)
-    # play.py --set that restores the old value: that key is no longer reported, the others are
-    pargs.set = ["env.randomization.lag_step_s=0.005"]
-    with pytest.warns(UserWarning) as got:
-        env, _, _, _ = play.load_run(pargs)
-    assert "lag_step_s" not in str(got[0].message) and "demotion" in str(got[0].message)
-    assert env.cfg.randomization.lag_step_s == 0.005
-    # a key the resume sets itself is not reported (and the rewritten config.json records the env now)
-    with pytest.warns(UserWarning) as got:
-        train.build(train.parse_args(resume + ["--set", "env.terrain.demotion=legged_gym"]))
-    assert "demotion" not in str(got[0].message) and "lag_step_s" in str(got[0].message)
-    assert json.loads((log_dir / "config.json").read_text())["env"]["randomization"]["lag_step_s"] == 0.001

@@ -104,10 +104,10 @@ def test_step_reads_no_attribute_before_it_replaces_it(teacher_env):
 
 def test_every_step_advances_the_physics_by_one_control_step_with_or_without_the_warp_graph():
     """The Warp physics graph (``sim.use_cuda_graph``; on the CPU Warp's recorded replay) is
-    captured on the first step. That step must run once: up to session 14 it ran eagerly *and*
-    launched the fresh capture, so the first step advanced the physics by two control steps (40
-    ms). Sim time after each of 3 steps is k x 20 ms, and qpos is bit-identical to launching the
-    kernels without a graph."""
+    captured on the first step. That step must run the physics once: running it eagerly *and*
+    launching the fresh capture would advance the first step by two control steps (40 ms). Sim
+    time after each of 3 steps is k x 20 ms, and qpos is bit-identical to launching the kernels
+    without a graph."""
     from envs.locomotion_env import CasbotLocomotionEnv
 
     runs = {}

@@ -680,9 +680,9 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
     """Behaviour of the shipped teacher against the PD stand (zero actions) under the paper's
     randomization, 8 robots at level 0 of the curriculum terrain for 250 control steps (5 s),
     commands from the initial 0.5 m/s range: the teacher falls at most twice, the stand at least 6
-    times (measured for the session-14 pack: 0 / 0 teacher falls and 10 / 15 stand falls for seeds
-    0 / 1; session 13's pack: 0 / 1; session 12's: 0 / 0; session 7's: 0 / 1), and the teacher
-    tracks the commands better (0.30 / 0.25 m/s against the stand's 0.55 / 0.63)."""
+    times (measured with the shipped pack: 0 / 0 teacher falls and 10 / 15 stand falls for seeds
+    0 / 1), and the teacher tracks the commands better (0.30 / 0.25 m/s against the stand's
+    0.55 / 0.63)."""
     import play
 
     args = _shipped_pack_args(command=None)
@@ -725,9 +725,9 @@ def _held_command_rollout(
 
 def test_shipped_teacher_walks_forward_under_a_forward_command():
     """The shipped teacher walks: 8 robots at level 0 under a held (vx, vy, yaw) = (0.5, 0, 0)
-    command move forward at > 0.3 m/s on average over steps 50-200 (measured for the session-14 pack
-    0.45 / 0.45 for seeds 0 / 1, slowest robot 0.35 / 0.26; session 13's pack: 0.46 / 0.44; session
-    12's: 0.45 / 0.42; session 7's, which stepped in place: 0.12 / 0.08), and every robot moves forward."""
+    command move forward at > 0.3 m/s on average over steps 50-200 (measured with the shipped pack:
+    0.45 / 0.45 for seeds 0 / 1, slowest robot 0.35 / 0.26; a teacher that steps in place gives about
+    0.1), and every robot moves forward."""
     per_robot, _ = _held_command_rollout([0.5, 0.0, 0.0])
     assert float(per_robot.mean()) > 0.3, per_robot
     assert bool((per_robot > 0.1).all()), per_robot
@@ -736,10 +736,10 @@ def test_shipped_teacher_walks_forward_under_a_forward_command():
 def test_shipped_teacher_turns_the_way_a_yaw_command_asks():
     """Under held yaw-rate commands of +0.5 and -0.5 rad/s (no walking command) the shipped teacher
     turns left and right: the mean yaw rates of 16 robots over steps 50-250 have opposite signs and
-    are > 0.2 rad/s apart. Measured for the session-14 pack, trained with the filtered yaw-rate
-    error: +0.13 / -0.28 rad/s for seed 0, +0.20 / -0.07 for seed 1, +0.14 / -0.35 for seed 2. The
-    session-13 pack, which ignored yaw commands, turns right under both: -0.15 / -0.32, -0.22 /
-    -0.30, -0.49 / -0.22."""
+    are > 0.2 rad/s apart. Measured with the shipped pack, trained with the filtered yaw-rate error:
+    +0.13 / -0.28 rad/s for seed 0, +0.20 / -0.07 for seed 1, +0.14 / -0.35 for seed 2. Its
+    predecessor, trained without that filter, turned right under both (-0.15 / -0.32, -0.22 / -0.30,
+    -0.49 / -0.22), so the test tells a teacher that follows yaw commands from one that does not."""
     left, right = (float(_held_command_rollout([0.0, 0.0, yaw], 16, 250)[1].mean()) for yaw in (0.5, -0.5))
     assert left > 0.0 > right and left - right > 0.2, (left, right)
 

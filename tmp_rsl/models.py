@@ -199,7 +199,8 @@ def mirror_pair(x: torch.Tensor, perm: torch.Tensor, sign: torch.Tensor) -> torc
 
 def mirror_mean(y_both: torch.Tensor, perm: torch.Tensor, sign: torch.Tensor) -> torch.Tensor:
     """``(y + M y_m) / 2`` ``(B, A)`` of ``y_both = [y; y_m] (2B, A)``, with ``M y = y[:, perm] * sign``."""
-    y, y_m = y_both.chunk(2, dim=0)
+    half = y_both.shape[0] // 2  # slices, not chunk: torch.export (the ONNX export) keeps B symbolic
+    y, y_m = y_both[:half], y_both[half:]
     return 0.5 * (y + y_m[:, perm] * sign)
 
 

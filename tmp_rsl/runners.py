@@ -240,7 +240,8 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
     def _log_weight_rms(self) -> None:
         """With each checkpoint, the RMS of every linear weight of the policy to TensorBoard
         (``Policy/weight_rms/<layer>``): oversized first layers make the adaptive learning rate
-        collapse to its floor (docs/results.md, session 6), and this shows it while training."""
+        collapse to its floor (the policy's KL per step grows with them), and this shows it while
+        training."""
         writer = self.logger.writer
         policy = getattr(self.alg, "actor", None) or getattr(self.alg, "student", None)
         if writer is None or not hasattr(writer, "add_scalar") or policy is None:

@@ -1,5 +1,6 @@
-"""How a trained policy responds to fixed velocity commands: the diagnostic behind docs/results.md
-(session 8: "the teacher steps in place").
+"""How a trained policy responds to held velocity commands: forward speed, yaw rate, chatter.
+
+Behind the held-command tables of docs/results.md; documented in docs/diagnostics.md.
 
 For each command (vx, vy, yaw rate), ``--num_envs`` robots at ``--level`` of the curriculum terrain run
 the deterministic policy for ``--steps`` control steps. The first ``--warmup`` steps are skipped, and
@@ -14,7 +15,7 @@ The same pair on the yaw rate's exponential moving average (time constant ``--ya
 0.25 s) shows what the reward's ``tracking_ang_vel.params.filter_s`` switch would pay.
 
     python docs/scripts/command_response.py resources/teachers/casbot_teacher
-    python docs/scripts/command_response.py RUN --set env.randomization.lag_step_s=0.005   # old lags
+    python docs/scripts/command_response.py RUN --set env.randomization.lag_step_s=0.005   # lags as 5 ms steps
     python docs/scripts/command_response.py RUN --forward 0.25 0.5 0.75 1.0   # a forward-speed sweep
     python docs/scripts/command_response.py RUN --forward 1.0 --mirrored      # its mirror image: turns the other way?
     python docs/scripts/command_response.py RUN --forward 1.0 --symmetrized   # mean of the two: cannot turn

@@ -1,4 +1,4 @@
-"""Kinematic Monte-Carlo behind the curriculum tables in docs/results.md (session 7).
+"""Kinematic Monte-Carlo of the terrain curriculum's demotion rules (docs/paper_mapping.md, "Terrain curriculum").
 
 A robot that moves at a fraction ``f`` of its commanded planar velocity (and turns as commanded)
 under the env's command sampling: each component uniform in its range, |v_xy| < 0.1 m/s zeroed,

@@ -3,8 +3,8 @@
 A 4 kg sphere (5 cm radius) hits a plane at ``--speeds`` m/s with no gravity; both geoms carry the
 ``solref`` that ``envs.mdp.randomization.restitution_solref`` gives the table's restitution e, at
 the robot MJCF's timestep, integrator, cone and solver iterations. Printed per e: the damping
-ratio and the rebound ratio with the damping ratio alone at the MJCF's time constant (sessions
-1-32) and with the nominal stiffness kept (``restitution_keeps_stiffness``, since session 33).
+ratio and the rebound ratio with the damping ratio alone at the MJCF's time constant
+(``restitution_keeps_stiffness=false``) and with the nominal stiffness kept (the default).
 
     python docs/scripts/restitution_bounce.py                 # MuJoCo C
     python docs/scripts/restitution_bounce.py --warp          # mujoco-warp (the env's physics)

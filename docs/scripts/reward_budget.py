@@ -13,7 +13,7 @@ deterministic policy of a run at fixed commands and prints, from the per-step we
 - the clipped share and the paid reward per second the same steps would have under other
   contact-force thresholds (``--thresholds``), recomputed from the recorded foot forces.
 
-    python docs/scripts/reward_budget.py logs/s8_teacher_run --set env.randomization.lag_step_s=0.005
+    python docs/scripts/reward_budget.py resources/teachers/casbot_teacher
     python docs/scripts/reward_budget.py RUN --forward 1.0   # one forward command (vy = yaw = 0) instead
 
 Per command it also prints the reward the steps paid (each step's sum clipped at zero under

@@ -23,8 +23,8 @@ def step_phase(steps: torch.Tensor, dt: float, cycle_time: float) -> torch.Tenso
     """Phase ``(K,)`` float32 after ``steps (K,)`` control steps of ``dt``, computed in float64.
 
     In float32, ``k * dt`` drifts off the cycle's multiples as ``k`` grows (step 40 of a 0.8 s
-    cycle at 0.02 s gave phase 0.99999994, not 0), which moved the double-support windows by a
-    step from one cycle to the next (before session 18).
+    cycle at 0.02 s gives phase 0.99999994, not 0), which would move the double-support windows by
+    a step from one cycle to the next; float64 keeps every cycle's windows on the same steps.
     """
     return gait_phase(steps.double() * dt, cycle_time).float()
 
@@ -49,9 +49,9 @@ def stance_mask(phase: torch.Tensor, ds_fraction: float) -> torch.Tensor:
     The two DS windows are the half-open ``[-h, h)`` and ``[0.5 - h, 0.5 + h)``
     (``h = ds_fraction / 4``), tested as one window of the phase modulo half a cycle, so a phase and
     the phase half a cycle on always get swapped masks (the left-right mirror of
-    ``envs.mdp.symmetry``), with ``BOUNDARY_EPS`` of slack for phases sampled on a boundary. Before
-    session 18 the window around 0 was closed at ``1 - h`` and the one around 0.5 open at
-    ``0.5 - h``: at 40 control steps per cycle the first was 5 steps long and the second 3.
+    ``envs.mdp.symmetry``), with ``BOUNDARY_EPS`` of slack for phases sampled on a boundary. Both
+    windows are therefore equally long: at 40 control steps per cycle each holds 4 steps (a window
+    closed at ``1 - h`` and the other open at ``0.5 - h`` would hold 5 and 3).
     """
     h = _ds_half(ds_fraction)
     ds = torch.remainder(phase + h + BOUNDARY_EPS, 0.5) < 2.0 * h

@@ -34,6 +34,105 @@ def cost_of_transport(energy: torch.Tensor, mass: torch.Tensor, distance: torch.
     return torch.where(denom > 0, energy / denom.clamp(min=1e-12), torch.full_like(energy, float("nan")))
 
 
+def masked_quantiles(x: torch.Tensor, mask: torch.Tensor, qs: tuple[float, ...]) -> torch.Tensor:
+    """Quantiles of the entries of ``x`` where ``mask`` holds, ``(M,), (M,) -> (len(qs),)``.
+
+    Lower empirical quantile (the sorted entry at ``floor(q (k - 1))`` of the ``k`` selected), 0
+    where nothing is selected; sort and gather only, so it stays on the device inside a CUDA graph.
+    """
+    vals = torch.sort(torch.where(mask, x, torch.full_like(x, float("inf")))).values
+    k = mask.sum()
+    q = torch.tensor(qs, dtype=x.dtype, device=x.device)
+    idx = torch.floor(q * (k - 1).clamp(min=0).to(x.dtype)).long()
+    out = vals.gather(0, idx)
+    return torch.where(k > 0, out, torch.zeros_like(out))
+
+
+HEALTH_NAMES = ("torque_at_limit", "foot_force_p50", "foot_force_p90", "action_rate", "speed_ratio")
+"""What :func:`health` returns, in order (logged as ``/health/<name>``)."""
+
+
+def health(
+    torques: torch.Tensor,
+    torque_limit: torch.Tensor,
+    foot_forces: torch.Tensor,
+    foot_contact: torch.Tensor,
+    body_weight: torch.Tensor,
+    actions: torch.Tensor,
+    last_actions: torch.Tensor,
+    cmd_xy: torch.Tensor,
+    v_xy: torch.Tensor,
+    moving: float = 0.2,
+) -> torch.Tensor:
+    """Scalars that tell a walker from a stomper, for one control step, ``(5,)`` (``HEALTH_NAMES``).
+
+    - ``torque_at_limit``: share of joint torques ``(N, J)`` within 1 % of their limit ``(N or 1, J)``;
+    - ``foot_force_p50/p90``: median and 90th percentile of the contact force of the feet in contact
+      ``(N, F)``, over each robot's weight ``(N,)`` [N / N];
+    - ``action_rate``: mean ``|a_t - a_(t-1)|`` over joints and robots [action units];
+    - ``speed_ratio``: velocity along the command over the commanded speed, ``sum(v . c) / sum |c|^2``
+      over the robots commanded at least ``moving`` m/s ``(N, 2)`` (0 when none is).
+    """
+    at_limit = (torques.abs() >= 0.99 * torque_limit).float().mean()
+    rel = (foot_forces / body_weight[:, None]).reshape(-1)
+    p50, p90 = masked_quantiles(rel, foot_contact.reshape(-1), (0.5, 0.9)).unbind(0)
+    rate = (actions - last_actions).abs().mean()
+    c2 = (cmd_xy * cmd_xy).sum(dim=-1)
+    w = (c2 >= moving * moving).to(v_xy.dtype)
+    ratio = (w * (v_xy * cmd_xy).sum(dim=-1)).sum() / (w * c2).sum().clamp(min=1e-6)
+    return torch.stack([at_limit, p50, p90, rate, ratio])
+
+
+def held_command_health(env, policy, command: tuple[float, float, float], steps: int = 300, warmup: int = 50) -> dict:
+    """Roll out ``policy`` (observations -> actions) with every robot holding ``command`` (vx, vy,
+    yaw rate) from where the env placed it, and pool :func:`health`'s quantities over the steps
+    after ``warmup`` of the robots that have not fallen (a robot that falls leaves the pool).
+
+    Returns ``HEALTH_NAMES`` (foot-force quantiles over all pooled contacts) plus ``falls`` per robot
+    and ``speed`` (the mean velocity along the command [m/s]). Host syncs each step: a diagnostic.
+    """
+    dev = env.device
+    cmd = torch.tensor(command, dtype=torch.float32, device=dev)
+    env.cfg.commands.resample_time_s = 1e9
+    env.commands[:] = cmd
+    obs = env.get_observations()
+    up = torch.ones(env.num_envs, dtype=torch.bool, device=dev)
+    limit_all = env.sim.model_fields["actuator_forcerange"][..., 1]
+    at_limit = joints = rate = vc = c2 = along = 0.0
+    forces = []
+    for t in range(steps):
+        with torch.inference_mode():
+            actions = policy(obs)
+        obs, _, dones, extras = env.step(actions)
+        up &= ~(dones & ~extras["time_outs"])
+        env.commands[:] = cmd  # a reset world drew a new command
+        if t < warmup or not up.any():
+            continue
+        limit = limit_all[up] if limit_all.shape[0] == env.num_envs else limit_all
+        tau = env.torques[up]
+        at_limit += float((tau.abs() >= 0.99 * limit).sum())
+        joints += tau.numel()
+        contact = env.foot_contact[up]
+        forces.append((env.foot_forces[up] / (env.total_mass[up] * GRAVITY)[:, None])[contact])
+        rate += float((env.actions[up] - env.last_actions[up]).abs().mean()) * int(up.sum())
+        v, c = env.base_lin_vel[up, :2], env.commands[up, :2]
+        vc += float((v * c).sum())
+        c2 += float((c * c).sum())
+        along += float(((v * c).sum(dim=-1) / torch.linalg.vector_norm(c, dim=-1).clamp(min=1e-6)).sum())
+    pooled = torch.cat(forces) if forces else torch.zeros(0, device=dev)
+    p50, p90 = masked_quantiles(pooled, torch.ones_like(pooled, dtype=torch.bool), (0.5, 0.9)).tolist()
+    n_up = max(1.0, joints / env.num_actions)  # robot-steps in the pool
+    return {
+        "torque_at_limit": at_limit / max(joints, 1.0),
+        "foot_force_p50": p50,
+        "foot_force_p90": p90,
+        "action_rate": rate / n_up,
+        "speed_ratio": vc / c2 if c2 > 0 else 0.0,
+        "speed": along / n_up,
+        "falls": float((~up).float().mean()),
+    }
+
+
 class RolloutMetrics:
     """Per-env sums over the steps of a rollout (only steps that did not end in a reset count)."""
 

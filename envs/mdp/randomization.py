@@ -33,7 +33,7 @@ def restitution_solref(
     stiffness ``k ~ 1 / (timeconst * dampratio)^2`` and damping ``b ~ 2 / timeconst``, so lowering
     the damping ratio at a fixed ``timeconst`` also makes the contact stiffer: at e = 0.4 (ratio
     0.28) by 13x, with a time scale ``timeconst * dampratio`` of 5.6 ms, about one 5 ms physics
-    step, where a 1 m/s impact bounces back at 0.71 (session 33's drop test). With
+    step, where a 1 m/s impact bounces back at 0.71 (``docs/scripts/restitution_bounce.py``). With
     ``keep_stiffness`` the time constant becomes ``timeconst / dampratio``: the spring keeps the
     nominal contact's stiffness, only its damping drops, and its time scale never falls below the
     nominal ``timeconst``. ``e`` and ``timeconst`` broadcast; returns ``(timeconst, dampratio)`` of

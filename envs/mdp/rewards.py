@@ -116,8 +116,9 @@ def tracking_ang_vel(env, w: float = 5.0, yaw_only: bool = False, filter_s: floa
     is ``env.yaw_rate_filtered`` ``(N,)``, the env's exponential moving average of the body yaw rate
     with that time constant [s] (roll and pitch rates stay raw). A heading that wobbles by a yaw-rate
     RMS sigma scales the kernel by about 1 / sqrt(1 + 2 w sigma^2) whatever the mean yaw rate, so
-    turning as commanded earns almost nothing (docs/results.md, session 13); the filter removes the
-    fast part of that wobble from the error."""
+    turning as commanded earns almost nothing (``docs/scripts/command_response.py`` prints the kernel
+    as played and with the mean yaw rate on the command); the filter removes the fast part of that
+    wobble from the error."""
     wz = env.yaw_rate_filtered if filter_s > 0 else env.base_ang_vel[:, 2]
     if yaw_only:
         return phi((wz - env.commands[:, 2]).unsqueeze(-1), w)
@@ -152,9 +153,37 @@ def collision(env, threshold: float = 0.1) -> torch.Tensor:
     return (env.collision_forces > threshold).float().sum(dim=-1)
 
 
-def action_smoothness(env) -> torch.Tensor:
-    """||a_t - 2 a_{t-1} + a_{t-2}||_2 (penalised)."""
-    return torch.linalg.vector_norm(env.actions - 2.0 * env.last_actions + env.last_last_actions, dim=-1)
+def action_smoothness(env, first: float = 0.0, magnitude: float = 0.0) -> torch.Tensor:
+    """||a_t - 2 a_{t-1} + a_{t-2}||_2 (penalised), the paper's second difference.
+
+    ``first`` adds ``first x ||a_t - a_{t-1}||^2`` and ``magnitude`` adds ``magnitude x sum |a_t|``:
+    the source codebases' smoothness term (humanoid-gym, EngineAI) is the second difference squared
+    plus the first difference squared plus 0.05 sum |a|.
+    """
+    r = torch.linalg.vector_norm(env.actions - 2.0 * env.last_actions + env.last_last_actions, dim=-1)
+    if first:
+        r = r + first * (env.actions - env.last_actions).square().sum(dim=-1)
+    if magnitude:
+        r = r + magnitude * env.actions.abs().sum(dim=-1)
+    return r
+
+
+def track_vel_hard(env, w: float = 10.0, linear: float = 0.2) -> torch.Tensor:
+    """humanoid-gym's sharp tracking term: the mean of ``exp(-w |e_xy|)`` and ``exp(-w |e_yaw|)``,
+    minus ``linear x (|e_xy| + |e_yaw|)``: it keeps paying for every cm/s closer to the command,
+    where the paper's Gaussian kernel is already flat."""
+    e_xy = torch.linalg.vector_norm(env.commands[:, :2] - env.base_lin_vel[:, :2], dim=-1)
+    e_yaw = (env.commands[:, 2] - env.base_ang_vel[:, 2]).abs()
+    return 0.5 * (torch.exp(-w * e_xy) + torch.exp(-w * e_yaw)) - linear * (e_xy + e_yaw)
+
+
+def low_speed(env, low: float = 0.5, high: float = 1.2, min_command: float = 0.1) -> torch.Tensor:
+    """humanoid-gym's forward-speed band: -1 below ``low`` x the commanded |vx|, 0 above ``high`` x,
+    +1.2 inside the band, -2 for moving against the command; 0 where |vx command| <= ``min_command``."""
+    v, c = env.base_lin_vel[:, 0], env.commands[:, 0]
+    r = torch.where(v.abs() < low * c.abs(), -1.0, torch.where(v.abs() > high * c.abs(), 0.0, 1.2))
+    r = torch.where(torch.sign(v) != torch.sign(c), -2.0, r)
+    return r * (c.abs() > min_command).float()
 
 
 def joint_acceleration(env) -> torch.Tensor:

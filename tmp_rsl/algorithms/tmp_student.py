@@ -177,6 +177,9 @@ class TMPStudent(PPO):
         )
         self.disc_optimizer = adam(self.discriminator.mlp.parameters(), disc_learning_rate, self.device, capturable)
         self.last_disc_reward = torch.zeros((), device=self.device)
+        self._reward_sums = torch.zeros(2, device=self.device)
+        """Sums over the rollout's steps of the mean weighted discriminator reward and of the mean
+        |task reward| (``disc_reward_share`` in the update's log)."""
 
     # ------------------------------------------------------------------ rollout
     def act(self, obs: TensorDict) -> torch.Tensor:
@@ -192,6 +195,7 @@ class TMPStudent(PPO):
         if self.use_disc_reward:
             r = self.transition.disc_reward
             self.last_disc_reward = r.mean()
+            self._reward_sums += torch.stack([self.disc_reward_coef * self.last_disc_reward, rewards.abs().mean()])
             rewards = rewards + self.disc_reward_coef * r
         super().process_env_step(obs, rewards, dones, extras)
 
@@ -446,6 +450,10 @@ class TMPStudent(PPO):
         means = (sums / n).tolist() if sums is not None else []  # one host sync for all terms
         out = dict(zip(names, means, strict=True))
         out["disc_reward"] = float(self.last_disc_reward)
+        if self.use_disc_reward:  # the weighted discriminator reward over |task reward| in this rollout
+            disc, task = self._reward_sums.tolist()
+            out["disc_reward_share"] = disc / max(task, 1e-12)
+            self._reward_sums.zero_()
         self.storage.clear()
         return out
 

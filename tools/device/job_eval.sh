@@ -1,37 +1,33 @@
 #!/usr/bin/env bash
-# After job_multi.sh on the same warm GPU machine: the `sym` bench variant, then evaluate.py over
-# the runs it trained and the shipped teacher, at the CPU sessions' setting (768 robots, 300 steps,
-# levels 0 2 4 6, --split_types: docs/results.md "Session 34") and at 4096 robots over one episode.
-#   EVAL_RUNS="s30s s36f" BENCH=1 bash tools/device/job_eval.sh
-# Writes $OUT/bench_sym.json and $OUT/eval.tar.xz (eval768/ and eval4096/: results.json + table.md each).
-# DEVICE=cpu NE_SMALL=8 NE_BIG=8 STEPS=10 STEPS_BIG=10 BENCH_NE=8 tries it on a CPU.
+# After job_multi.sh on the same warm GPU machine: gait health of the trained runs and the shipped
+# teacher under held forward commands (tools/device/held.py: nominal robot, level 0), then
+# evaluate.py over the rough-terrain runs (4096 robots over the 4 types, levels 0-9, commands
+# U[-1.5, 1.5] m/s, one 20 s episode: the bar of docs/actuators.md).
+#   EVAL_RUNS="ab_stiff_flat ab_derived_flat ab_speed_flat ab_derived_rough" ROUGH="ab_derived_rough" bash tools/device/job_eval.sh
+# Writes $OUT/held.jsonl and $OUT/eval.tar.xz (results.json + table.md).
+# DEVICE=cpu NE_HELD=4 STEPS_HELD=60 NE_BIG=8 STEPS_BIG=10 tries it on a CPU.
 set -u
-export PYTHONPATH=/tmp/site
+export PYTHONPATH=/tmp/site:.
 export PYTHONUNBUFFERED=1
-LOGS=/tmp/logs
-EVAL_RUNS=${EVAL_RUNS:-"s30s s36f"}
+LOGS=${LOGS:-/tmp/logs}
+EVAL_RUNS=${EVAL_RUNS:-"ab_stiff_flat ab_derived_flat ab_speed_flat ab_derived_rough"}
+ROUGH=${ROUGH:-"ab_derived_rough"}
 DEVICE=${DEVICE:-cuda:0}
 EV=/tmp/eval; rm -rf "$EV"; mkdir -p "$EV"
-runs=(--run shipped=resources/teachers/casbot_teacher)
-for r in $EVAL_RUNS; do [[ -f $LOGS/casbot_teacher/$r/config.json ]] && runs+=(--run "$r=$LOGS/casbot_teacher/$r"); done
-if [[ ${BENCH:-1} == 1 ]]; then
-  echo "$(date +%T) bench (sym variants)"
-  python bench.py --num_envs "${BENCH_NE:-8192}" --graph_scope env --steps 30 --iterations --iter_envs "${BENCH_NE:-8192}" \
-    --teacher_variants default sym --student_variants default graph+bf16 sym+graph+bf16 \
-    --device "$DEVICE" --out "$OUT/bench_sym.json" > /tmp/bench_sym.log 2>&1
-  grep -vE "load on device|^Module" /tmp/bench_sym.log | tail -25
-  # the carried Warp cache (tools/device/warp_aot_cache.py) at work: modules loaded against compiled here
-  echo "warp modules on $DEVICE: $(grep -c "load on device '$DEVICE'.*(cached)" /tmp/bench_sym.log) cached," \
-    "$(grep -c "load on device '$DEVICE'.*(compiled)" /tmp/bench_sym.log) compiled"
+held=()
+for r in $EVAL_RUNS; do [[ -f $LOGS/casbot_teacher/$r/config.json ]] && held+=("$LOGS/casbot_teacher/$r"); done
+echo "$(date +%T) held commands: ${held[*]} + the shipped teacher"
+python tools/device/held.py --device "$DEVICE" --num_envs "${NE_HELD:-64}" --steps "${STEPS_HELD:-300}" \
+  resources/teachers/casbot_teacher "${held[@]}" --vx 0.5 1.0 1.5 2>/tmp/held.err | tee "$OUT/held.jsonl"
+grep -E "Error|error" /tmp/held.err | tail -3
+runs=()
+for r in $ROUGH; do [[ -f $LOGS/casbot_teacher/$r/config.json ]] && runs+=(--run "$r=$LOGS/casbot_teacher/$r"); done
+if [[ ${#runs[@]} -gt 0 ]]; then
+  echo "$(date +%T) evaluate ${runs[*]}"
+  python evaluate.py "${runs[@]}" --num_envs "${NE_BIG:-4096}" --steps "${STEPS_BIG:-1000}" --levels 0 1 2 3 4 5 6 7 8 9 \
+    --device "$DEVICE" --out "$EV/eval4096" 2>&1 | grep -vE "load on device|^Module" | tail -30
 fi
-echo "$(date +%T) evaluate ${runs[*]}"
-python evaluate.py "${runs[@]}" --num_envs "${NE_SMALL:-768}" --steps "${STEPS:-300}" --levels 0 2 4 6 \
-  --split_types --device "$DEVICE" --out "$EV/eval768" 2>&1 | tail -30
-if [[ ${EVAL_BIG:-1} == 1 ]]; then
-  python evaluate.py "${runs[@]}" --num_envs "${NE_BIG:-4096}" --steps "${STEPS_BIG:-1000}" --levels 0 2 4 6 \
-    --split_types --device "$DEVICE" --out "$EV/eval4096" 2>&1 | tail -30
-fi
-# one file back ($OUT holds 8): the tables and results.json; the PNGs stay here (redraw them where the
-# file lands: python evaluate.py --from_results eval768/results.json)
+# one file back ($OUT holds 8): the tables and results.json (redraw the PNGs where the file lands:
+# python evaluate.py --from_results eval4096/results.json)
 tar -C "$EV" --exclude='*.png' -cJf "$OUT/eval.tar.xz" .
 echo "$(date +%T) done"

@@ -43,19 +43,19 @@
       <!-- ===================== left leg ===================== -->
       <body name="left_hip_yaw_link" pos="0 0.1 -0.215">
         <inertial pos="0 0 -0.03" mass="1.0" diaginertia="0.0015 0.0015 0.001"/>
-        <joint name="left_hip_yaw" axis="0 0 1" range="-0.6 0.6"/>
+        <joint name="left_hip_yaw" axis="0 0 1" range="-0.6 0.6" armature="0.012"/>
         <geom type="cylinder" size="0.04 0.03" pos="0 0 -0.03"/>
         <body name="left_hip_roll_link" pos="0 0 -0.06">
           <inertial pos="0 0 0" mass="1.2" diaginertia="0.0018 0.0018 0.0015"/>
-          <joint name="left_hip_roll" axis="1 0 0" range="-0.4 0.45"/>
+          <joint name="left_hip_roll" axis="1 0 0" range="-0.4 0.45" armature="0.025"/>
           <geom type="box" size="0.05 0.04 0.04"/>
           <body name="left_thigh" pos="0 0 0">
             <inertial pos="0 0 -0.18" mass="3.5" diaginertia="0.055 0.055 0.006"/>
-            <joint name="left_hip_pitch" axis="0 1 0" range="-1.8 1.2"/>
+            <joint name="left_hip_pitch" axis="0 1 0" range="-1.8 1.2" armature="0.025"/>
             <geom type="capsule" size="0.055" fromto="0 0 -0.02 0 0 -0.37"/>
             <body name="left_shank" pos="0 0 -0.39">
               <inertial pos="0 0 -0.16" mass="2.5" diaginertia="0.038 0.038 0.003"/>
-              <joint name="left_knee" axis="0 1 0" range="0 2.3"/>
+              <joint name="left_knee" axis="0 1 0" range="0 2.3" armature="0.035"/>
               <geom name="left_knee_col" class="collision" type="sphere" size="0.055" pos="0.02 0 0"/>
               <site name="left_knee_touch" type="sphere" size="0.07" pos="0.02 0 0"/>
               <geom name="left_shin_col" class="collision" type="sphere" size="0.045" pos="0.01 0 -0.2"/>
@@ -63,10 +63,10 @@
               <geom type="capsule" size="0.045" fromto="0 0 -0.02 0 0 -0.37"/>
               <body name="left_ankle_pitch_link" pos="0 0 -0.39">
                 <inertial pos="0 0 0" mass="0.3" diaginertia="0.0002 0.0002 0.0002"/>
-                <joint name="left_ankle_pitch" axis="0 1 0" range="-0.9 0.6"/>
+                <joint name="left_ankle_pitch" axis="0 1 0" range="-0.9 0.6" armature="0.012"/>
                 <body name="left_foot" pos="0 0 0">
                   <inertial pos="0.02 0 -0.045" mass="1.0" diaginertia="0.0012 0.0045 0.005"/>
-                  <joint name="left_ankle_roll" axis="1 0 0" range="-0.35 0.35"/>
+                  <joint name="left_ankle_roll" axis="1 0 0" range="-0.35 0.35" armature="0.008"/>
                   <geom type="box" size="0.115 0.045 0.02" pos="0.025 0 -0.05" rgba="0.3 0.3 0.35 1"/>
                   <geom name="left_foot_col0" class="collision" type="sphere" size="0.02" pos="0.13 0.035 -0.05"/>
                   <geom name="left_foot_col1" class="collision" type="sphere" size="0.02" pos="0.13 -0.035 -0.05"/>
@@ -84,19 +84,19 @@
       <!-- ===================== right leg (mirror of the left) ===================== -->
       <body name="right_hip_yaw_link" pos="0 -0.1 -0.215">
         <inertial pos="0 0 -0.03" mass="1.0" diaginertia="0.0015 0.0015 0.001"/>
-        <joint name="right_hip_yaw" axis="0 0 1" range="-0.6 0.6"/>
+        <joint name="right_hip_yaw" axis="0 0 1" range="-0.6 0.6" armature="0.012"/>
         <geom type="cylinder" size="0.04 0.03" pos="0 0 -0.03"/>
         <body name="right_hip_roll_link" pos="0 0 -0.06">
           <inertial pos="0 0 0" mass="1.2" diaginertia="0.0018 0.0018 0.0015"/>
-          <joint name="right_hip_roll" axis="1 0 0" range="-0.45 0.4"/>
+          <joint name="right_hip_roll" axis="1 0 0" range="-0.45 0.4" armature="0.025"/>
           <geom type="box" size="0.05 0.04 0.04"/>
           <body name="right_thigh" pos="0 0 0">
             <inertial pos="0 0 -0.18" mass="3.5" diaginertia="0.055 0.055 0.006"/>
-            <joint name="right_hip_pitch" axis="0 1 0" range="-1.8 1.2"/>
+            <joint name="right_hip_pitch" axis="0 1 0" range="-1.8 1.2" armature="0.025"/>
             <geom type="capsule" size="0.055" fromto="0 0 -0.02 0 0 -0.37"/>
             <body name="right_shank" pos="0 0 -0.39">
               <inertial pos="0 0 -0.16" mass="2.5" diaginertia="0.038 0.038 0.003"/>
-              <joint name="right_knee" axis="0 1 0" range="0 2.3"/>
+              <joint name="right_knee" axis="0 1 0" range="0 2.3" armature="0.035"/>
               <geom name="right_knee_col" class="collision" type="sphere" size="0.055" pos="0.02 0 0"/>
               <site name="right_knee_touch" type="sphere" size="0.07" pos="0.02 0 0"/>
               <geom name="right_shin_col" class="collision" type="sphere" size="0.045" pos="0.01 0 -0.2"/>
@@ -104,10 +104,10 @@
               <geom type="capsule" size="0.045" fromto="0 0 -0.02 0 0 -0.37"/>
               <body name="right_ankle_pitch_link" pos="0 0 -0.39">
                 <inertial pos="0 0 0" mass="0.3" diaginertia="0.0002 0.0002 0.0002"/>
-                <joint name="right_ankle_pitch" axis="0 1 0" range="-0.9 0.6"/>
+                <joint name="right_ankle_pitch" axis="0 1 0" range="-0.9 0.6" armature="0.012"/>
                 <body name="right_foot" pos="0 0 0">
                   <inertial pos="0.02 0 -0.045" mass="1.0" diaginertia="0.0012 0.0045 0.005"/>
-                  <joint name="right_ankle_roll" axis="1 0 0" range="-0.35 0.35"/>
+                  <joint name="right_ankle_roll" axis="1 0 0" range="-0.35 0.35" armature="0.008"/>
                   <geom type="box" size="0.115 0.045 0.02" pos="0.025 0 -0.05" rgba="0.3 0.3 0.35 1"/>
                   <geom name="right_foot_col0" class="collision" type="sphere" size="0.02" pos="0.13 0.035 -0.05"/>
                   <geom name="right_foot_col1" class="collision" type="sphere" size="0.02" pos="0.13 -0.035 -0.05"/>
@@ -149,20 +149,23 @@
   </worldbody>
 
   <!-- PD position servos: torque = kp (q* - q) - kd qdot, clipped to forcerange. kp = gainprm[0] =
-       -biasprm[1], kd = -biasprm[2]; domain randomization rescales these per world. -->
+       -biasprm[1], kd = -biasprm[2]; domain randomization rescales these per world. The values are
+       envs.robots.casbot_se.derived_actuators() (kp = armature (2 pi 10 Hz)^2, kd = 2 x 2 x armature
+       x 2 pi 10 Hz; the leg joints' armature is the drive's reflected inertia); the env writes its
+       configured table (cfg.control) over them when it builds the model. -->
   <actuator>
-    <position name="left_hip_yaw" joint="left_hip_yaw" kp="300" kv="6" forcerange="-80 80"/>
-    <position name="left_hip_roll" joint="left_hip_roll" kp="400" kv="8" forcerange="-160 160"/>
-    <position name="left_hip_pitch" joint="left_hip_pitch" kp="400" kv="8" forcerange="-160 160"/>
-    <position name="left_knee" joint="left_knee" kp="600" kv="10" forcerange="-200 200"/>
-    <position name="left_ankle_pitch" joint="left_ankle_pitch" kp="600" kv="8" forcerange="-100 100"/>
-    <position name="left_ankle_roll" joint="left_ankle_roll" kp="120" kv="3" forcerange="-40 40"/>
-    <position name="right_hip_yaw" joint="right_hip_yaw" kp="300" kv="6" forcerange="-80 80"/>
-    <position name="right_hip_roll" joint="right_hip_roll" kp="400" kv="8" forcerange="-160 160"/>
-    <position name="right_hip_pitch" joint="right_hip_pitch" kp="400" kv="8" forcerange="-160 160"/>
-    <position name="right_knee" joint="right_knee" kp="600" kv="10" forcerange="-200 200"/>
-    <position name="right_ankle_pitch" joint="right_ankle_pitch" kp="600" kv="8" forcerange="-100 100"/>
-    <position name="right_ankle_roll" joint="right_ankle_roll" kp="120" kv="3" forcerange="-40 40"/>
+    <position name="left_hip_yaw" joint="left_hip_yaw" kp="47.37" kv="3.016" forcerange="-80 80"/>
+    <position name="left_hip_roll" joint="left_hip_roll" kp="98.70" kv="6.283" forcerange="-160 160"/>
+    <position name="left_hip_pitch" joint="left_hip_pitch" kp="98.70" kv="6.283" forcerange="-160 160"/>
+    <position name="left_knee" joint="left_knee" kp="138.17" kv="8.796" forcerange="-200 200"/>
+    <position name="left_ankle_pitch" joint="left_ankle_pitch" kp="47.37" kv="3.016" forcerange="-100 100"/>
+    <position name="left_ankle_roll" joint="left_ankle_roll" kp="31.58" kv="2.011" forcerange="-40 40"/>
+    <position name="right_hip_yaw" joint="right_hip_yaw" kp="47.37" kv="3.016" forcerange="-80 80"/>
+    <position name="right_hip_roll" joint="right_hip_roll" kp="98.70" kv="6.283" forcerange="-160 160"/>
+    <position name="right_hip_pitch" joint="right_hip_pitch" kp="98.70" kv="6.283" forcerange="-160 160"/>
+    <position name="right_knee" joint="right_knee" kp="138.17" kv="8.796" forcerange="-200 200"/>
+    <position name="right_ankle_pitch" joint="right_ankle_pitch" kp="47.37" kv="3.016" forcerange="-100 100"/>
+    <position name="right_ankle_roll" joint="right_ankle_roll" kp="31.58" kv="2.011" forcerange="-40 40"/>
   </actuator>
 
   <sensor>

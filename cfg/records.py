@@ -1,0 +1,250 @@
+"""A run's recorded config, read back into config objects.
+
+A run folder's ``config.json`` records the resolved config the run trained with; its ``env``
+section is ``jsonable(dataclasses.asdict(env_cfg))``. ``env_from_record`` turns that section back
+into the ``EnvCfg`` tree, so ``train.py --resume``, ``play.py`` and ``evaluate.py`` build the env
+a run trained in whatever the code's defaults are now; a command's own ``--set`` items then go on
+top of it.
+
+Reading rules:
+
+- Every value is checked against its field's type: a bool for a bool, a number for a float (ints
+  are widened), an int for an int, a string for a string (one of the choices for a ``Literal``),
+  a list for a tuple (made a tuple again, of the tuple's length), ``null`` where the field allows
+  ``None``. ``Infinity`` (how JSON writes ``float("inf")``) reads back as ``inf``.
+- A reward term's ``func`` is recorded as the function's dotted name
+  (``"envs.mdp.rewards.tracking_lin_vel"``) and imported again.
+- Dict fields (a reward term's ``params``, ``terrain.proportions``) are read key by key, as
+  dataclass fields are: their keys are the ones the default config has.
+- A key the code's config does not have (a field since renamed or removed) is an error that names
+  every such key: the record is from other code; rename or remove the key in ``config.json``.
+- A field the record lacks (added to the code after the run was recorded) takes the default of
+  the task's config, and one ``RecordWarning`` names every such field. Where that default is not
+  how the run trained, write the value into the run's ``config.json``.
+
+    env_cfg = env_from_record(read_record(run_dir)["env"], get_task(task).env_cfg(), source=...)
+
+Round trip: ``env_from_record(jsonable(asdict(cfg))) == cfg``.
+"""
+
+from __future__ import annotations
+
+import collections.abc
+import copy
+import dataclasses
+import importlib
+import json
+import types
+import typing
+import warnings
+from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+class RecordError(ValueError):
+    """A run record (``config.json``) that cannot be read back into this code's config."""
+
+
+class RecordWarning(UserWarning):
+    """A run record without some of this code's config fields: they take the current defaults."""
+
+
+def read_record(run_dir: Path | str) -> dict:
+    """The ``config.json`` of a run folder as a dict with an ``env`` section, or a ``RecordError``."""
+    path = Path(run_dir) / "config.json"
+    try:
+        record = json.loads(path.read_text())
+    except OSError as e:
+        raise RecordError(f"{path} cannot be read: {e.strerror or e}") from e
+    except ValueError as e:
+        raise RecordError(f"{path} is not valid JSON: {e}") from e
+    if not isinstance(record, dict) or not isinstance(record.get("env"), dict):
+        raise RecordError(f"{path} has no env section (not a run written by train.py?)")
+    return record
+
+
+@dataclasses.dataclass
+class _Report:
+    missing: list[str] = dataclasses.field(default_factory=list)
+    unknown: list[str] = dataclasses.field(default_factory=list)
+
+
+def _show(value: Any) -> str:
+    return json.dumps(value, default=str)
+
+
+def _type_name(hint: Any) -> str:
+    if isinstance(hint, type):
+        return {"bool": "a bool", "int": "an int", "float": "a number", "str": "a string"}.get(
+            hint.__name__, f"a {hint.__name__}"
+        )
+    return str(hint).replace("typing.", "")
+
+
+def _function(key: str, value: Any) -> Any:
+    """A recorded dotted function name (``"pkg.module.name"``) imported again."""
+    if callable(value):
+        return value
+    if not isinstance(value, str) or "." not in value:
+        raise RecordError(
+            f'{key}: expected a function\'s dotted name like "envs.mdp.rewards.collision", got {_show(value)}'
+        )
+    module, _, name = value.rpartition(".")
+    try:
+        fn = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError) as e:
+        raise RecordError(f"{key}: no function {value!r} in this code ({e})") from e
+    if not callable(fn):
+        raise RecordError(f"{key}: {value!r} is not a function")
+    return fn
+
+
+def _scalar(key: str, hint: type, value: Any) -> Any:
+    if hint is bool and isinstance(value, bool):
+        return value
+    if hint is int and isinstance(value, int) and not isinstance(value, bool):
+        return value
+    if hint is float and isinstance(value, (int, float)) and not isinstance(value, bool):
+        return float(value)
+    if hint is str and isinstance(value, str):
+        return value
+    raise RecordError(f"{key}: expected {_type_name(hint)}, got {_show(value)}")
+
+
+def _read(key: str, hint: Any, value: Any, default: Any, report: _Report) -> Any:
+    """``value`` (JSON) as the field ``key`` of type ``hint`` whose default is ``default``."""
+    if hint is None or hint is Any:  # no annotation (a dict entry): the default's type, where it has one
+        hint = Any if default is None or callable(default) else type(default)
+        if hint is Any:
+            return copy.deepcopy(value)
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        options = [a for a in args if a is not type(None)]
+        if len(options) == 1:
+            return _read(key, options[0], value, default, report)
+        for option in options:
+            try:
+                return _read(key, option, value, default, report)
+            except RecordError:
+                continue
+        raise RecordError(f"{key}: expected {_type_name(hint)}, got {_show(value)}")
+    if origin is typing.Literal:
+        if value in args:
+            return value
+        raise RecordError(f"{key}: expected one of {', '.join(_show(a) for a in args)}, got {_show(value)}")
+    if dataclasses.is_dataclass(hint) or (dataclasses.is_dataclass(default) and not isinstance(default, type)):
+        if not isinstance(value, dict):
+            raise RecordError(f"{key}: expected a section (JSON object), got {_show(value)}")
+        if not dataclasses.is_dataclass(default) or isinstance(default, type):
+            default = (hint if isinstance(hint, type) else type(default))()
+        return _dataclass(key, value, default, report)
+    if hint in (bool, int, float, str):
+        return _scalar(key, hint, value)
+    if hint is collections.abc.Callable or origin is collections.abc.Callable:
+        return _function(key, value)
+    if hint is tuple or origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise RecordError(f"{key}: expected a list, got {_show(value)}")
+        if args and args[-1] is not Ellipsis and len(args) != len(value):
+            raise RecordError(f"{key}: expected {len(args)} values, got {_show(value)}")
+        kinds = [args[0]] * len(value) if args and args[-1] is Ellipsis else list(args) or [Any] * len(value)
+        return tuple(
+            _read(f"{key}[{i}]", k, v, None, report) for i, (k, v) in enumerate(zip(kinds, value, strict=True))
+        )
+    if hint is list or origin is list:
+        if not isinstance(value, (list, tuple)):
+            raise RecordError(f"{key}: expected a list, got {_show(value)}")
+        kind = args[0] if args else Any
+        return [_read(f"{key}[{i}]", kind, v, None, report) for i, v in enumerate(value)]
+    if hint is dict or origin is dict:
+        if not isinstance(value, dict):
+            raise RecordError(f"{key}: expected a JSON object, got {_show(value)}")
+        return _dict(key, value, default if isinstance(default, dict) else None, args[1] if args else None, report)
+    return copy.deepcopy(value)  # a type this reader does not know: as recorded
+
+
+def _dict(key: str, value: dict, default: dict | None, kind: Any, report: _Report) -> dict:
+    """A dict field read key by key: the default's keys, each missing one filled in from it."""
+    if default is None:
+        return {k: _read(f"{key}.{k}", kind, v, None, report) for k, v in value.items()}
+    out = {}
+    for k, v in value.items():
+        if k in default:
+            out[k] = _read(f"{key}.{k}", kind, v, default[k], report)
+        else:
+            report.unknown.append(f"{key}.{k}")
+    for k, v in default.items():
+        if k not in value:
+            out[k] = copy.deepcopy(v)
+            report.missing.append(f"{key}.{k}")
+    return out
+
+
+def _dataclass(key: str, value: dict, default: Any, report: _Report) -> Any:
+    """A dataclass like ``default`` from its recorded dict: fields the dict lacks are ``default``'s."""
+    cls = type(default)
+    try:
+        hints = typing.get_type_hints(cls)
+    except (NameError, TypeError):  # an annotation that cannot be resolved: read by the default's types
+        hints = {}
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for k in value:
+        if k not in fields:
+            report.unknown.append(f"{key}.{k}")
+    kwargs = {}
+    for name, f in fields.items():
+        if not f.init:
+            continue
+        if name in value:
+            kwargs[name] = _read(f"{key}.{name}", hints.get(name), value[name], getattr(default, name), report)
+        else:
+            kwargs[name] = copy.deepcopy(getattr(default, name))
+            report.missing.append(f"{key}.{name}")
+    return cls(**kwargs)
+
+
+def from_record(record: dict, default: T, root: str = "env", source: str = "the record") -> T:
+    """A config dataclass like ``default`` from its recorded (JSON) dict ``record``.
+
+    ``default`` gives the types and the value of every field the record lacks; those fields are
+    named in one ``RecordWarning``. Keys ``default`` does not have raise one ``RecordError`` naming
+    them all (``root.path.to.key``); so does a value of the wrong type. ``source`` (a file) starts
+    each message.
+    """
+    if not isinstance(record, dict):
+        raise RecordError(f"{source}: expected a JSON object for {root}, got {_show(record)}")
+    report = _Report()
+    try:
+        out = _dataclass(root, record, default, report)
+    except RecordError as e:
+        raise RecordError(f"{source}: {e}") from e
+    if report.unknown:
+        them = "them" if len(report.unknown) > 1 else "it"
+        raise RecordError(
+            f"{source}: {', '.join(report.unknown)}: not in this code's config (recorded by other code? "
+            f"rename or remove {them} in the record)"
+        )
+    if report.missing:
+        warnings.warn(
+            f"{source} has no value for {', '.join(report.missing)}: they take the current defaults",
+            RecordWarning,
+            stacklevel=2,
+        )
+    return out
+
+
+def env_from_record(record: dict, default: Any = None, source: str = "the record") -> Any:
+    """The ``cfg.casbot.EnvCfg`` a run recorded (its ``config.json`` ``env`` section).
+
+    ``default`` (the task's ``env_cfg()``; ``EnvCfg()`` when not given) supplies the fields the
+    record lacks. See the module docstring for the rules.
+    """
+    if default is None:
+        from cfg.casbot import EnvCfg
+
+        default = EnvCfg()
+    return from_record(record, default, "env", source)
