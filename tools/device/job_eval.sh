@@ -18,7 +18,7 @@ held=()
 for r in $EVAL_RUNS; do [[ -f $LOGS/casbot_teacher/$r/config.json ]] && held+=("$LOGS/casbot_teacher/$r"); done
 echo "$(date +%T) held commands: ${held[*]} + the shipped teacher"
 python tools/device/held.py --device "$DEVICE" --num_envs "${NE_HELD:-64}" --steps "${STEPS_HELD:-300}" \
-  resources/teachers/casbot_teacher "${held[@]}" --vx 0.5 1.0 1.5 2>/tmp/held.err | tee "$OUT/held.jsonl"
+  resources/teachers/casbot_teacher "${held[@]}" --vx ${VX:-0.5 1.0 1.5} 2>/tmp/held.err | tee "$OUT/held.jsonl"
 grep -E "Error|error" /tmp/held.err | tail -3
 runs=()
 for r in $ROUGH; do [[ -f $LOGS/casbot_teacher/$r/config.json ]] && runs+=(--run "$r=$LOGS/casbot_teacher/$r"); done
