@@ -7,20 +7,23 @@
 # Specs: the actuator A/B of docs/actuators.md (4096 envs each, side by side on one card).
 source tools/device/common.sh
 NE=${NE:-4096}
-RUNS=${RUNS:-"ab_stiff_flat ab_derived_flat ab_speed_flat ab_derived_rough"}
+RUNS=${RUNS:-"ab_stiff_flat ab_derived_flat ab_src_flat ab_derived_rough"}
 PACK_S=${PACK_S:-45}      # seconds kept for packing at the end
 TEACHER=${TEACHER:-resources/teachers/casbot_teacher}
 FLAT=(--set env.terrain.kind=flat)
-SPEED=(--set env.rewards.track_vel_hard.weight=0.5 --set env.rewards.low_speed.weight=0.2
-       --set env.rewards.action_smoothness.params.first=1.0)
+# the paper's source codebases (EngineAI zqsa01/PM01): speed terms, first-difference smoothness, and
+# their contact-force penalty (|F| - 500).clip(0, 350) x -0.02 (the table's 400 N is below this robot's weight)
+SRC=(--set env.rewards.track_vel_hard.weight=0.5 --set env.rewards.low_speed.weight=0.2
+     --set env.rewards.action_smoothness.params.first=1.0 --set env.rewards.contact_forces.params.threshold=500
+     --set env.rewards.contact_forces.params.max_excess=350 --set env.rewards.contact_forces.weight=-0.02)
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
     ab_stiff_flat) TASK=casbot_teacher; SETS=(--set env.control.actuator=stiff "${FLAT[@]}") ;;  # the stiff servos
     ab_derived_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                                # the default
-    ab_speed_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}" "${SPEED[@]}") ;;                    # + speed terms
+    ab_src_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}" "${SRC[@]}") ;;                        # + source terms
     ab_stiff_rough) TASK=casbot_teacher; SETS=(--set env.control.actuator=stiff) ;;
     ab_derived_rough) TASK=casbot_teacher; SETS=() ;;                                           # train.py defaults
-    ab_speed_rough) TASK=casbot_teacher; SETS=("${SPEED[@]}") ;;
+    ab_src_rough) TASK=casbot_teacher; SETS=("${SRC[@]}") ;;
     student) TASK=casbot_student; SETS=(--teacher "$TEACHER" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
   esac
