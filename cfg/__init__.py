@@ -1,7 +1,8 @@
-"""Explicit task registry: name -> (env cfg factory, agent cfg factory).
+"""Explicit task registry: name -> (env cfg factory, agent cfg factory, env class, runner class).
 
 A task is what ``train.py --task NAME`` and ``play.py --task NAME`` run. Add one by writing two
-factories and an entry in ``TASKS``; nothing is discovered by name lookup at run time.
+factories and an entry in ``TASKS`` (the env and runner classes default to the locomotion env and
+``AtomicOnPolicyRunner``); nothing is discovered by name lookup at run time.
 """
 
 from __future__ import annotations
@@ -56,6 +57,10 @@ class Task:
     """Task whose runs (``logs/<teacher_task>/``) a bare ``--teacher RUN`` name refers to."""
     method: str = ""
     """Method label in the comparison (evaluate.py): tmp, ts, roa, baseline, oracle, teacher."""
+    env_class: str = "envs.locomotion_env.CasbotLocomotionEnv"
+    """The env class (``module.Name``) that ``runs.make.make_env`` builds for the task."""
+    runner_class: str = "tmp_rsl.runners.AtomicOnPolicyRunner"
+    """The runner class (``module.Name``) that ``runs.make.make_runner`` builds for the task."""
 
 
 TASKS: dict[str, Task] = {
@@ -85,6 +90,7 @@ TASKS: dict[str, Task] = {
             "TMP student: PPO + discriminator + aux",
             teacher_task="casbot_teacher",
             method="tmp",
+            runner_class="tmp_rsl.runners.TMPRunner",
         ),
         Task(
             "casbot_oracle",
@@ -118,6 +124,7 @@ TASKS: dict[str, Task] = {
             "TS student: DAgger, action imitation + latent reconstruction",
             teacher_task="casbot_ts_teacher",
             method="ts",
+            runner_class="tmp_rsl.runners.TMPRunner",
         ),
         Task("casbot_roa", teacher_env_cfg, roa_runner_cfg, False, "ROA: regularized online adaptation", method="roa"),
     )

@@ -15,6 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from envs.mdp import rewards as R
+from envs.robots.base import RobotCfg
+from envs.robots.casbot_se import casbot_se_cfg
 from envs.sim import SimCfg
 from envs.terrain import TerrainCfg
 
@@ -34,16 +36,17 @@ class NoiseCfg:
 
 @dataclass
 class ObservationsCfg:
-    """Observation table. Single-frame sizes: proprio 47, privileged 213, auxiliary 48, state 260.
+    """Observation table. Single-frame sizes for J leg joints (``envs.mdp.layout``; the CASBOT SE,
+    J = 12: proprio 47, privileged 213, auxiliary 48, state 260):
 
-    proprio (47):    clock 2 | command 3 | last actions 12 | joint pos 12 | joint vel 12 |
-                     base ang vel 3 | euler 3
-    privileged (213): action difference 12 | base lin vel 3 | friction 1 | contact phase I_d 2 |
-                     disturbance force xy 2 | disturbance torque 3 | gait phase I_p 2 |
-                     body weight 1 | height map 187 (17 x 11 points over 1.6 m x 1.0 m)
-    auxiliary (48):  joint pos 12 | joint vel 12 | base ang vel 3 | euler 3 | action difference 12 |
-                     base lin vel 3 | friction 1 | contact phase 2   (noise- and lag-free targets)
-    state (260):     noise-free proprio 47 | privileged 213
+    proprio (11 + 3J):    clock 2 | command 3 | last actions J | joint pos J | joint vel J |
+                          base ang vel 3 | euler 3
+    privileged (14 + J + H): action difference J | base lin vel 3 | friction 1 | contact phase I_d 2 |
+                          disturbance force xy 2 | disturbance torque 3 | gait phase I_p 2 |
+                          body weight 1 | height map H (17 x 11 = 187 points over 1.6 m x 1.0 m)
+    auxiliary (12 + 3J):  joint pos J | joint vel J | base ang vel 3 | euler 3 | action difference J |
+                          base lin vel 3 | friction 1 | contact phase 2   (noise- and lag-free targets)
+    state:                noise-free proprio | privileged
     """
 
     proprio_frames: int = 15
@@ -63,9 +66,9 @@ class ObservationsCfg:
     torque_scale: float = 0.1  # disturbance torque [Nm] -> obs
     height_map_x: tuple[float, float, int] = (-0.8, 0.8, 17)
     height_map_y: tuple[float, float, int] = (-0.5, 0.5, 11)
-    height_map_offset: float = 1.1
+    height_map_offset: float | None = None
     """Height map value = clip(base_z - terrain_z - offset, -1, 1): the distance from the terrain
-    to the base, centred on the nominal base height."""
+    to the base, centred on the nominal base height (None: the robot's ``base_height_target``)."""
     noise: NoiseCfg = field(default_factory=NoiseCfg)
     clip: float = 100.0
 
@@ -94,7 +97,7 @@ class RewardsCfg:
 
     base_orientation: RewardTerm = _term(R.base_orientation, 0.5, w=5.0)
     default_joint_pos: RewardTerm = _term(R.default_joint_pos, 0.8, w=2.0, joints=None)
-    base_height: RewardTerm = _term(R.base_height, 0.2, target=1.1, w=100.0)
+    base_height: RewardTerm = _term(R.base_height, 0.2, target=None, w=100.0)  # None: the robot's target
     velocity_mismatch: RewardTerm = _term(R.velocity_mismatch, 0.5, w=5.0)
     tracking_lin_vel: RewardTerm = _term(R.tracking_lin_vel, 1.4, w=5.0, planar=False)
     tracking_ang_vel: RewardTerm = _term(R.tracking_ang_vel, 1.1, w=5.0, yaw_only=False, filter_s=0.0)
@@ -238,19 +241,19 @@ class GaitCfg:
 
 @dataclass
 class ControlCfg:
-    """PD position control of the 12 leg joints: ``q* = q0 + action_scale_j * a + motor offset``.
+    """PD position control of the leg joints: ``q* = q0 + action_scale_j * a + motor offset``.
 
     The paper says only that actions pass through a PD controller. Its gains follow mjlab's rule
-    (``envs.robots.casbot_se.derived_actuators``, table in resources/robots/casbot_se/README.md):
+    (``envs.robots.actuators.derived_actuators``, table in resources/robots/casbot_se/README.md):
     per joint ``kp = armature w^2`` with ``w = 2 pi natural_freq_hz``, ``kd = 2 damping_ratio
     armature w``, and ``action_scale_j = action_scale x torque_limit_j / kp_j``, so that one action
     unit of position error asks for a quarter of the joint's torque limit.
     """
 
     actuator: str = "derived"
-    """"derived": gains from each drive's reflected inertia (above). "stiff": the hand-tuned servos
-    of 120-600 Nm/rad (``casbot_se.STIFF_SERVOS``) that hold the robot up under PD alone, with
-    ``action_scale`` rad per action unit for every joint."""
+    """"derived": gains from each drive's reflected inertia (above). "stiff": the robot's hand-tuned
+    servos, ``MotorCfg.stiff_kp`` / ``stiff_kd`` (the CASBOT SE's 120-600 Nm/rad hold it up under PD
+    alone), with ``action_scale`` rad per action unit for every joint."""
     action_scale: float = 0.25
     """"derived": share of the torque limit that one action unit of position error commands.
     "stiff": joint-target offset per action unit [rad]."""
@@ -282,6 +285,8 @@ class EnvCfg:
     num_envs: int = 4096
     episode_length_s: float = 20.0
     seed: int = 0
+    robot: RobotCfg = field(default_factory=casbot_se_cfg)
+    """The humanoid (``envs.robots``): MJCF, leg joints, parts, drives, mirror; default the CASBOT SE."""
     sim: SimCfg = field(default_factory=SimCfg)
     terrain: TerrainCfg = field(default_factory=TerrainCfg)
     observations: ObservationsCfg = field(default_factory=ObservationsCfg)

@@ -1,5 +1,6 @@
 """Deployment side of a trained policy: its layout file, observation builder and a sim2sim check.
 
+- ``deploy.export``        ``policy.pt``, ``policy.onnx`` and ``policy.json`` of a trained runner (``play.py --export``)
 - ``deploy.spec``          ``policy.json``: observation layout, control, actuator table (read and written)
 - ``deploy.observations``  the policy input built from joint encoders and the IMU (students), plus the
                            simulation-only privileged frame of a teacher

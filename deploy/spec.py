@@ -38,9 +38,6 @@ FORMAT = "tmp-rsl-policy"
 VERSION = 1
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
-BODY_WEIGHT_NORMALISER = 46.0
-"""The privileged body-weight entry is the total mass over this [kg] (the robot's nominal mass)."""
-
 
 class DeployError(Exception):
     """Bad input to the deploy side (layout file, policy file, command line): one clear message."""
@@ -349,7 +346,8 @@ def layout_from_env(env, input_groups: list[str], input_size: int, training: dic
     (the leading ``input_size`` entries of them: an ROA student deploys its proprio history only).
 
     ``env`` is a ``CasbotLocomotionEnv``; the actuator table is read from its compiled model
-    ``env.sim.mjm``, the scales from ``env.cfg.observations``. Raises ``ValueError`` for an input
+    ``env.sim.mjm``, the frame layouts from ``env.layout``, the scales from ``env.cfg.observations``,
+    the robot's parts and nominal mass from ``env.cfg.robot``. Raises ``ValueError`` for an input
     the deploy side cannot build (a group or component without a frame layout here).
     """
     import dataclasses
@@ -357,12 +355,11 @@ def layout_from_env(env, input_groups: list[str], input_size: int, training: dic
     import torch
 
     from cfg.overrides import jsonable
-    from envs.locomotion_env import PRIVILEGED_LAYOUT, PROPRIO_LAYOUT
-    from envs.robots import casbot_se as robot
 
     cfg = env.cfg
-    o, c = cfg.observations, cfg.control
-    sizes = {"proprio": _frame_size(PROPRIO_LAYOUT), "privileged": _frame_size(PRIVILEGED_LAYOUT)}
+    o, c, robot = cfg.observations, cfg.control, cfg.robot
+    lay = env.layout
+    sizes = {"proprio": _frame_size(lay.proprio), "privileged": _frame_size(lay.privileged)}
     inputs, at = [], 0
     for g in input_groups:
         if at >= input_size:
@@ -378,7 +375,7 @@ def layout_from_env(env, input_groups: list[str], input_size: int, training: dic
 
     q0 = env.default_dof_pos.detach().cpu().double().tolist()
     proprio = _components(
-        PROPRIO_LAYOUT,
+        lay.proprio,
         {
             "clock": {"source": "(sin, cos) of 2 pi x gait phase"},
             "command": {"source": "velocity command vx, vy [m/s], yaw rate [rad/s]", "scale": list(o.command_scale)},
@@ -391,7 +388,7 @@ def layout_from_env(env, input_groups: list[str], input_size: int, training: dic
         "proprio",
     )
     privileged = _components(
-        PRIVILEGED_LAYOUT,
+        lay.privileged,
         {
             "action_diff": {"source": "action minus the action before it"},
             "base_lin_vel": {"source": "base linear velocity, base frame [m/s]", "scale": o.lin_vel_scale},
@@ -400,10 +397,10 @@ def layout_from_env(env, input_groups: list[str], input_size: int, training: dic
             "disturbance_force": {"source": "push force on the base, world x, y [N]", "scale": o.force_scale},
             "disturbance_torque": {"source": "push torque on the base, world frame [Nm]", "scale": o.torque_scale},
             "gait_phase": {"source": "stance mask of the gait clock (left, right)"},
-            "body_weight": {"source": "total mass [kg]", "scale": 1.0 / BODY_WEIGHT_NORMALISER},
+            "body_weight": {"source": "total mass [kg]", "scale": 1.0 / robot.nominal_mass},
             "height_map": {
                 "source": "base height above the terrain at the grid points (yaw-aligned, x-major) [m]",
-                "offset": o.height_map_offset,
+                "offset": env.height_map_offset,
                 "clip": 1.0,
             },
         },
@@ -427,7 +424,7 @@ def layout_from_env(env, input_groups: list[str], input_size: int, training: dic
         }
         for i, (j, a) in enumerate(zip(joints, act_ids, strict=True))
     ]
-    mjcf = Path(robot.ROBOT_XML).resolve()
+    mjcf = robot.mjcf_path.resolve()
     mjcf_str = mjcf.relative_to(REPO_ROOT).as_posix() if mjcf.is_relative_to(REPO_ROOT) else str(mjcf)
     t = cfg.termination
     out = {
@@ -472,11 +469,11 @@ def layout_from_env(env, input_groups: list[str], input_size: int, training: dic
         "actuators": actuators,
         "robot": {
             "mjcf": mjcf_str,
-            "base_body": robot.BASE_BODY,
-            "imu_site": "imu",
-            "keyframe": "stand",
-            "foot_touch_sensors": list(robot.FOOT_TOUCH),
-            "base_touch_sensors": list(robot.TERMINATION_TOUCH),
+            "base_body": robot.base_body,
+            "imu_site": robot.imu_site,
+            "keyframe": robot.keyframe,
+            "foot_touch_sensors": list(robot.foot_touch),
+            "base_touch_sensors": list(robot.termination_touch),
         },
         "simulation": {
             "friction": float(cfg.static_friction),

@@ -20,13 +20,14 @@ def nominal_env(spec: PolicySpec, seconds: float, seed: int = 0):
     """The training env of ``spec`` (one robot, flat, nominal, see the module docstring)."""
     from cfg import UnknownTaskError, get_task
     from cfg.records import RecordError, env_from_record
-    from envs.locomotion_env import CasbotLocomotionEnv
+    from runs.make import make_env
 
     tr = spec.training
     if not isinstance(tr, dict) or "task" not in tr or "env" not in tr:
         raise DeployError(f"{spec.path.name} records no training env (training.task, training.env): re-export the run")
     try:
-        cfg = env_from_record(tr["env"], get_task(tr["task"]).env_cfg(), source=f"{spec.path} training.env")
+        task = get_task(tr["task"])
+        cfg = env_from_record(tr["env"], task.env_cfg(), source=f"{spec.path} training.env")
     except (UnknownTaskError, RecordError) as e:
         raise DeployError(f"{spec.path.name} training env: {e}") from e
     cfg.num_envs, cfg.seed = 1, seed
@@ -39,7 +40,7 @@ def nominal_env(spec: PolicySpec, seconds: float, seed: int = 0):
     cfg.commands.heading_command = False
     cfg.commands.resample_time_s = 1e9
     cfg.commands.init_lin_vel = cfg.commands.init_yaw = 0.0
-    return CasbotLocomotionEnv(cfg, "cpu")
+    return make_env(task, cfg, "cpu")
 
 
 def training_env_rollout(

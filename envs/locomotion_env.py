@@ -1,17 +1,21 @@
-"""CASBOT SE rough-terrain locomotion env on MuJoCo-Warp, serving rsl-rl's ``VecEnv`` contract.
+"""Rough-terrain humanoid locomotion env on MuJoCo-Warp, serving rsl-rl's ``VecEnv`` contract.
 
-Hot path: on CUDA the whole control step (action lag, pushes, physics substeps, state, rewards,
-terminations, resets, curriculum, randomization, observations) is captured once as one CUDA graph
-(torch ops and MuJoCo-Warp kernels on the same stream) and replayed every step; on the CPU the
-same code runs eagerly. Resets, curriculum, randomization and fault recovery are masked tensor ops
-(no host syncs, no per-env Python loops), and all state that survives a step lives in persistent
-tensors updated in place (what graph replay needs). Observation groups (TensorDict, ``N`` envs):
+The robot is ``cfg.robot`` (``envs.robots.RobotCfg``; default the CASBOT SE). Hot path: on CUDA
+the whole control step (action lag, pushes, physics substeps, state, rewards, terminations,
+resets, curriculum, randomization, observations) is captured once as one CUDA graph (torch ops
+and MuJoCo-Warp kernels on the same stream) and replayed every step; on the CPU the same code
+runs eagerly. Resets, curriculum, randomization and fault recovery are masked tensor ops (no host
+syncs, no per-env Python loops), and all state that survives a step lives in persistent tensors
+updated in place (what graph replay needs). Observation groups (TensorDict, ``N`` envs; frame
+widths from ``envs.mdp.layout``, the CASBOT SE's in brackets):
 
-- ``policy``      ``(N, 15*47)``  noisy, lagged proprioception (actor input of teacher and student)
-- ``privileged``  ``(N, 3*213)``  privileged information (teacher actor)
-- ``critic``      ``(N, 3*260)``  noise-free state = proprio + privileged (critic)
-- ``aux``         ``(N, 48)``     auxiliary targets (student aux head)           [student task]
-- ``disc_state``  ``(N, 10*260)`` state history for the discriminator           [student task]
+- ``policy``      ``(N, 15 x P)``  noisy, lagged proprioception, P = 11 + 3J  [47]  (actor input of teacher and student)
+- ``privileged``  ``(N, 3 x Q)``   privileged information, Q = 14 + J + H  [213]  (teacher actor)
+- ``critic``      ``(N, 3 x S)``   noise-free state = proprio + privileged, S = P + Q  [260]  (critic)
+- ``aux``         ``(N, A)``       auxiliary targets, A = 12 + 3J  [48]  (student aux head)  [student task]
+- ``disc_state``  ``(N, 10 x S)``  state history for the discriminator  [student task]
+
+with ``J`` leg joints and ``H`` height-scan points (17 x 11 = 187).
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from envs.mdp import gait
 from envs.mdp import randomization as dr
 from envs.mdp import rewards as R
 from envs.mdp.buffers import FrameStack, LagBuffer
+from envs.mdp.layout import ObsLayout, env_layout
 from envs.mdp.math import (
     euler_xyz_from_quat,
     quat_from_yaw,
@@ -38,77 +43,67 @@ from envs.mdp.math import (
     yaw_from_quat,
 )
 from envs.mdp.metrics import GRAVITY, HEALTH_NAMES, health
-from envs.robots import casbot_se as robot
+from envs.robots.actuators import actuator_table
+from envs.robots.base import build_model
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
 from envs.terrain import Terrain, TorchTerrain
 
-PROPRIO_DIM = 47
-PRIVILEGED_DIM = 213
-AUX_DIM = 48
-STATE_DIM = PROPRIO_DIM + PRIVILEGED_DIM
 TERMINATION_CAUSES = ("low_base", "tilt", "base_contact")
 """Why a world terminates (``cfg.termination``): base below ``min_base_height`` above the terrain,
-|roll| or |pitch| above ``max_tilt``, pelvis touch force above ``base_contact_force``."""
+|roll| or |pitch| above ``max_tilt``, base touch force above ``base_contact_force``."""
 
-# Offsets of each component inside one frame (observation table order).
-PROPRIO_LAYOUT = {
-    "clock": (0, 2),
-    "command": (2, 5),
-    "last_actions": (5, 17),
-    "dof_pos": (17, 29),
-    "dof_vel": (29, 41),
-    "base_ang_vel": (41, 44),
-    "euler": (44, 47),
-}
-PRIVILEGED_LAYOUT = {
-    "action_diff": (0, 12),
-    "base_lin_vel": (12, 15),
-    "friction": (15, 16),
-    "contact_phase": (16, 18),
-    "disturbance_force": (18, 20),
-    "disturbance_torque": (20, 23),
-    "gait_phase": (23, 25),
-    "body_weight": (25, 26),
-    "height_map": (26, 213),
-}
-AUX_LAYOUT = {
-    "dof_pos": (0, 12),
-    "dof_vel": (12, 24),
-    "base_ang_vel": (24, 27),
-    "euler": (27, 30),
-    "action_diff": (30, 42),
-    "base_lin_vel": (42, 45),
-    "friction": (45, 46),
-    "contact_phase": (46, 48),
-}
+OBSERVATION_GROUPS = ("policy", "privileged", "critic", "aux", "disc_state")
 
 
 class CasbotLocomotionEnv(VecEnv):
-    """Vectorized CASBOT SE env. See the module docstring for the observation groups."""
+    """Vectorized humanoid locomotion env (the robot of ``cfg.robot``). See the module docstring
+    for the observation groups."""
 
     def __init__(self, cfg: EnvCfg, device: str = "cpu"):
         self.cfg = cfg
         self.device = torch.device(device)
         self.num_envs = cfg.num_envs
-        self.num_actions = len(robot.LEG_JOINTS)
-        self.dof_names: tuple[str, ...] = robot.LEG_JOINTS
-        """Names of the 12 actuated leg joints, in action order."""
+        cfg.robot.validate()
+        self.num_actions = cfg.robot.num_joints
+        self.dof_names: tuple[str, ...] = tuple(cfg.robot.joints)
+        """Names of the actuated leg joints, in action order."""
+        self.layout: ObsLayout = env_layout(cfg)
+        """Where each component sits in one frame of each observation group."""
         self.dt = cfg.sim.dt * cfg.sim.decimation
         self.max_episode_length = int(math.ceil(cfg.episode_length_s / self.dt))
         torch.manual_seed(cfg.seed)
-        n, dev = self.num_envs, self.device
+        # the order of the setup steps is the order of their random draws (terrain levels, resets)
+        self._setup_model()
+        self._setup_state()
+        self._setup_terrain_curriculum()
+        self._setup_lags()
+        self._setup_observations()
+        self._setup_rewards()
+        self._setup_gait()
+        # reset everything and build the first observation
+        self.extras: dict = {}
+        all_envs = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        self._reset(all_envs, curriculum=False)
+        self._compute_state()
+        self.obs = self._compute_observations(all_envs)
 
-        # --- terrain and model
+    # ------------------------------------------------------------------ setup
+    def _setup_model(self) -> None:
+        """Terrain, actuator table, compiled MuJoCo model, the batched simulation, model ids."""
+        cfg = self.cfg
         self.terrain = Terrain(cfg.terrain)
         c = cfg.control
-        self.actuators = robot.actuator_table(c.actuator, c.action_scale, c.natural_freq_hz, c.damping_ratio)
+        self.actuators = actuator_table(cfg.robot, c.actuator, c.action_scale, c.natural_freq_hz, c.damping_ratio)
         """Nominal per-joint kp, kd, armature, torque limit and action scale (``cfg.control``)."""
-        self.mjm = robot.build_model(self.terrain, cfg.static_friction, self.actuators)
-        self.sim = Simulation(self.mjm, n, cfg.sim, device)
-        self.tterrain = TorchTerrain(self.terrain, dev)
+        self.mjm = build_model(cfg.robot, self.terrain, cfg.static_friction, self.actuators)
+        self.sim = Simulation(self.mjm, self.num_envs, cfg.sim, self.device)
+        self.tterrain = TorchTerrain(self.terrain, self.device)
         self._resolve_ids()
 
-        # --- state buffers
+    def _setup_state(self) -> None:
+        """Per-world state buffers, the command curriculum's state, the step's persistent in/outputs."""
+        cfg = self.cfg
+        n, dev = self.num_envs, self.device
         self._episode_length_buf = torch.zeros(n, dtype=torch.long, device=dev)
         self._episode_start = torch.zeros(n, dtype=torch.long, device=dev)
         """``episode_length_buf`` at which each world's current episode began to be counted, ``(N,)``
@@ -148,7 +143,7 @@ class CasbotLocomotionEnv(VecEnv):
         self._overflow_bit_values = torch.tensor(list(OVERFLOW_BITS.values()), dtype=torch.int32, device=dev)
         self._overflow_bit_counts = torch.zeros(len(OVERFLOW_BITS), dtype=torch.long, device=dev)
         # step inputs/outputs (persistent: the captured graph reads and writes these)
-        self._actions_in = torch.zeros(n, len(robot.LEG_JOINTS), device=dev)
+        self._actions_in = torch.zeros(n, self.num_actions, device=dev)
         self._rewards = torch.zeros(n, device=dev)
         self._dones = torch.zeros(n, dtype=torch.bool, device=dev)
         self._time_outs = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -166,10 +161,12 @@ class CasbotLocomotionEnv(VecEnv):
         self.graph_scope = cfg.sim.graph_scope
         self.graph_mode = cfg.sim.use_cuda_graph and self.device.type == "cuda" and self.graph_scope in ("env", "split")
 
-        # terrain curriculum: level (row) and column of each env
-        t = cfg.terrain
+    def _setup_terrain_curriculum(self) -> None:
+        """Each world's terrain level (row) and column, its block origin, spawn point and commanded path."""
+        t = self.cfg.terrain
+        n, dev = self.num_envs, self.device
         self.terrain_levels = torch.randint(0, t.max_init_level + 1, (n,), device=dev)
-        self.terrain_cols = (torch.arange(n, device=dev) + cfg.env_id_offset) % t.num_terrains
+        self.terrain_cols = (torch.arange(n, device=dev) + self.cfg.env_id_offset) % t.num_terrains
         self.env_origins = self.tterrain.origins[self.terrain_levels, self.terrain_cols].clone()  # (N, 3)
         if t.demotion not in ("commanded_path", "legged_gym"):
             raise ValueError(f"terrain.demotion must be 'commanded_path' or 'legged_gym', got {t.demotion!r}")
@@ -179,7 +176,10 @@ class CasbotLocomotionEnv(VecEnv):
         """Commanded planar velocity integrated along the robot's heading since its reset [m], ``(N, 2)``
         (world frame): where a perfect tracker would be relative to ``spawn_xy``."""
 
-        # lags: histories at control rate (actions) and physics rate (motor, IMU snapshots)
+    def _setup_lags(self) -> None:
+        """Lag histories at control rate (actions) and physics rate (motor, IMU snapshots)."""
+        cfg = self.cfg
+        n, dev = self.num_envs, self.device
         r = cfg.randomization
         dec = cfg.sim.decimation
         self._dec = dec
@@ -194,38 +194,48 @@ class CasbotLocomotionEnv(VecEnv):
         self.motor_hist = LagBuffer(snap_len, n, 2 * self.num_actions, dev)  # q, qd
         self.imu_hist = LagBuffer(snap_len, n, 7, dev)  # quat, ang vel
 
-        # observation stacks
-        o = cfg.observations
+    def _setup_observations(self) -> None:
+        """Frame stacks of the groups, observation scales, sensor noise, the height-scan points."""
+        o = self.cfg.observations
+        n, dev = self.num_envs, self.device
+        lay = self.layout
         self._groups = set(o.groups)
-        unknown = self._groups - {"policy", "privileged", "critic", "aux", "disc_state"}
+        unknown = self._groups - set(OBSERVATION_GROUPS)
         if unknown:
             raise ValueError(f"unknown observation groups {sorted(unknown)} in cfg.observations.groups")
-        self.stack_policy = FrameStack(o.proprio_frames, n, PROPRIO_DIM, dev)
-        self.stack_priv = FrameStack(o.privileged_frames, n, PRIVILEGED_DIM, dev)
-        self.stack_critic = FrameStack(o.critic_frames, n, STATE_DIM, dev)
-        self.stack_disc = FrameStack(o.disc_frames, n, STATE_DIM, dev) if "disc_state" in self._groups else None
+        self.stack_policy = FrameStack(o.proprio_frames, n, lay.proprio_dim, dev)
+        self.stack_priv = FrameStack(o.privileged_frames, n, lay.privileged_dim, dev)
+        self.stack_critic = FrameStack(o.critic_frames, n, lay.state_dim, dev)
+        self.stack_disc = FrameStack(o.disc_frames, n, lay.state_dim, dev) if "disc_state" in self._groups else None
         self._command_scale = torch.tensor(o.command_scale, dtype=torch.float32, device=dev)
         # sensor noise std per proprioceptive entry in observation units (cfg.observations.noise, read here)
         nz = o.noise
-        noise = torch.zeros(PROPRIO_DIM)
+        noise = torch.zeros(lay.proprio_dim)
         for key, std in (
             ("dof_pos", nz.dof_pos * o.dof_pos_scale),
             ("dof_vel", nz.dof_vel * o.dof_vel_scale),
             ("base_ang_vel", nz.ang_vel * o.ang_vel_scale),
             ("euler", nz.euler),
         ):
-            a, b = PROPRIO_LAYOUT[key]
+            a, b = lay.proprio[key]
             noise[a:b] = std * nz.level
         self._proprio_noise_std = noise.to(dev)
         gx = torch.linspace(*o.height_map_x[:2], o.height_map_x[2], device=dev)
         gy = torch.linspace(*o.height_map_y[:2], o.height_map_y[2], device=dev)
         mx, my = torch.meshgrid(gx, gy, indexing="ij")
-        self.height_points = torch.stack([mx.reshape(-1), my.reshape(-1)], dim=-1)  # (187, 2)
-        assert self.height_points.shape[0] == 187, "height map must have 187 points (17 x 11)"
+        self.height_points = torch.stack([mx.reshape(-1), my.reshape(-1)], dim=-1)  # (H, 2), x-major
+        offset = o.height_map_offset
+        self.height_map_offset = float(self.cfg.robot.base_height_target if offset is None else offset)
+        """Height-scan offset [m] (``observations.height_map_offset``, else the robot's base height target)."""
 
-        # rewards
-        # one (terms, N) tensor each for the episode sums and the last episodes' means (a few kernels
-        # per step for all terms); the dicts hold row views of them by term name
+    def _setup_rewards(self) -> None:
+        """Reward terms (checked), their episode sums and means, the log's names, the yaw-rate filter.
+
+        One ``(terms, N)`` tensor each for the episode sums and the last episodes' means (a few
+        kernels per step for all terms); the dicts hold row views of them by term name.
+        """
+        cfg = self.cfg
+        n, dev = self.num_envs, self.device
         self.reward_terms = cfg.rewards.terms()
         for t in self.reward_terms.values():  # joint names in term params fail here, not at the first step
             if t.params.get("joints") is not None:
@@ -270,10 +280,13 @@ class CasbotLocomotionEnv(VecEnv):
             self._active_names.index("contact_forces") if "contact_forces" in self._active_names else None
         )
 
-        # gait clock as a table over the episode step (it depends on nothing else): one gather per
-        # state update instead of ~40 small kernels; rows [phase, stance (2), swing target (2), clock (2)]
-        g = cfg.gait
-        phase = gait.step_phase(torch.arange(self.max_episode_length + 1, device=dev), self.dt, g.cycle_time)
+    def _setup_gait(self) -> None:
+        """The gait clock as a table over the episode step (it depends on nothing else): one gather
+        per state update instead of ~40 small kernels; columns [phase, stance (2), swing target (2),
+        clock (2)]."""
+        g = self.cfg.gait
+        steps = torch.arange(self.max_episode_length + 1, device=self.device)
+        phase = gait.step_phase(steps, self.dt, g.cycle_time)
         self._gait_table = torch.cat(
             [
                 phase[:, None],
@@ -284,36 +297,31 @@ class CasbotLocomotionEnv(VecEnv):
             dim=-1,
         )  # (max_episode_length + 1, 7)
 
-        # reset everything and build the first observation
-        self.extras: dict = {}
-        all_envs = torch.ones(n, dtype=torch.bool, device=dev)
-        self._reset(all_envs, curriculum=False)
-        self._compute_state()
-        self.obs = self._compute_observations(all_envs)
-
-    # ------------------------------------------------------------------ setup helpers
     def _resolve_ids(self) -> None:
+        """Model indices of the robot's parts (``cfg.robot``), its default pose and base inertia."""
         m = self.mjm
         dev = self.device
-        qadr = [m.jnt_qposadr[m.joint(j).id] for j in robot.LEG_JOINTS]
-        vadr = [m.jnt_dofadr[m.joint(j).id] for j in robot.LEG_JOINTS]
+        robot = self.cfg.robot
+        qadr = [m.jnt_qposadr[m.joint(j).id] for j in robot.joints]
+        vadr = [m.jnt_dofadr[m.joint(j).id] for j in robot.joints]
         self.leg_qpos_ids = torch.tensor(qadr, device=dev)
         self.leg_dof_ids = torch.tensor(vadr, device=dev)
         contiguous = [int(v) for v in vadr] == list(range(int(vadr[0]), int(vadr[0]) + len(vadr)))
         self.leg_dof_slice = slice(int(vadr[0]), int(vadr[0]) + len(vadr)) if contiguous else None
         """The leg dofs as a slice when they are contiguous (views instead of gathers)."""
-        self.base_body_id = m.body(robot.BASE_BODY).id
-        self.foot_site_ids = torch.tensor([m.site(s).id for s in robot.FOOT_SITES], device=dev)
+        self.base_body_id = m.body(robot.base_body).id
+        self.foot_site_ids = torch.tensor([m.site(s).id for s in robot.foot_sites], device=dev)
         adr = lambda name: int(m.sensor_adr[m.sensor(name).id])  # noqa: E731
-        self.foot_touch_adr = torch.tensor([adr(s) for s in robot.FOOT_TOUCH], device=dev)
-        self.collision_touch_adr = torch.tensor([adr(s) for s in robot.COLLISION_TOUCH], device=dev)
-        self.termination_touch_adr = torch.tensor([adr(s) for s in robot.TERMINATION_TOUCH], device=dev)
+        self.foot_touch_adr = torch.tensor([adr(s) for s in robot.foot_touch], device=dev)
+        self.collision_touch_adr = torch.tensor([adr(s) for s in robot.collision_touch], device=dev)
+        self.termination_touch_adr = torch.tensor([adr(s) for s in robot.termination_touch], device=dev)
         col = [i for i in range(m.ngeom) if m.geom_contype[i] or m.geom_conaffinity[i]]
         self.contact_geom_ids = torch.tensor(col, device=dev)
-        self.default_dof_pos = torch.as_tensor(robot.DEFAULT_JOINT_POS, device=dev)
+        self.default_dof_pos = torch.tensor(robot.default_joint_pos, dtype=torch.float32, device=dev)
+        """Default pose of the leg joints [rad], ``(J,)``."""
         self.action_scale = torch.as_tensor(self.actuators.action_scale, dtype=torch.float32, device=dev)
-        """Joint-target offset per action unit [rad], ``(12,)``."""
-        key = m.key("stand").id
+        """Joint-target offset per action unit [rad], ``(J,)``."""
+        key = m.key(robot.keyframe).id
         self.default_qpos = torch.as_tensor(m.key_qpos[key], dtype=torch.float32, device=dev)
         self.base_inertia = torch.as_tensor(m.body_inertia[self.base_body_id], dtype=torch.float32, device=dev)
 
@@ -342,7 +350,7 @@ class CasbotLocomotionEnv(VecEnv):
         return self.obs.clone()
 
     def step(self, actions: torch.Tensor) -> tuple[TensorDict, torch.Tensor, torch.Tensor, dict]:
-        """Apply ``actions (N, 12)`` for one control step; returns obs, rewards (N,), dones (N,), extras.
+        """Apply ``actions (N, J)`` for one control step; returns obs, rewards (N,), dones (N,), extras.
 
         The returned tensors are copies, safe to keep across steps (rsl-rl keeps ``obs``).
         """
@@ -445,7 +453,7 @@ class CasbotLocomotionEnv(VecEnv):
             # action lag at physics resolution: substep k uses the action issued ceil((L - k) / dec) steps ago
             self.action_hist.push(self.actions)
             self.obs_action_hist.push(self.actions)
-            # all substeps at once: delays (dec, N), actions (dec, N, 12)
+            # all substeps at once: delays (dec, N), actions (dec, N, J)
             lag = self.action_lag[None, :] - self._substeps[:, None] + self._dec - 1
             delay = torch.div(lag, self._dec, rounding_mode="floor").clamp(min=0)
             a = self.action_hist.get_many(delay)
@@ -823,13 +831,12 @@ class CasbotLocomotionEnv(VecEnv):
 
     # ------------------------------------------------------------------ observations
     def _height_map(self) -> torch.Tensor:
-        """The 187-point height scan around the base (yaw-aligned), ``(N, 187)``."""
+        """The height scan around the base (yaw-aligned), ``(N, H)``."""
         with record_function("env/observations/height_map"):
             yaw = self.euler[:, 2]
             pts = rotate_xy_by_yaw(self.height_points.expand(self.num_envs, -1, -1), yaw) + self.base_pos[:, None, :2]
             h = self.tterrain.height_at(pts)
-            o = self.cfg.observations
-            return (self.base_pos[:, 2:3] - h - o.height_map_offset).clamp(-1.0, 1.0)
+            return (self.base_pos[:, 2:3] - h - self.height_map_offset).clamp(-1.0, 1.0)
 
     def _compute_observations(self, reset: torch.Tensor) -> TensorDict:
         """Build every observation group; ``reset (N,)`` envs get their frame stacks refilled."""
@@ -845,7 +852,8 @@ class CasbotLocomotionEnv(VecEnv):
         imu = self.imu_hist.get(self.obs_imu_lag)
         act_delay = (torch.div(self.obs_action_lag + self._dec - 1, self._dec, rounding_mode="floor") - 1).clamp(min=0)
         last_act = self.obs_action_hist.get(act_delay)
-        q_lag, qd_lag = motor[:, :12], motor[:, 12:]
+        j = self.num_actions
+        q_lag, qd_lag = motor[:, :j], motor[:, j:]
         euler_lag = euler_xyz_from_quat(imu[:, :4])
         w_lag = imu[:, 4:7]
 
@@ -864,7 +872,7 @@ class CasbotLocomotionEnv(VecEnv):
         contact = self.foot_contact.float() * (~reset)[:, None]
         force = self.push_wrench[:, 0:2] * o.force_scale
         torque = self.push_wrench[:, 3:6] * o.torque_scale
-        weight = (self.total_mass / 46.0)[:, None]
+        weight = (self.total_mass / self.cfg.robot.nominal_mass)[:, None]
         priv = torch.cat(
             [
                 action_diff,

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import sys
+import types
 from pathlib import Path
 
 os.environ.setdefault("CUDA_VISIBLE_DEVICES", "")
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from play import headless_gl  # noqa: E402
+from deploy.render import headless_gl  # noqa: E402
 
 HEADLESS_GL = headless_gl()  # EGL / OSMesa where present (before mujoco is imported), else no rendering
 
@@ -16,6 +17,19 @@ import pytest  # noqa: E402
 
 from cfg import student_env_cfg, teacher_env_cfg  # noqa: E402
 from cfg.casbot import EnvCfg  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load_script(path: str) -> types.ModuleType:
+    """A script of the checkout that is no package module (``docs/scripts/NAME.py``,
+    ``tools/device/NAME.py``), imported from its file as module ``NAME``."""
+    file = ROOT / path
+    spec = importlib.util.spec_from_file_location(file.stem, file)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[file.stem] = module  # dataclasses and pickling look a class's module up by name
+    spec.loader.exec_module(module)
+    return module
 
 
 def small(cfg: EnvCfg, num_envs: int = 4, levels: int = 2) -> EnvCfg:

@@ -11,19 +11,22 @@ import torch
 from cfg import teacher_env_cfg
 from envs.mdp import rewards as R
 from envs.mdp.metrics import HEALTH_NAMES, health, masked_quantiles
+from envs.robots import actuators as A
 from envs.robots import casbot_se as robot
+from envs.robots.base import build_model
 from envs.terrain import Terrain, TerrainCfg
 from tests.test_rewards import state
 
+CASBOT = robot.casbot_se_cfg()
 KNEE = robot.LEG_JOINTS.index("left_knee")
 
 
-def flat_model(table: robot.ActuatorTable) -> mujoco.MjModel:
-    return robot.build_model(Terrain(TerrainCfg(kind="flat")), 0.6, table)
+def flat_model(table: A.ActuatorTable) -> mujoco.MjModel:
+    return build_model(CASBOT, Terrain(TerrainCfg(kind="flat")), 0.6, table)
 
 
 def test_derived_gains_follow_the_rule_by_hand():
-    t = robot.derived_actuators(natural_freq_hz=10.0, damping_ratio=2.0, torque_fraction=0.25)
+    t = A.derived_actuators(CASBOT, natural_freq_hz=10.0, damping_ratio=2.0, torque_fraction=0.25)
     w = 2 * math.pi * 10.0
     # knee: reflected inertia 0.035 kg m^2, 200 Nm
     assert t.kp[KNEE] == pytest.approx(0.035 * w * w)  # 138.17 Nm/rad
@@ -39,18 +42,18 @@ def test_derived_gains_follow_the_rule_by_hand():
     np.testing.assert_allclose(-m.actuator_biasprm[:12, 2], t.kd, rtol=1e-3)
     np.testing.assert_allclose(m.actuator_forcerange[:12, 1], t.torque_limit)
     with pytest.raises(ValueError, match="control.actuator"):
-        robot.actuator_table("soft")
+        A.actuator_table(CASBOT, "soft")
 
 
 @pytest.mark.parametrize("model", ["derived", "stiff"])
 def test_one_action_unit_gives_the_table_torque_in_mujoco(model):
     """At rest at the default pose, q* = q0 + scale x 1 makes each servo push kp x scale (clipped)."""
-    t = robot.actuator_table(model)
+    t = A.actuator_table(CASBOT, model)
     m = flat_model(t)
     d = mujoco.MjData(m)
     mujoco.mj_resetDataKeyframe(m, d, m.key("stand").id)
     d.qvel[:] = 0.0
-    d.ctrl[:] = robot.DEFAULT_JOINT_POS + t.action_scale
+    d.ctrl[:] = np.array(robot.DEFAULT_JOINT_POS) + t.action_scale
     mujoco.mj_forward(m, d)
     dof = [m.jnt_dofadr[m.joint(j).id] for j in robot.LEG_JOINTS]
     np.testing.assert_allclose(m.dof_armature[dof], t.armature)
@@ -67,15 +70,15 @@ def test_stability_margin_at_the_randomization_extremes():
     cfg = teacher_env_cfg()
     r, dt = cfg.randomization, cfg.sim.dt
     kp_scale = r.stiffness[1] * r.torque[1]
-    inertia = robot.leg_inertia(flat_model(robot.derived_actuators()))
+    inertia = A.leg_inertia(flat_model(A.derived_actuators(CASBOT)), CASBOT)
     assert inertia.min() > 0
-    derived = robot.stability_margin(robot.derived_actuators(), inertia, dt, kp_scale, r.joint_armature[0])
-    stiff = robot.stability_margin(robot.stiff_actuators(), inertia, dt, kp_scale, r.joint_armature[0])
+    derived = A.stability_margin(A.derived_actuators(CASBOT), inertia, dt, kp_scale, r.joint_armature[0])
+    stiff = A.stability_margin(A.stiff_actuators(CASBOT), inertia, dt, kp_scale, r.joint_armature[0])
     assert derived.max() < 0.4  # far inside the explicit-update bound w dt < 2
     ankle = robot.LEG_JOINTS.index("left_ankle_pitch")
     assert stiff[ankle] > 1.0  # the stiff 600 Nm/rad ankle on a 15 g m^2 foot: within 2x of divergence
     # by hand for the derived ankle pitch: sqrt(1.44 x 47.37 / (I + 0.008)) x 0.005
-    expect = math.sqrt(kp_scale * robot.derived_actuators().kp[ankle] / (inertia[ankle] + 0.008)) * dt
+    expect = math.sqrt(kp_scale * A.derived_actuators(CASBOT).kp[ankle] / (inertia[ankle] + 0.008)) * dt
     assert derived[ankle] == pytest.approx(expect)
 
 
@@ -87,7 +90,7 @@ def test_env_uses_the_configured_table():
     cfg.control.actuator = "stiff"
     cfg.control.action_scale = 0.3
     env = CasbotLocomotionEnv(cfg, "cpu")
-    t = robot.stiff_actuators(0.3)
+    t = A.stiff_actuators(CASBOT, 0.3)
     np.testing.assert_allclose(env.mjm.actuator_gainprm[:12, 0], t.kp)
     np.testing.assert_allclose(env.action_scale.numpy(), t.action_scale)
     env.step(torch.ones(2, 12))

@@ -44,17 +44,15 @@ def envs():
 @pytest.mark.parametrize("name", sorted(TASKS))
 def test_every_task_builds_steps_and_updates(name, envs):
     """Playground-style smoke test: build, one short iteration, shapes, finite, parameters move."""
-    from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
+    from runs.make import make_runner
 
     task = TASKS[name]
     env = envs(name)
     cfg = task.agent_cfg().to_dict()
     cfg["num_steps_per_env"] = 3
-    runner_cls = AtomicOnPolicyRunner
     if task.needs_teacher:
         cfg["teacher"] = _spec_from_untrained_teacher(env, task.teacher_task)
-        runner_cls = TMPRunner
-    runner = runner_cls(env, cfg, log_dir=None, device="cpu")
+    runner = make_runner(task, env, cfg, None, "cpu")
     policy = runner.alg.get_policy()
     before = [p.detach().clone() for p in policy.parameters()]
     assert runner.learn_for(1) == 1
@@ -213,17 +211,15 @@ def test_ts_teacher_latent_comes_from_privileged_only(envs):
 @pytest.mark.parametrize("name", ["casbot_student", "casbot_roa"])
 def test_mixed_precision_updates_stay_finite(name, envs):
     """rsl-rl's use_mixed_precision (bfloat16 autocast) also drives our own update loops."""
-    from tmp_rsl.runners import AtomicOnPolicyRunner, TMPRunner
+    from runs.make import make_runner
 
     task = TASKS[name]
     env = envs(name)
     cfg = task.agent_cfg().to_dict()
     cfg["num_steps_per_env"] = 3
     cfg["algorithm"]["use_mixed_precision"] = True
-    runner_cls = AtomicOnPolicyRunner
     if task.needs_teacher:
         cfg["teacher"] = _spec_from_untrained_teacher(env, task.teacher_task)
-        runner_cls = TMPRunner
-    runner = runner_cls(env, cfg, log_dir=None, device="cpu")
+    runner = make_runner(task, env, cfg, None, "cpu")
     runner.learn_for(1)
     assert all(torch.isfinite(p).all() for p in runner.alg.get_policy().parameters())

@@ -1,37 +1,35 @@
-"""Multi-GPU code paths that can be tested without GPUs: rank setup in train.py and the reduction
+"""Multi-GPU code paths that can be tested without GPUs: rank setup of a training run and the reduction
 of tmp_rsl's own parameters (discriminator, ROA adaptation module) over 2 CPU processes (gloo)."""
 
 from __future__ import annotations
-
-import argparse
 
 import pytest
 import torch
 import torch.multiprocessing as mp
 
 import train
+from runs import RunError
+from runs.training import distributed_setup
 
 
-def _args(**kw):
-    base = dict(distributed=False, device=None, resume=False, run_name=None)
-    base.update(kw)
-    return argparse.Namespace(**base)
+def _setup(distributed: bool = False, run_name: str | None = None) -> tuple[int, int, int]:
+    return distributed_setup(distributed, device=None, resume=False, run_name=run_name)
 
 
 def test_single_process_needs_nothing(monkeypatch):
     for k in ("WORLD_SIZE", "RANK", "LOCAL_RANK"):
         monkeypatch.delenv(k, raising=False)
-    assert train.distributed_setup(_args()) == (0, 1, 0)
+    assert _setup() == (0, 1, 0)
 
 
 def test_torchrun_without_flag_and_flag_without_gpu_fail_clearly(monkeypatch):
     monkeypatch.setenv("WORLD_SIZE", "2")
     monkeypatch.setenv("RANK", "1")
     monkeypatch.setenv("LOCAL_RANK", "1")
-    with pytest.raises(train.CliError, match="pass --distributed"):
-        train.distributed_setup(_args())
-    with pytest.raises(train.CliError, match="needs CUDA"):
-        train.distributed_setup(_args(distributed=True, run_name="r"))
+    with pytest.raises(RunError, match="pass --distributed"):
+        _setup()
+    with pytest.raises(RunError, match="needs CUDA"):
+        _setup(distributed=True, run_name="r")
 
 
 def test_cli_reports_the_distributed_error(monkeypatch, capsys, tmp_path):

@@ -8,12 +8,8 @@ import torch
 
 from cfg import teacher_env_cfg
 from cfg.casbot import EnvCfg
-from envs.locomotion_env import (
-    AUX_LAYOUT,
-    PRIVILEGED_LAYOUT,
-    PROPRIO_LAYOUT,
-    CasbotLocomotionEnv,
-)
+from envs.locomotion_env import CasbotLocomotionEnv
+from envs.mdp.layout import env_layout
 from envs.mdp.randomization import lag_physics_steps as dr_lag
 from tests.conftest import quiet, small
 
@@ -24,6 +20,10 @@ def _span(layout):
     for (_, a1), (b0, _) in zip(spans, spans[1:], strict=False):
         assert a1 == b0
     return spans[-1][1]
+
+
+LAYOUT = env_layout(teacher_env_cfg())  # the CASBOT SE's
+PROPRIO_LAYOUT, PRIVILEGED_LAYOUT, AUX_LAYOUT = LAYOUT.proprio, LAYOUT.privileged, LAYOUT.aux
 
 
 def test_observation_layout_matches_paper_table():
@@ -672,13 +672,10 @@ def test_restitution_keeps_stiffness_bounces_near_the_table_value():
     stiffness bounces within 0.16 of e; the damping ratio alone at the nominal time constant
     bounces at 0.71 for e = 0.4, the table's top value. The drop
     test is ``docs/scripts/restitution_bounce.rebound`` (MuJoCo C)."""
-    import sys
-    from pathlib import Path
-
     from envs.mdp.randomization import restitution_solref
+    from tests.conftest import load_script
 
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "scripts"))
-    from restitution_bounce import rebound as _bounce
+    _bounce = load_script("docs/scripts/restitution_bounce.py").rebound
 
     tc0 = torch.tensor(0.02)  # MuJoCo's default, the robot MJCF's
     for e in (0.2, 0.4):

@@ -12,6 +12,10 @@ import evaluate
 import train
 from envs.mdp.metrics import RolloutMetrics, cost_of_transport, mechanical_power, tracking_error
 from envs.terrain import EVAL_GROUPS, SPLIT_GROUPS
+from runs import RunError
+from runs.evaluation import eval_env_overrides, eval_placement, evaluate_rollout, expand_seeds
+from runs.report import final_level, format_mean_std, format_pct, mean_std, relative_change, terrain_level_curve
+from tests.conftest import load_script
 
 ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
 
@@ -74,7 +78,7 @@ def test_placement_spreads_robots_over_the_four_types(teacher_env, split):
     """The paper's 4 types, or (``--split_types``) 6 with the up and down halves apart."""
     env = teacher_env
     groups = SPLIT_GROUPS if split else EVAL_GROUPS
-    levels, cols, group, names = evaluate.eval_placement(env, [0, 1], SPLIT_GROUPS if split else None)
+    levels, cols, group, names = eval_placement(env, [0, 1], SPLIT_GROUPS if split else None)
     assert names == list(groups) and len(names) == (6 if split else 4)
     counts = torch.bincount(group, minlength=len(names))
     assert counts.max() - counts.min() <= 1
@@ -113,10 +117,10 @@ def test_evaluate_writes_table_plots_and_is_deterministic(runs, tmp_path, capsys
     assert "TMP vs ROA (%)" in table and "stairs" in table
     falls = [line for line in table.splitlines() if line.startswith("| falls per robot | stairs |")]
     tmp_f, roa_f = a["tmp"]["stairs"]["falls_per_robot"], a["roa"]["stairs"]["falls_per_robot"]
-    pct = evaluate._pct(evaluate.relative_change(tmp_f[0], roa_f[0]))
-    assert falls == [f"| falls per robot | stairs | {evaluate._fmt(tmp_f)} | {evaluate._fmt(roa_f)} | {pct} |"]
+    pct = format_pct(relative_change(tmp_f[0], roa_f[0]))
+    assert falls == [f"| falls per robot | stairs | {format_mean_std(tmp_f)} | {format_mean_std(roa_f)} | {pct} |"]
     assert a["tmp"]["final_level"][0] == pytest.approx(
-        evaluate.final_level(evaluate.terrain_level_curve(runs / "casbot_baseline" / "r")[1])
+        final_level(terrain_level_curve(runs / "casbot_baseline" / "r")[1])
     )
 
 
@@ -141,7 +145,7 @@ def test_from_results_redraws_and_merges_without_rollouts(runs, tmp_path, capsys
     ra, rb = json.loads(json_a)["runs"], json.loads(fb.read_text())["runs"]
     assert [r["run"] for r in merged["runs"]["tmp"]] == [ra["tmp"][0]["run"], rb["tmp"][0]["run"]]
     errs = [ra["tmp"][0]["terrain"]["stairs"]["tracking_error"], rb["tmp"][0]["terrain"]["stairs"]["tracking_error"]]
-    assert merged["aggregate"]["tmp"]["stairs"]["tracking_error"] == pytest.approx(list(evaluate.mean_std(errs)))
+    assert merged["aggregate"]["tmp"]["stairs"]["tracking_error"] == pytest.approx(list(mean_std(errs)))
     assert merged["aggregate"]["tmp"]["runs"] == 2 and merged["aggregate"]["roa"]["runs"] == 1
     assert "TMP vs ROA (%)" in (tmp_path / "m" / "table.md").read_text()
     capsys.readouterr()
@@ -176,7 +180,7 @@ def test_command_range_bounds_the_evaluation_commands(runs, tmp_path, capsys):
     from tests.conftest import quiet, small
 
     cfg = quiet(small(teacher_env_cfg(), num_envs=8))
-    evaluate.eval_env_overrides(8, 0, 0.4)(cfg)
+    eval_env_overrides(8, 0, 0.4)(cfg)
     env = CasbotLocomotionEnv(cfg, "cpu")
     seen = []
 
@@ -184,7 +188,7 @@ def test_command_range_bounds_the_evaluation_commands(runs, tmp_path, capsys):
         seen.append(env.commands[:, :2].clone())
         return 0.8 * torch.randn(8, 12)
 
-    evaluate.evaluate_rollout(env, policy, 15, [0, 1], command_range=0.4)
+    evaluate_rollout(env, policy, 15, [0, 1], command_range=0.4)
     cmds = torch.stack(seen)  # (15, 8, 2): the commands each step was given
     assert cmds.abs().max() <= 0.4 and cmds.abs().max() > 0.2 and float(env.cmd_lin_range) == pytest.approx(0.4)
     run = ["--run", str(runs / "casbot_roa" / "r"), "--num_envs", "4", "--steps", "2", "--device", "cpu"]
@@ -201,18 +205,18 @@ def test_training_curves_from_logs_only(runs, tmp_path):
     run = runs / "casbot_roa" / "r"
     assert evaluate.main(["--run", str(run), "--no_rollout", "--training_curves", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "training_curves.png").stat().st_size > 0
-    assert evaluate.terrain_level_curve(run)[0] == [0]  # one logged iteration
+    assert terrain_level_curve(run)[0] == [0]  # one logged iteration
 
 
 def test_seed_expansion():
     specs = ["tmp=logs/casbot_student/s{seed}", "roa=logs/casbot_roa/fixed"]
-    assert evaluate.expand_seeds(specs, ["0", "1"]) == [
+    assert expand_seeds(specs, ["0", "1"]) == [
         "tmp=logs/casbot_student/s0",
         "tmp=logs/casbot_student/s1",
         "roa=logs/casbot_roa/fixed",
     ]
-    with pytest.raises(evaluate.EvalError, match="--seeds"):
-        evaluate.expand_seeds(specs, None)
+    with pytest.raises(RunError, match="--seeds"):
+        expand_seeds(specs, None)
 
 
 def test_evaluate_rejects_a_folder_that_is_no_run(tmp_path, capsys):
@@ -257,11 +261,7 @@ def test_falls_by_command_bins_every_step_by_its_commanded_speed(runs, capsys):
     """``docs/scripts/falls_by_command.py``: with a 5 m base-height floor every step falls, so each
     bin that holds time has exactly 60 / dt falls per robot-minute, and the robot-minutes of the 6
     types add up to robots x steps x dt."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "scripts"))
-    import falls_by_command
+    falls_by_command = load_script("docs/scripts/falls_by_command.py")
 
     run = str(runs / "casbot_roa" / "r")
     floor = ["--set", "env.termination.min_base_height=5.0"]
@@ -274,7 +274,7 @@ def test_falls_by_command_bins_every_step_by_its_commanded_speed(runs, capsys):
     from tests.conftest import quiet, small
 
     cfg = quiet(small(get_task("casbot_roa").env_cfg(), num_envs=12))
-    evaluate.eval_env_overrides(12, 0)(cfg)
+    eval_env_overrides(12, 0)(cfg)
     cfg.termination.min_base_height = 5.0
     env = CasbotLocomotionEnv(cfg, "cpu")
     table = falls_by_command.falls_by_command(env, lambda obs: torch.zeros(12, 12), 5, [0, 1], 1.5)
@@ -299,11 +299,7 @@ def test_footholds_classes_spheres_and_counts_the_steps_before_each_fall(runs, c
     the window before falls by hand, and two rollouts: under a 5 m base-height floor every step
     falls, so every loaded foot-step lies before a fall; robots standing on their level-0 spawn
     platforms (zero actions, the default pose) have all 4 spheres of their loaded feet on the ground."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "scripts"))
-    import footholds
+    footholds = load_script("docs/scripts/footholds.py")
 
     # toe, toe, heel, heel clearance beyond the tolerance: > 0 is over a drop
     clearance = torch.tensor(
@@ -331,7 +327,7 @@ def test_footholds_classes_spheres_and_counts_the_steps_before_each_fall(runs, c
 
     def env_of(floor: bool) -> CasbotLocomotionEnv:
         cfg = quiet(small(get_task("casbot_roa").env_cfg(), num_envs=12))
-        evaluate.eval_env_overrides(12, 0)(cfg)
+        eval_env_overrides(12, 0)(cfg)
         cfg.termination.min_base_height = 5.0 if floor else cfg.termination.min_base_height
         return CasbotLocomotionEnv(cfg, "cpu")
 

@@ -4,15 +4,17 @@ train.py / play.py round trip (recorded in config.json, kept on resume and in pl
 from __future__ import annotations
 
 import json
-import types
+from functools import partial
 
 import pytest
 
-import play
 import train
 from cfg import teacher_env_cfg
 from cfg.agents import teacher_runner_cfg
 from cfg.overrides import OverrideError, apply_overrides, parse_item
+from runs import RunError
+from runs.loading import load_run
+from runs.training import build
 
 ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
 
@@ -94,7 +96,7 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
     sets = ["--set", "env.rewards.only_positive=false", "--set", "agent.algorithm.learning_rate=5e-4"]
     sets += ["--set", "env.observations.noise.enabled=false"]
     args = train.parse_args(["--task", "casbot_teacher", "--run_name", "o", "--log_root", root] + ARGS + sets)
-    runner, log_dir, _ = train.build(args)
+    runner, log_dir, _ = build(args)
     assert runner.env.cfg.rewards.only_positive is False
     assert runner.alg.learning_rate == 5e-4
     cfg = json.loads((log_dir / "config.json").read_text())
@@ -108,7 +110,7 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
     runner.learn_for(1)
     # a resumed run keeps the recorded settings ...
     args = train.parse_args(["--task", "casbot_teacher", "--resume", "--load_run", "o", "--log_root", root] + ARGS)
-    resumed, _, _ = train.build(args)
+    resumed, _, _ = build(args)
     assert resumed.env.cfg.rewards.only_positive is False and resumed.env.cfg.observations.noise.enabled is False
     # ... and takes new ones on top (a later item wins), recording the merged list
     rc = train.main(
@@ -121,21 +123,17 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
     assert cfg["overrides"][-2:] == ["agent.algorithm.learning_rate=0.0001", "env.rewards.only_positive=true"]
     assert cfg["agent"]["algorithm"]["learning_rate"] == 1e-4 and cfg["env"]["rewards"]["only_positive"] is True
     args = train.parse_args(["--task", "casbot_teacher", "--resume", "--load_run", "o", "--log_root", root] + ARGS)
-    resumed, _, _ = train.build(args)
+    resumed, _, _ = build(args)
     assert resumed.env.cfg.rewards.only_positive is True and resumed.env.cfg.observations.noise.enabled is False
     # a resume without --set leaves config.json as it was
     assert json.loads((log_dir / "config.json").read_text()) == cfg
     # play.py builds the env the run was last trained in
-    pargs = types.SimpleNamespace(
-        task="casbot_teacher", load_run=str(log_dir), checkpoint=None, log_root=root, device="cpu",
-        num_envs=2, seed=0, command=None, teacher=None,
-    )  # fmt: skip
-    env, _, _, _ = play.load_run(pargs)
+    load = partial(load_run, "casbot_teacher", log_dir, log_root=root, device="cpu", num_envs=2, seed=0)
+    env, _, _, _ = load()
     assert env.cfg.rewards.only_positive is True and env.cfg.observations.noise.enabled is False
     assert not env.cfg.terrain.curriculum and not env.cfg.commands.curriculum  # a rollout moves neither
     # ... and play.py --set changes it on top for one rollout; config.json stays as it was
-    pargs.set = ["env.observations.noise.enabled=true", "env.randomization.push_robots=false"]
-    env, _, _, _ = play.load_run(pargs)
+    env, _, _, _ = load(sets=["env.observations.noise.enabled=true", "env.randomization.push_robots=false"])
     assert env.cfg.observations.noise.enabled is True and env.cfg.randomization.push_robots is False
     assert env.cfg.rewards.only_positive is True
     assert json.loads((log_dir / "config.json").read_text()) == cfg
@@ -143,9 +141,8 @@ def test_train_records_overrides_resume_reapplies_them_and_play_builds_the_same_
         ("agent.algorithm.gamma=0.9", "env settings only"),
         ("env.randomization.pushrobots=0", "push_robots"),
     ):
-        pargs.set = [bad]
-        with pytest.raises(play.PlayError, match=msg):
-            play.load_run(pargs)
+        with pytest.raises(RunError, match=msg):
+            load(sets=[bad])
 
 
 def test_action_std_range_bounds_the_policy_noise_and_is_recorded(tmp_path):
@@ -155,7 +152,7 @@ def test_action_std_range_bounds_the_policy_noise_and_is_recorded(tmp_path):
 
     sets = ["--set", "agent.actor.distribution_cfg.std_range=[0.2, 1.0]"]
     args = train.parse_args(["--task", "casbot_teacher", "--run_name", "s", "--log_root", str(tmp_path)] + ARGS + sets)
-    runner, log_dir, _ = train.build(args)
+    runner, log_dir, _ = build(args)
     policy = runner.alg.get_policy()
     obs = runner.env.get_observations()
     for raw, want in ((0.01, 0.2), (0.5, 0.5), (3.2, 1.0)):
@@ -189,7 +186,7 @@ def test_a_std_outside_its_range_is_projected_into_it_and_keeps_learning(tmp_pat
     args = train.parse_args(
         ["--task", "casbot_teacher", "--run_name", "p", "--log_root", str(tmp_path)] + ARGS + sets + init
     )
-    runner, _, _ = train.build(args)
+    runner, _, _ = build(args)
     std = runner.alg.actor.distribution.std_param.detach().clone()
     assert torch.allclose(std, raw.clamp(0.2, 1.0).to(std.dtype), atol=1e-3)  # float16 pack: half precision
     runner.learn_for(1)

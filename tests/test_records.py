@@ -6,7 +6,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
-import types
 import warnings
 from pathlib import Path
 
@@ -17,6 +16,8 @@ import train
 from cfg import TASKS, get_task, teacher_env_cfg
 from cfg.overrides import apply_overrides, jsonable
 from cfg.records import RecordError, RecordWarning, env_from_record, from_record, read_record
+from runs.loading import LoadedRun, load_run
+from runs.training import build
 
 ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
 PACK = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
@@ -179,12 +180,9 @@ def run(tmp_path_factory):
     return root, root / "casbot_teacher" / "r"
 
 
-def _play_args(run_dir: Path, root: Path, **kw) -> types.SimpleNamespace:
-    base = dict(
-        task="casbot_teacher", load_run=str(run_dir), checkpoint=None, log_root=str(root), device="cpu",
-        num_envs=2, seed=0, command=None, teacher=None,
-    )  # fmt: skip
-    return types.SimpleNamespace(**{**base, **kw})
+def _load(run_dir: Path, root: Path, **kw) -> LoadedRun:
+    """``play.py``'s rollout of ``run_dir``: 2 robots on the CPU, seed 0."""
+    return load_run("casbot_teacher", run_dir, log_root=root, device="cpu", num_envs=2, seed=0, **kw)
 
 
 def test_play_and_resume_build_the_recorded_env_not_the_defaults(run, tmp_path):
@@ -202,15 +200,15 @@ def test_play_and_resume_build_the_recorded_env_not_the_defaults(run, tmp_path):
     (run_dir / "config.json").write_text(json.dumps(cfg, indent=2))
     with warnings.catch_warnings():
         warnings.simplefilter("error", RecordWarning)
-        env, _, _, _ = play.load_run(_play_args(run_dir, tmp_path))
+        env, _, _, _ = _load(run_dir, tmp_path)
     assert env.cfg.rewards.contact_forces.weight == -0.123 and env.cfg.randomization.lag_step_s == 0.005
-    env, _, _, _ = play.load_run(_play_args(run_dir, tmp_path, set=["env.randomization.lag_step_s=0.001"]))
+    env, _, _, _ = _load(run_dir, tmp_path, sets=["env.randomization.lag_step_s=0.001"])
     assert env.cfg.randomization.lag_step_s == 0.001 and env.cfg.rewards.contact_forces.weight == -0.123
     resume = ["--task", "casbot_teacher", "--resume", "--load_run", "r", "--log_root", str(tmp_path), "--device", "cpu"]
-    runner, _, _ = train.build(train.parse_args(resume))
+    runner, _, _ = build(train.parse_args(resume))
     assert runner.env.cfg.rewards.contact_forces.weight == -0.123 and runner.env.num_envs == 4
     assert json.loads((run_dir / "config.json").read_text()) == cfg  # nothing changed: not rewritten
-    runner, _, _ = train.build(train.parse_args(resume + ["--set", "env.rewards.collision.weight=-0.7"]))
+    runner, _, _ = build(train.parse_args(resume + ["--set", "env.rewards.collision.weight=-0.7"]))
     assert runner.env.cfg.rewards.collision.weight == -0.7 and runner.env.cfg.rewards.contact_forces.weight == -0.123
     rec = json.loads((run_dir / "config.json").read_text())
     assert rec["overrides"] == ["env.rewards.collision.weight=-0.7"]
@@ -228,7 +226,7 @@ def test_a_resume_completes_a_record_that_lacks_fields(run, tmp_path):
     (run_dir / "config.json").write_text(json.dumps(cfg, indent=2))
     resume = ["--task", "casbot_teacher", "--resume", "--load_run", "r", "--log_root", str(tmp_path), "--device", "cpu"]
     with pytest.warns(RecordWarning, match="env.commands.heading_command"):
-        train.build(train.parse_args(resume))
+        build(train.parse_args(resume))
     # the record now says what the resumed run trains with
     assert json.loads((run_dir / "config.json").read_text())["env"]["commands"]["heading_command"] is False
 

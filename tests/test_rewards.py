@@ -93,13 +93,13 @@ def test_orientation_height_default_pose():
 
 
 def test_ref_joint_pos_folds_the_swing_leg():
-    from envs.robots.casbot_se import LEG_JOINTS
+    from envs.robots.casbot_se import LEG_JOINTS, casbot_se_cfg
 
     s = state(
         dof_names=LEG_JOINTS,
         default_dof_pos=torch.linspace(-0.3, 0.3, 12),
         swing_target=torch.tensor([[0.0, 0.05], [0.0, 0.0]]),  # world 0: right foot halfway up
-        cfg=SimpleNamespace(gait=SimpleNamespace(swing_height=0.1)),
+        cfg=SimpleNamespace(gait=SimpleNamespace(swing_height=0.1), robot=casbot_se_cfg()),
     )
     s.dof_pos = s.default_dof_pos.expand(2, 12).clone()
     # both worlds stand at the default pose: world 1 matches its (stance) reference exactly; world 0's

@@ -136,7 +136,7 @@ def test_whole_step_graph_matches_eager_path():
     """A few replays (the graph is captured after 3 eager steps) against the eager path, read
     against the eager-vs-eager noise floor of GPU physics (not bitwise repeatable: over 30+ steps
     two eager runs drift apart by centimetres, so a long horizon cannot take a fixed tolerance)."""
-    from bench import check_graph
+    from runs.benchmark import check_graph
 
     res = check_graph(num_envs=64, device="cuda:0", levels=2, steps=6)
     for phase, by_scope in res.items():

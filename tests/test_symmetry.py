@@ -9,10 +9,14 @@ import torch
 from tensordict import TensorDict
 
 from cfg import flat_env_cfg, flat_runner_cfg, student_env_cfg, student_runner_cfg
-from envs.locomotion_env import AUX_LAYOUT, PRIVILEGED_LAYOUT, PROPRIO_LAYOUT, CasbotLocomotionEnv
+from envs.locomotion_env import CasbotLocomotionEnv
 from envs.mdp import symmetry as S
+from envs.mdp.layout import env_layout
 from envs.robots import casbot_se as robot
 from tests.conftest import quiet, small
+
+LAYOUT = env_layout(flat_env_cfg())  # the CASBOT SE's, the module-level maps' layout
+PROPRIO_LAYOUT, PRIVILEGED_LAYOUT, AUX_LAYOUT = LAYOUT.proprio, LAYOUT.privileged, LAYOUT.aux
 
 
 def _idx(name: str) -> int:
@@ -94,24 +98,21 @@ def test_augment_appends_the_mirror_images_and_is_an_involution():
 
 
 def test_mirrored_policy_diagnostic_is_the_mirror_image_and_an_involution():
-    """``docs/scripts/fixed_command.mirrored`` (``--mirrored`` of the rollout diagnostics): at the
+    """``runs.diagnostics.mirrored`` (``--mirrored`` of the rollout diagnostics): at the
     mirror image of an observation it acts as the mirror image of the policy's action, and twice
     mirrored it is the policy again (an asymmetric linear policy, so neither holds by accident).
     ``symmetrized`` (``--symmetrized``) is the mean of the two and its own mirror image."""
-    import sys
-
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "scripts"))
-    import fixed_command
+    from runs.diagnostics import mirrored, symmetrized
 
     w = torch.randn(705, 12, generator=torch.Generator().manual_seed(0))
     policy = lambda o: o["policy"] @ w  # noqa: E731
     obs = TensorDict({"policy": torch.randn(4, 705)}, batch_size=[4])
-    m = fixed_command.mirrored(policy)
+    m = mirrored(policy)
     assert torch.allclose(m(S.mirror_obs(obs)), S.mirror_actions(policy(obs)), atol=1e-5)
-    assert torch.allclose(fixed_command.mirrored(m)(obs), policy(obs), atol=1e-5)
+    assert torch.allclose(mirrored(m)(obs), policy(obs), atol=1e-5)
     assert not torch.allclose(m(obs), policy(obs), atol=1e-3)
-    sym = fixed_command.symmetrized(policy)  # (--symmetrized) its own mirror image
-    assert torch.allclose(fixed_command.mirrored(sym)(obs), sym(obs), atol=1e-5)
+    sym = symmetrized(policy)  # (--symmetrized) its own mirror image
+    assert torch.allclose(mirrored(sym)(obs), sym(obs), atol=1e-5)
     assert torch.allclose(sym(obs), 0.5 * (policy(obs) + m(obs)), atol=1e-6)
 
 
@@ -313,8 +314,8 @@ def test_tied_std_makes_the_stochastic_policy_symmetric(std_type):
 def test_bench_sym_variant_times_the_symmetric_actor():
     """``bench.py --teacher_variants sym --student_variants sym+graph`` builds the runners with
     ``agent.symmetric_actor`` on, and leaves the default variant plain."""
-    from bench import runner_cfg
     from cfg.agents import student_runner_cfg, teacher_runner_cfg
+    from runs.benchmark import runner_cfg
 
     sym = "tmp_rsl.models:SymmetricMLPModel"
     assert runner_cfg(teacher_runner_cfg, "default")["actor"]["class_name"] == "MLPModel"
@@ -370,8 +371,9 @@ def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_p
     """``--set agent.symmetric_actor.enabled=true``: train.py trains and resumes the teacher with the
     symmetric actor, play.py rebuilds it from the run's config.json, and the exported TorchScript
     policy is its own mirror image; an env that breaks the mirror's assumptions is refused."""
-    import play
     import train
+    from deploy.export import export
+    from runs.loading import load_run
 
     args = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--log_root", str(tmp_path)]
     on = ["--set", "agent.symmetric_actor.enabled=true"]
@@ -379,12 +381,11 @@ def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_p
     run = tmp_path / "casbot_teacher" / "s"
     resume = ["--task", "casbot_teacher", "--resume", "--load_run", str(run), "--max_iterations", "1"]
     assert train.main(resume + args) == 0
-    ns = play.parse_args(["--task", "casbot_teacher", "--load_run", str(run), "--device", "cpu", "--num_envs", "2"])
-    env, runner, ckpt, _ = play.load_run(ns)
+    env, runner, ckpt, _ = load_run("casbot_teacher", run, device="cpu", num_envs=2)
     assert ckpt.name == "model_1.pt"
     assert type(runner.alg.get_policy()).__name__ == "SymmetricMLPModel"
     assert type(runner.alg.get_policy().distribution).__name__ == "MirrorTiedGaussianDistribution"
-    diffs = play.export(runner, run)
+    diffs = export(runner, run)
     assert diffs["torchscript_max_abs_diff"] < 1e-4 and diffs["onnx_max_abs_diff"] < 1e-4
     obs = env.get_observations().to("cpu")
     x = torch.cat([obs["policy"], obs["privileged"]], dim=-1)
@@ -401,8 +402,7 @@ def test_teacher_trains_with_a_symmetric_actor_and_its_export_is_symmetric(tmp_p
     student = ["--task", "casbot_student", "--teacher", str(run), "--max_iterations", "1", "--run_name", "st"]
     assert train.main(student + on + args) == 0
     s_run = tmp_path / "casbot_student" / "st"
-    ns = play.parse_args(["--task", "casbot_student", "--load_run", str(s_run), "--device", "cpu", "--num_envs", "2"])
-    s_env, s_runner, _, _ = play.load_run(ns)
+    s_env, s_runner, _, _ = load_run("casbot_student", s_run, device="cpu", num_envs=2)
     teacher = s_runner.alg.teacher
     assert type(teacher).__name__ == "SymmetricMLPModel" and not teacher.training
     ref = torch.load(ckpt, map_location="cpu", weights_only=False)["actor_state_dict"]

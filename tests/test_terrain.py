@@ -4,7 +4,8 @@ import mujoco
 import numpy as np
 import torch
 
-from envs.robots.casbot_se import build_model
+from envs.robots.base import build_model
+from envs.robots.casbot_se import casbot_se_cfg
 from envs.terrain import Terrain, TerrainCfg, TerrainType, TorchTerrain, column_types
 
 
@@ -53,7 +54,7 @@ def test_difficulty_grows_with_level_and_hits_paper_ranges():
 
 def test_heightfield_in_mujoco_matches_torch_lookup():
     ter = Terrain(TerrainCfg(num_levels=3))
-    m = build_model(ter)
+    m = build_model(casbot_se_cfg(), ter)
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     tt = TorchTerrain(ter, "cpu")

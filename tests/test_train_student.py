@@ -12,6 +12,8 @@ import train
 from cfg import teacher_env_cfg
 from cfg.agents import teacher_runner_cfg
 from envs.locomotion_env import CasbotLocomotionEnv
+from runs.make import env_dims
+from runs.training import build
 from tests.conftest import small
 from tmp_rsl.modules import AuxHead, Discriminator
 
@@ -73,12 +75,12 @@ def test_resume_keeps_the_runs_env_count_and_terrain_levels(teacher_run, tmp_pat
     cfg["env"]["num_envs"], cfg["env"]["terrain"]["num_levels"] = 3, 4  # as if trained on 3 envs, 4 levels
     (copy / "config.json").write_text(json.dumps(cfg))
     resume = ["--task", "casbot_teacher", "--resume", "--load_run", "r", "--log_root", str(tmp_path), "--device", "cpu"]
-    runner, _, _ = train.build(train.parse_args(resume))
+    runner, _, _ = build(train.parse_args(resume))
     env = runner.env
     assert env.num_envs == 3 and env.cfg.terrain.num_levels == 4
     assert int(env.terrain_levels.max()) <= 3 and env.tterrain.origins.shape[:2] == (4, env.cfg.terrain.num_terrains)
     assert json.loads((copy / "config.json").read_text())["env"]["num_envs"] == 3  # unchanged: not rewritten
-    runner, _, _ = train.build(train.parse_args(resume + ["--num_envs", "2", "--terrain_levels", "2"]))
+    runner, _, _ = build(train.parse_args(resume + ["--num_envs", "2", "--terrain_levels", "2"]))
     assert runner.env.num_envs == 2 and runner.env.cfg.terrain.num_levels == 2
     rec = json.loads((copy / "config.json").read_text())["env"]
     assert (rec["num_envs"], rec["terrain"]["num_levels"]) == (2, 2)  # the next resume keeps the new size
@@ -222,9 +224,9 @@ def test_student_end_to_end_and_export(teacher_run, capsys):
     assert c2["iter"] == 2 and "discriminator_state_dict" in c2
     # a resume keeps the run's --cuda_graph_update / --mixed_precision unless given again (--no-...)
     resume = ["--task", "casbot_student", "--teacher", "t", "--resume", "--load_run", "s", "--log_root", str(root)]
-    runner, _, _ = train.build(train.parse_args(resume + ARGS))
+    runner, _, _ = build(train.parse_args(resume + ARGS))
     assert runner.alg.cuda_graph_update is True and runner.alg.use_mixed_precision is True
-    runner, _, _ = train.build(train.parse_args(resume + ARGS + ["--no-mixed_precision"]))
+    runner, _, _ = build(train.parse_args(resume + ARGS + ["--no-mixed_precision"]))
     assert runner.alg.cuda_graph_update is True and runner.alg.use_mixed_precision is False
     del runner
     # export round trip
@@ -611,7 +613,7 @@ def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_e
     from tmp_rsl.teacher import load_teacher_spec, pack_teacher, resolve_teacher
 
     root, run = teacher_run
-    dims = train.env_dims(student_env)
+    dims = env_dims(student_env)
     obs = student_env.get_observations()
 
     def actions(folder):
@@ -653,7 +655,7 @@ def test_shipped_teacher_loads_and_acts(student_env):
 
     root = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
     run_dir, ckpt = resolve_teacher(str(root), root.parent)
-    spec = load_teacher_spec(run_dir, ckpt, train.env_dims(student_env), student_env.num_actions)
+    spec = load_teacher_spec(run_dir, ckpt, env_dims(student_env), student_env.num_actions)
     cls, kw = resolve_class(spec["actor"])
     obs = student_env.get_observations()
     actor = cls(obs, {"teacher": spec["obs_groups"]}, "teacher", student_env.num_actions, **kw)
@@ -664,16 +666,19 @@ def test_shipped_teacher_loads_and_acts(student_env):
     assert int(actor.obs_normalizer.count) > 0  # trained normaliser statistics came along
 
 
-def _shipped_pack_args(command: list[float] | None):
-    """play.py's arguments for the shipped teacher: 8 robots at level 0 on the CPU, seed 0."""
-    import types
+def _shipped_pack(command: list[float] | None, num_envs: int = 8):
+    """``(env, runner)`` of the shipped teacher as play.py rolls it out: ``num_envs`` robots at level 0
+    on the CPU, seed 0, ``command`` held (None: the env's own commands)."""
     from pathlib import Path
 
+    from runs.loading import load_run, place
+
     pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
-    return types.SimpleNamespace(
-        task="casbot_teacher", load_run=str(pack), checkpoint=None, log_root=str(pack.parent), device="cpu",
-        num_envs=8, seed=0, command=command, teacher=None, terrain="any", level=0,
-    )  # fmt: skip
+    env, runner, _, _ = load_run(
+        "casbot_teacher", pack, device="cpu", num_envs=num_envs, seed=0, hold_command=command is not None
+    )
+    place(env, level=0, command=command)
+    return env, runner
 
 
 def test_shipped_teacher_stays_up_where_zero_actions_fall():
@@ -683,17 +688,15 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
     times (measured with the shipped pack: 0 / 0 teacher falls and 10 / 15 stand falls for seeds
     0 / 1), and the teacher tracks the commands better (0.30 / 0.25 m/s against the stand's
     0.55 / 0.63)."""
-    import play
+    from runs.rollout import rollout
 
-    args = _shipped_pack_args(command=None)
     results = {}
     for name in ("teacher", "zero"):
-        env, runner, _, _ = play.load_run(args)
-        play.place(env, args)
+        env, runner = _shipped_pack(command=None)
         policy = runner.get_inference_policy(device=env.device)
         if name == "zero":
             policy = lambda obs: torch.zeros(env.num_envs, env.num_actions)  # noqa: E731
-        results[name] = play.rollout(env, policy, 250)
+        results[name] = rollout(env, policy, 250)
     assert results["teacher"]["falls"] <= 2, results["teacher"]["falls"]
     assert results["zero"]["falls"] >= 6, results["zero"]["falls"]
     assert results["teacher"]["mean_tracking_error"] < results["zero"]["mean_tracking_error"]
@@ -705,12 +708,7 @@ def _held_command_rollout(
     """The shipped teacher's robots under a held ``(vx, vy, yaw)`` command: each robot's mean
     forward velocity [m/s] and body yaw rate [rad/s] over control steps 50 to ``steps``, both
     ``(num_envs,)``."""
-    import play
-
-    args = _shipped_pack_args(command=command)
-    args.num_envs = num_envs
-    env, runner, _, _ = play.load_run(args)
-    play.place(env, args)
+    env, runner = _shipped_pack(command, num_envs)
     env.cfg.commands.resample_time_s = 1e9  # hold the command
     policy = runner.get_inference_policy(device=env.device)
     obs, vx, wz = env.get_observations(), [], []
@@ -752,7 +750,7 @@ def test_slim_checkpoint_without_optimizer_loads_its_networks(teacher_run, tmp_p
     slim = {k: v for k, v in full.items() if "optimizer" not in k}
     torch.save(slim, tmp_path / "model_1.pt")
     args = train.parse_args(["--task", "casbot_teacher", "--run_name", "slim", "--log_root", str(tmp_path)] + ARGS)
-    runner, _, _ = train.build(args)
+    runner, _, _ = build(args)
     with pytest.warns(UserWarning, match="no optimizer state"):
         runner.load(str(tmp_path / "model_1.pt"))
     for k, v in runner.alg.actor.state_dict().items():
@@ -797,7 +795,7 @@ def test_deferred_episode_stats_equal_rsl_rl_bookkeeping():
 def test_bench_iteration_timing_includes_the_episode_bookkeeping(teacher_env):
     """bench.py times iterations as trained: the runner's episode bookkeeping runs every step (with
     a stand-in writer), and the runner's logger is left as it was."""
-    from bench import time_iteration
+    from runs.benchmark import time_iteration
     from tmp_rsl.runners import AtomicOnPolicyRunner
 
     cfg = teacher_runner_cfg().to_dict()

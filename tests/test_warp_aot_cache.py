@@ -7,16 +7,13 @@ the recorder, and a CUBIN under the name Warp's CUDA load looks up.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools" / "device"))
+from tests.conftest import load_script
 
-import warp_aot_cache as aot  # noqa: E402
-
+aot = load_script("tools/device/warp_aot_cache.py")
 wp = pytest.importorskip("warp")
 
 

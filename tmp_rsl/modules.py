@@ -52,7 +52,7 @@ class Discriminator(nn.Module):
     The state history is normalised by a running mean/std (updated from rollouts only).
 
     The first layer is evaluated factorised, ``z1 = W_s s_n + (W_a a + b)``: the state part
-    (``(B, 2600) x (2600, 256)``, almost all of the discriminator's FLOPs) is computed once per
+    (CASBOT SE: ``(B, 2600) x (2600, 256)``, almost all of the discriminator's FLOPs) is computed once per
     batch by :meth:`state_projection` and shared by the teacher's and the student's action
     (:meth:`logits_from_projection`); :meth:`input_grad_sq_norm` gives the gradient penalty
     ``||d l / d x||^2`` through ``g = d l / d z1`` as ``g^T (W1 W1^T) g`` instead of forming the

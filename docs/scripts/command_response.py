@@ -26,7 +26,7 @@ speed (read from the actor's first layer at every kept step) against the true sp
 both, the per-step RMS error and their correlation.
 """
 
-import fixed_command
+from runs.diagnostics import add_forward, held_commands, held_parser, load_held
 
 COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.5], [0.0, 0.0, -0.5])
 
@@ -34,15 +34,13 @@ COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.5], [0.0, 0.0, -0.5])
 def main() -> None:
     import torch
 
-    from envs.locomotion_env import AUX_LAYOUT
-
-    p = fixed_command.parser(__doc__, steps=400)
+    p = held_parser(__doc__, steps=400)
     p.add_argument("--yaw_filter_s", type=float, default=0.25, help="time constant of the filtered yaw rate [s]")
-    fixed_command.add_forward(p)
+    add_forward(p)
     a = p.parse_args()
-    v0 = AUX_LAYOUT["base_lin_vel"][0]  # the forward speed in the aux targets
-    for cmd in fixed_command.commands(a, COMMANDS):
-        env, policy, runner = fixed_command.load(a, cmd, with_runner=True)
+    for cmd in held_commands(a, COMMANDS):
+        env, policy, runner = load_held(a, cmd, with_runner=True)
+        v0 = env.layout.aux["base_lin_vel"][0]  # the forward speed in the aux targets
         aux = getattr(runner.alg, "aux_head", None)  # TMP students only
         if aux is not None:
             aux.eval()

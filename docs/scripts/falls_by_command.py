@@ -17,10 +17,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
 
 BINS = (0.0, 0.5, 1.0, 1.5, 2.2)
 """Commanded-speed bin edges [m/s]; evaluate.py's commands reach 1.5 * sqrt(2) = 2.12 m/s."""
@@ -51,8 +47,8 @@ def falls_by_command(env, policy, steps: int, levels: list[int], command_range: 
 
     import torch
 
-    import evaluate
     from envs.terrain import SPLIT_GROUPS
+    from runs.evaluation import eval_placement, evaluate_rollout
 
     speeds, fell_before, cosines = [], [], []
 
@@ -63,8 +59,8 @@ def falls_by_command(env, policy, steps: int, levels: list[int], command_range: 
         fell_before.append(env.terminated.clone())
         return policy(obs)
 
-    _, _, group, names = evaluate.eval_placement(env, levels, SPLIT_GROUPS)
-    evaluate.evaluate_rollout(env, recording, steps, levels, command_range, SPLIT_GROUPS)
+    _, _, group, names = eval_placement(env, levels, SPLIT_GROUPS)
+    evaluate_rollout(env, recording, steps, levels, command_range, SPLIT_GROUPS)
     falls = torch.stack(fell_before[1:] + [env.terminated.clone()])  # (T, N): step t fell
     speed = torch.stack(speeds)  # (T, N): the speed step t was commanded
     b = (torch.bucketize(speed, torch.tensor(BINS, device=speed.device), right=True) - 1).clamp(0, len(BINS) - 2)
@@ -85,11 +81,11 @@ def falls_by_command(env, policy, steps: int, levels: list[int], command_range: 
 
 
 def main(argv=None) -> int:
-    import evaluate
+    from runs.diagnostics import add_rollout_args, rollout_from_args
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    evaluate.add_rollout_args(p)
-    loaded = evaluate.rollout_from_args(p, argv)
+    add_rollout_args(p)
+    loaded = rollout_from_args(p, argv)
     if loaded is None:
         return 2
     a, env, policy = loaded

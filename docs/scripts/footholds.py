@@ -29,10 +29,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
 
 CLASSES = ("full", "heel_only", "toe_only", "both")
 SOLE_GEOMS = tuple(f"{side}_foot_col{k}" for side in ("left", "right") for k in range(4))
@@ -77,8 +73,8 @@ def footholds_before_falls(
     import torch
     import warp as wp
 
-    import evaluate
     from envs.terrain import SPLIT_GROUPS
+    from runs.evaluation import eval_placement, evaluate_rollout
 
     geom_ids = torch.tensor([env.sim.mjm.geom(g).id for g in SOLE_GEOMS], device=env.device)
     geom_xpos = wp.to_torch(env.sim.d.geom_xpos)  # (N, ngeom, 3), updated in place by every step
@@ -92,8 +88,8 @@ def footholds_before_falls(
         fell_before.append(env.terminated.clone())
         return policy(obs)
 
-    _, _, group, names = evaluate.eval_placement(env, levels, SPLIT_GROUPS)
-    evaluate.evaluate_rollout(env, recording, steps, levels, command_range, SPLIT_GROUPS)
+    _, _, group, names = eval_placement(env, levels, SPLIT_GROUPS)
+    evaluate_rollout(env, recording, steps, levels, command_range, SPLIT_GROUPS)
     falls = torch.stack(fell_before[1:] + [env.terminated.clone()])  # (T, N): step t fell
     cls, load = torch.stack(classes), torch.stack(loaded)  # (T, N, 2)
     before = window_before(falls, max(1, int(round(window_s / env.dt))), int(round(lead_s / env.dt)))
@@ -110,15 +106,15 @@ def footholds_before_falls(
 
 
 def main(argv=None) -> int:
-    import evaluate
+    from runs.diagnostics import add_rollout_args, rollout_from_args
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    evaluate.add_rollout_args(p)
+    add_rollout_args(p)
     p.add_argument("--stance_n", type=float, default=100.0, help="touch force [N] above which a foot is loaded")
     p.add_argument("--tol", type=float, default=0.01, help="clearance [m] above which a sphere is over a drop")
     p.add_argument("--window", type=float, default=0.5, help="seconds before a fall that count as before it")
     p.add_argument("--lead", type=float, default=0.0, help="seconds right before a fall left out of the window")
-    loaded = evaluate.rollout_from_args(p, argv)
+    loaded = rollout_from_args(p, argv)
     if loaded is None:
         return 2
     a, env, policy = loaded

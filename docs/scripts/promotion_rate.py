@@ -26,7 +26,7 @@ The terminations of the whole rollout are counted by cause (base too low, tilt, 
     python docs/scripts/promotion_rate.py resources/teachers/casbot_teacher --set env.commands.heading_command=true
 """
 
-import fixed_command
+from runs.diagnostics import held_parser, load_held
 
 
 def watch_terminations(env, ended):
@@ -64,10 +64,10 @@ def watch_terminations(env, ended):
 def main() -> None:
     import torch
 
-    p = fixed_command.parser(__doc__, steps=0)
+    p = held_parser(__doc__, steps=0)
     p.set_defaults(num_envs=64, seed=0)
     a = p.parse_args()
-    env, policy = fixed_command.load(a, None)
+    env, policy = load_held(a, None)
     obs = env.get_observations()
     reset = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
     causes, fell_moves = watch_terminations(env, reset)

@@ -14,10 +14,6 @@ from __future__ import annotations
 
 import argparse
 import functools
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 
 @functools.cache

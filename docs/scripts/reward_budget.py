@@ -24,7 +24,7 @@ Steps in which a world resets are left out (the state after the step is the rese
 
 import types
 
-import fixed_command
+from runs.diagnostics import add_forward, held_commands, held_parser, load_held
 
 COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.3, 0.3, 0.0], [0.0, 0.0, 0.5])
 
@@ -38,12 +38,12 @@ def paid_per_s(env, total) -> float:
 def main() -> None:
     import torch
 
-    p = fixed_command.parser(__doc__, steps=250)
+    p = held_parser(__doc__, steps=250)
     p.add_argument("--thresholds", type=float, nargs="*", default=[400.0, 500.0, 600.0, 700.0])
-    fixed_command.add_forward(p)
+    add_forward(p)
     a = p.parse_args()
-    for cmd in fixed_command.commands(a, COMMANDS):
-        env, policy = fixed_command.load(a, cmd)
+    for cmd in held_commands(a, COMMANDS):
+        env, policy = load_held(a, cmd)
         names = env.active_reward_names
         scale = env.dt if env.cfg.rewards.scale_by_dt else 1.0
         cf = env.reward_terms["contact_forces"] if "contact_forces" in names else None

@@ -3,7 +3,7 @@
 Terms read the per-step quantities the env computes once (all ``(N, ...)`` tensors):
 ``base_lin_vel``/``base_ang_vel`` (base frame), ``euler`` (roll, pitch, yaw), ``base_height``
 (above the terrain below the base), ``commands`` (vx, vy, yaw rate), ``dof_pos``, ``default_dof_pos``,
-``dof_names`` (the 12 leg joints, action order), ``dof_vel``, ``dof_acc``, ``torques``, ``actions``,
+``dof_names`` (the J leg joints, action order), ``dof_vel``, ``dof_acc``, ``torques``, ``actions``,
 ``last_actions``, ``last_last_actions``, ``foot_forces (N,2)``, ``foot_contact (N,2)``,
 ``stance_mask (N,2)``, ``foot_height (N,2)``, ``swing_target (N,2)``, ``collision_forces (N,K)``,
 ``terminated (N,)``.
@@ -33,11 +33,11 @@ def base_orientation(env, w: float = 5.0) -> torch.Tensor:
 
 
 def default_joint_pos(env, w: float = 2.0, joints: list[str] | None = None) -> torch.Tensor:
-    """phi(theta_t - theta_0, w) over the 12 leg joints (the table's formula).
+    """phi(theta_t - theta_0, w) over the leg joints (the table's formula).
 
     ``joints``: only the leg joints whose names contain one of these strings enter the error
     (``env.dof_names`` gives the names), e.g. ``["hip_yaw", "hip_roll"]`` as humanoid-gym's
-    default-pose term, which leaves the pitch joints free to swing the legs. ``None``: all 12."""
+    default-pose term, which leaves the pitch joints free to swing the legs. ``None``: all of them."""
     e = env.dof_pos - env.default_dof_pos
     if joints is not None:
         e = e * joint_mask(tuple(env.dof_names), tuple(joints), str(e.device))
@@ -67,24 +67,31 @@ def ref_joint_pos(env, w: float = 2.0, amplitude: float = 0.33) -> torch.Tensor:
 
 
 def ref_joint_targets(env, amplitude: float = 0.33) -> torch.Tensor:
-    """``(N, 12)`` theta_ref of ``ref_joint_pos``: the default pose plus each leg's fold
+    """``(N, J)`` theta_ref of ``ref_joint_pos``: the default pose plus each leg's fold
     ``amplitude * s_i(t) * (-1, +2, -1)`` on hip pitch / knee / ankle pitch, s_i in [0, 1]."""
     s = env.swing_target / env.cfg.gait.swing_height  # (N, 2)
-    return env.default_dof_pos + amplitude * (s @ _fold_matrix(tuple(env.dof_names), str(s.device)))
+    fold = _fold_matrix(tuple(env.dof_names), tuple(env.cfg.robot.leg_prefixes), str(s.device))
+    return env.default_dof_pos + amplitude * (s @ fold)
 
 
 @functools.lru_cache(maxsize=8)
-def _fold_matrix(names: tuple[str, ...], device: str) -> torch.Tensor:
-    """``(2, J)``: row ``i`` (left, right) is -1 / +2 / -1 at that leg's hip pitch / knee / ankle pitch."""
+def _fold_matrix(names: tuple[str, ...], prefixes: tuple[str, str], device: str) -> torch.Tensor:
+    """``(2, J)``: row ``i`` (left, right) is -1 / +2 / -1 at that leg's hip pitch / knee / ankle pitch
+    (the joints ``prefixes[i] + "hip_pitch"``, ``"knee"``, ``"ankle_pitch"``)."""
     m = torch.zeros(2, len(names))
-    for leg, side in enumerate(("left", "right")):
+    for leg, side in enumerate(prefixes):
         for joint, k in (("hip_pitch", -1.0), ("knee", 2.0), ("ankle_pitch", -1.0)):
-            m[leg, names.index(f"{side}_{joint}")] = k
+            if side + joint not in names:
+                raise ValueError(f"ref_joint_pos folds the joint {side + joint!r}, which is not a leg joint")
+            m[leg, names.index(side + joint)] = k
     return m.to(device)
 
 
-def base_height(env, target: float = 1.1, w: float = 100.0) -> torch.Tensor:
-    """phi(P^b_z - target, w) with the base height measured above the terrain below it."""
+def base_height(env, target: float | None = None, w: float = 100.0) -> torch.Tensor:
+    """phi(P^b_z - target, w) with the base height measured above the terrain below it;
+    ``target`` None: the robot's ``base_height_target``."""
+    if target is None:
+        target = env.cfg.robot.base_height_target
     return phi((env.base_height - target).unsqueeze(-1), w)
 
 

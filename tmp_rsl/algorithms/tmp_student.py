@@ -14,7 +14,7 @@ Discriminator (its own optimiser, updated on every mini-batch right after the st
 (``disc_grad_penalty_on="teacher"`` takes the penalty's expectation over the teacher samples only,
 as AMP does with its reference data. The paper does not say which samples; the default keeps both.)
 
-Cost: the discriminator's input is 2612 wide (10 x 260 state + 12 action) and nearly all of its
+Cost: the discriminator's input is 2612 wide on the CASBOT SE (10 x 260 state + 12 action) and nearly all of its
 FLOPs sit in the state part of the first layer. The update evaluates it once per mini-batch
 (``Discriminator.state_projection``) and shares it between the teacher's and the student's
 action (one batched pass for both) and the student's adversarial term, and takes the penalty

@@ -7,7 +7,7 @@
 # call on the same machine when the bundle parts fill a call's 64 MiB).
 # Needs T0 (epoch seconds at the call's start) and BUDGET (seconds this call may use).
 set -u
-export PYTHONPATH=/tmp/site
+export PYTHONPATH=/tmp/site:.  # the carried packages, and this checkout's (not installed there)
 export PYTHONUNBUFFERED=1
 LOGS=/tmp/logs
 T0=${T0:-$(date +%s)}

@@ -6,11 +6,10 @@ usage: python tools/device/held.py [--device cuda] [--num_envs 64] [--steps 300]
 
 import argparse
 import json
-import types
 
-import play
 from cfg.overrides import apply_overrides
 from envs.mdp.metrics import held_command_health
+from runs.loading import load_run, place
 
 
 def nominal(c) -> None:
@@ -27,21 +26,16 @@ p.add_argument("--set", action="append", default=[], help="env.KEY=VALUE for eve
 a = p.parse_args()
 for run in a.runs:
     for vx in a.vx:
-        args = types.SimpleNamespace(
-            task="casbot_teacher",
-            load_run=run,
-            checkpoint=None,
-            log_root="logs",
+        env, runner, ckpt, _ = load_run(
+            "casbot_teacher",
+            run,
             device=a.device,
             num_envs=a.num_envs,
             seed=1,
-            command=[vx, 0.0, 0.0],
-            teacher=None,
-            terrain="any",
-            level=0,
-            set=a.set,
+            hold_command=True,
+            sets=a.set,
+            env_overrides=nominal,
         )
-        env, runner, ckpt, _ = play.load_run(args, nominal)
-        play.place(env, args)
+        place(env, level=0, command=(vx, 0.0, 0.0))
         out = held_command_health(env, runner.get_inference_policy(device=env.device), (vx, 0.0, 0.0), a.steps)
         print(json.dumps({"run": str(run), "ckpt": ckpt.name, "vx": vx, **{k: round(v, 4) for k, v in out.items()}}))

@@ -6,12 +6,10 @@ usage: python tools/device/slim.py IN.pt OUT.pt
 """
 
 import sys
-from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from tmp_rsl.teacher import half_weights  # noqa: E402
+from tmp_rsl.teacher import half_weights
 
 d = torch.load(sys.argv[1], weights_only=False, map_location="cpu")
 slim = {k: half_weights(v) if k.endswith("state_dict") else v for k, v in d.items() if "optimizer" not in k}

@@ -1,4 +1,4 @@
-"""Print key training scalars of run folders (TensorBoard events, read by ``evaluate.scalar_curve``)
+"""Print key training scalars of run folders (TensorBoard events, read by ``runs.report.scalar_curve``)
 at a few iterations, as a table in the device call's output.
 
 usage: python tools/device/summ.py RUN_DIR [RUN_DIR ...]
@@ -7,8 +7,7 @@ usage: python tools/device/summ.py RUN_DIR [RUN_DIR ...]
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from evaluate import scalar_curve  # noqa: E402
+from runs.report import scalar_curve
 
 TAGS = [
     "Train/mean_episode_length",

@@ -33,7 +33,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT))
 
 CUDA_DEFAULT_BLOCK_DIM = 256
 """The block size of a CUDA launch that names none (Warp's default)."""
@@ -109,18 +108,21 @@ def compile_for_arch(module, block_dim: int, arch: int, cache_dir: Path) -> bool
 
 
 def run_workloads(log_root: Path, teacher: str) -> None:
-    """The device job's Warp workloads on the CPU device: ``train.py`` teacher and student, one
+    """The device job's Warp workloads on the CPU device: ``train.py``'s teacher and student, one
     iteration each on the 20-level terrain (bench.py's raw physics steps the same ``Simulation``)."""
-    import train
+    from runs import RunError
+    from runs.training import TrainOptions, build, learn
 
-    common = ["--device", "cpu", "--num_envs", "4", "--max_iterations", "1", "--terrain_levels", "20"]
-    common += ["--log_root", str(log_root)]
-    for argv in (
-        ["--task", "casbot_teacher", "--run_name", "aot_t", *common],
-        ["--task", "casbot_student", "--teacher", teacher, "--run_name", "aot_s", *common],
+    common = dict(device="cpu", num_envs=4, max_iterations=1, terrain_levels=20, log_root=str(log_root))
+    for opts in (
+        TrainOptions(task="casbot_teacher", run_name="aot_t", **common),
+        TrainOptions(task="casbot_student", teacher=teacher, run_name="aot_s", **common),
     ):
-        if train.main(argv) != 0:
-            raise SystemExit(f"error: train.py {' '.join(argv)} failed")
+        try:
+            runner, _, iterations = build(opts)
+        except RunError as e:
+            raise SystemExit(f"error: training {opts.task} failed: {e}") from e
+        learn(runner, iterations)
 
 
 def main(argv=None) -> int:

@@ -150,7 +150,7 @@
 
   <!-- PD position servos: torque = kp (q* - q) - kd qdot, clipped to forcerange. kp = gainprm[0] =
        -biasprm[1], kd = -biasprm[2]; domain randomization rescales these per world. The values are
-       envs.robots.casbot_se.derived_actuators() (kp = armature (2 pi 10 Hz)^2, kd = 2 x 2 x armature
+       envs.robots.actuators.derived_actuators(casbot_se_cfg()) (kp = armature (2 pi 10 Hz)^2, kd = 2 x 2 x armature
        x 2 pi 10 Hz; the leg joints' armature is the drive's reflected inertia); the env writes its
        configured table (cfg.control) over them when it builds the model. -->
   <actuator>
