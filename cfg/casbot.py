@@ -212,12 +212,8 @@ class CommandsCfg:
     """At most one widening per this many seconds of env time (legged_gym: once per episode
     length). Finished episodes report on commands drawn up to an episode earlier, so a shorter
     interval widens again before the last widening shows in the tracking. 0: at every step where
-    the tracking is good. With ``curriculum_window`` it is the
-    length of the window that each decision averages over."""
-    curriculum_window: bool = True
-    """Decide once per ``curriculum_interval_s`` on the mean of every time-out in that window.
-    False: widen at the first step after the interval whose own time-outs (a handful of the
-    worlds) track well enough, which widens on lucky samples."""
+    the tracking is good. It is also the length of the window that each decision averages over
+    (the mean of every time-out in it)."""
     zero_below: float = 0.1
     """Commands with |v_xy| below this are zeroed (standing)."""
     heading_command: bool = False

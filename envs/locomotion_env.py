@@ -116,10 +116,8 @@ class CasbotLocomotionEnv(VecEnv):
         if cfg.commands.curriculum_interval_s < 0:
             raise ValueError(f"commands.curriculum_interval_s must be >= 0, got {cfg.commands.curriculum_interval_s}")
         self._cmd_widen_every = int(round(cfg.commands.curriculum_interval_s / self.dt))
-        window = cfg.commands.curriculum_window
-        self.cmd_widen_age = torch.tensor(0 if window else self._cmd_widen_every, dtype=torch.long, device=dev)
-        """Env steps since the command curriculum last decided (``curriculum_window``) or last
-        widened (without it; starts due), a scalar."""
+        self.cmd_widen_age = torch.tensor(0, dtype=torch.long, device=dev)
+        """Env steps since the command curriculum last decided, a scalar."""
         self.cmd_window_sum = torch.zeros((), device=dev)
         """Sum of the per-second ``tracking_lin_vel`` means of the time-outs since the last decision."""
         self.cmd_window_count = torch.zeros((), device=dev)
@@ -749,10 +747,8 @@ class CasbotLocomotionEnv(VecEnv):
         ``mask (N,)`` track well: their mean ``tracking_lin_vel`` per second above
         ``curriculum_threshold`` x :attr:`tracking_lin_vel_max_per_s`.
 
-        With ``curriculum_window`` (the default) the mean is over every time-out of the last
-        ``curriculum_interval_s``, and the rule decides once at the end of each such window.
-        Without it, the first step after the interval whose own few time-outs average above the
-        threshold widens, which picks a lucky handful. No host sync."""
+        The mean is over every time-out of the last ``curriculum_interval_s``, and the rule decides
+        once at the end of each such window (a window without a time-out stays open). No host sync."""
         cc = self.cfg.commands
         if not cc.curriculum:
             return
@@ -764,18 +760,14 @@ class CasbotLocomotionEnv(VecEnv):
         threshold = cc.curriculum_threshold * self.tracking_lin_vel_max_per_s
         self.cmd_widen_age.add_(1)
         due = self.cmd_widen_age >= self._cmd_widen_every  # rate limit (curriculum_interval_s)
-        if cc.curriculum_window:
-            self.cmd_window_sum.add_(step_sum)
-            self.cmd_window_count.add_(step_count)
-            decide = due & (self.cmd_window_count > 0)
-            good = decide & (self.cmd_window_sum > threshold * self.cmd_window_count)
-            # the next window starts after each decision, widened or not
-            self.cmd_window_sum.masked_fill_(decide, 0.0)
-            self.cmd_window_count.masked_fill_(decide, 0.0)
-            self.cmd_widen_age.masked_fill_(decide, 0)
-        else:
-            good = due & (step_count > 0) & (step_sum > threshold * step_count)
-            self.cmd_widen_age.masked_fill_(good, 0)
+        self.cmd_window_sum.add_(step_sum)
+        self.cmd_window_count.add_(step_count)
+        decide = due & (self.cmd_window_count > 0)
+        good = decide & (self.cmd_window_sum > threshold * self.cmd_window_count)
+        # the next window starts after each decision, widened or not
+        self.cmd_window_sum.masked_fill_(decide, 0.0)
+        self.cmd_window_count.masked_fill_(decide, 0.0)
+        self.cmd_widen_age.masked_fill_(decide, 0)
         self.cmd_lin_range.copy_(
             torch.where(good, (self.cmd_lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.cmd_lin_range)
         )

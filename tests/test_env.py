@@ -204,7 +204,7 @@ def test_terrain_curriculum_promotes_and_demotes_legged_gym_rule():
     assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]
 
 
-def _command_curriculum_env(window: bool):
+def _command_curriculum_env():
     """Two worlds, interval 1 s (50 control steps), both episodes just ended: world 0 at its
     time-out with 0.85 of the maximum tracking (> 0.8), world 1 fell after 10 steps and scores 0
     (were it counted, the mean, 0.425 of the maximum, would not widen). Returns
@@ -212,7 +212,6 @@ def _command_curriculum_env(window: bool):
     kernel) and the stored per-second means to edit."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
     cfg.commands.curriculum_interval_s = 1.0
-    cfg.commands.curriculum_window = window
     env = CasbotLocomotionEnv(cfg, "cpu")
     full = torch.tensor([True, True])
     env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
@@ -223,13 +222,14 @@ def _command_curriculum_env(window: bool):
 
 
 def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
-    """Default (``curriculum_window``): the rule decides once per ``curriculum_interval_s`` (here
+    """The rule decides once per ``curriculum_interval_s`` (here
     1 s = 50 control steps) on the mean per-second ``tracking_lin_vel`` of every time-out in that
     window, and widens by ``curriculum_step`` when it exceeds ``curriculum_threshold`` x its
     maximum (weight 1.4 /s), never past the limits. Episodes that did not run to the time-out do
     not count. A window whose steps alternate 0.95 and 0.55 of the maximum averages 0.75 and
-    does not widen, where the rule without the window widens at the first 0.95 step."""
-    cfg, env, full, w, means = _command_curriculum_env(window=True)
+    does not widen (a rule that widened at the first good step after the interval would widen at
+    the first 0.95 step)."""
+    cfg, env, full, w, means = _command_curriculum_env()
     for _ in range(49):  # the first window is still open
         env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(0.5)
@@ -257,28 +257,6 @@ def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
     cfg.commands.curriculum_interval_s = -1.0
     with pytest.raises(ValueError, match="curriculum_interval_s"):
         CasbotLocomotionEnv(cfg, "cpu")
-
-
-def test_command_curriculum_without_window_widens_at_the_first_good_step_after_the_interval():
-    """``curriculum_window=False``: at most one widening per
-    interval, at the first step after it whose own time-outs track above the threshold, so the
-    same alternating 0.95 / 0.55 tracking that a window rejects widens here."""
-    _, env, full, w, means = _command_curriculum_env(window=False)
-    env._update_command_curriculum(full)  # starts due
-    assert float(env.cmd_lin_range) == pytest.approx(0.6)
-    for _ in range(49):  # still good, but within the interval
-        env._update_command_curriculum(full)
-    assert float(env.cmd_lin_range) == pytest.approx(0.6)
-    env._update_command_curriculum(full)  # the 50th step after the widening
-    assert float(env.cmd_lin_range) == pytest.approx(0.7)
-    for i in range(101):  # mean 0.75 of the maximum, but every other step is lucky
-        means[0] = (0.95 if i % 2 == 0 else 0.55) * w
-        env._update_command_curriculum(full)
-    assert float(env.cmd_lin_range) == pytest.approx(0.9)
-    means[0] = 0.75 * w  # 0.75 at every step: no widening however long it waits
-    for _ in range(60):
-        env._update_command_curriculum(full)
-    assert float(env.cmd_lin_range) == pytest.approx(0.9)
 
 
 def test_command_curriculum_sees_the_tracking_of_episodes_that_end_in_a_step():

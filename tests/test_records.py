@@ -153,7 +153,7 @@ def test_the_shipped_pack_records_every_field_and_the_stiff_actuators():
         cfg = env_from_record(record["env"], get_task(record["task"]).env_cfg())
     assert cfg.control.actuator == "stiff" and cfg.control.action_scale == 0.25
     assert cfg.randomization.lag_step_s == 0.001 and cfg.randomization.restitution_keeps_stiffness is False
-    assert cfg.commands.curriculum_interval_s == 0.0 and cfg.commands.curriculum_window is False
+    assert cfg.commands.curriculum_interval_s == 0.0
     assert cfg.rewards.termination.weight == 0.0 and not cfg.rewards.tracking_lin_vel.after_clip
     # its recorded --set items are already in its env section
     again = copy.deepcopy(cfg)
