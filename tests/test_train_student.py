@@ -542,10 +542,14 @@ def test_static_buffer_update_path_equals_the_regular_update():
         )
         alg.train_mode()
         torch.manual_seed(3)  # identical sampled actions
+        disc = task = 0.0
         for ob, rew in steps:
             alg.act(ob)
+            disc += alg.disc_reward_coef * float(alg.transition.disc_reward.mean())
+            task += float(rew.abs().mean())
             alg.process_env_step(ob, rew, torch.zeros(n, dtype=torch.long), {})
         alg.compute_returns(steps[-1][0])
+        alg.expected_share = disc / task
         return alg
 
     a, b = build(), build()
@@ -557,6 +561,8 @@ def test_static_buffer_update_path_equals_the_regular_update():
     torch.manual_seed(1)
     out_b = b.update()
     assert out_a.keys() == out_b.keys()
+    # the weighted discriminator reward over |task reward|, summed over the rollout's steps
+    assert out_a["disc_reward_share"] == pytest.approx(a.expected_share, rel=1e-5)
     for k in out_a:
         assert out_a[k] == pytest.approx(out_b[k], rel=1e-5, abs=1e-6), k
     for pa, pb in zip(a.discriminator.parameters(), b.discriminator.parameters(), strict=True):
