@@ -19,8 +19,12 @@ Reading rules:
 - A key the code's config does not have (a field since renamed or removed) is an error that names
   every such key: the record is from other code; rename or remove the key in ``config.json``.
 - A field the record lacks (added to the code after the run was recorded) takes the default of
-  the task's config, and one ``RecordWarning`` names every such field. Where that default is not
-  how the run trained, write the value into the run's ``config.json``.
+  the task's config, and one ``RecordWarning`` names every such field; except the fields of
+  ``TRAINED_BEFORE``, whose default changed when they were added: a record without one was trained
+  with the value given there (the stiff servos, the restitution mapping that kept the damping ratio
+  alone). Where a default is not how the run trained, write the value into the run's ``config.json``.
+- A key of ``REMOVED`` (a switch that left the code after losing its A/B) is dropped with a
+  ``RecordWarning``.
 
     env_cfg = env_from_record(read_record(run_dir)["env"], get_task(task).env_cfg(), source=...)
 
@@ -41,6 +45,16 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 T = TypeVar("T")
+
+
+TRAINED_BEFORE: dict[str, Any] = {
+    "env.control.actuator": "stiff",
+    "env.randomization.restitution_keeps_stiffness": False,
+}
+"""Fields whose value in a record that predates them is not today's default, and that value."""
+
+REMOVED: frozenset[str] = frozenset({"env.commands.curriculum_window"})
+"""Keys that older records hold and this code ignores (the behaviour they selected is gone)."""
 
 
 class RecordError(ValueError):
@@ -69,6 +83,7 @@ def read_record(run_dir: Path | str) -> dict:
 class _Report:
     missing: list[str] = dataclasses.field(default_factory=list)
     unknown: list[str] = dataclasses.field(default_factory=list)
+    removed: list[str] = dataclasses.field(default_factory=list)
 
 
 def _show(value: Any) -> str:
@@ -193,7 +208,9 @@ def _dataclass(key: str, value: dict, default: Any, report: _Report) -> Any:
         hints = {}
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for k in value:
-        if k not in fields:
+        if f"{key}.{k}" in REMOVED:
+            report.removed.append(f"{key}.{k}")
+        elif k not in fields:
             report.unknown.append(f"{key}.{k}")
     kwargs = {}
     for name, f in fields.items():
@@ -201,6 +218,9 @@ def _dataclass(key: str, value: dict, default: Any, report: _Report) -> Any:
             continue
         if name in value:
             kwargs[name] = _read(f"{key}.{name}", hints.get(name), value[name], getattr(default, name), report)
+        elif f"{key}.{name}" in TRAINED_BEFORE:
+            kwargs[name] = copy.deepcopy(TRAINED_BEFORE[f"{key}.{name}"])
+            report.missing.append(f"{key}.{name} (as trained: {TRAINED_BEFORE[f'{key}.{name}']!r})")
         else:
             kwargs[name] = copy.deepcopy(getattr(default, name))
             report.missing.append(f"{key}.{name}")
@@ -228,6 +248,9 @@ def from_record(record: dict, default: T, root: str = "env", source: str = "the 
             f"{source}: {', '.join(report.unknown)}: not in this code's config (recorded by other code? "
             f"rename or remove {them} in the record)"
         )
+    if report.removed:
+        gone = ", ".join(report.removed)
+        warnings.warn(f"{source}: {gone}: no longer in the code, ignored", RecordWarning, stacklevel=2)
     if report.missing:
         warnings.warn(
             f"{source} has no value for {', '.join(report.missing)}: they take the current defaults",

@@ -91,6 +91,7 @@ def export(runner: Any, run_dir: Path, out_dir: Path | None = None, training: di
         layout = layout_from_env(runner.env, list(actor.obs_groups), deploy_dim, training)
     except ValueError as e:  # an input no deployment builds (the oracle's full state): no layout file
         out["policy_json"] = f"not written: {e}"
+        (out_dir / "policy.json").unlink(missing_ok=True)  # an older export's layout must not stay beside this policy
     else:
         write_spec(out_dir / "policy.json", layout)
         out["policy_json"] = "written"

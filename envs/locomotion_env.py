@@ -267,6 +267,7 @@ class CasbotLocomotionEnv(VecEnv):
         self._log_names += ["/rew/clipped_fraction", "/rew/clipped_by_contact_forces"]
         self._log_names += [f"/health/{k}" for k in HEALTH_NAMES]
         self._health = torch.zeros(len(HEALTH_NAMES), device=dev)
+        self._health_quantiles = torch.tensor((0.5, 0.9), device=dev)  # made once: the step is captured
         """This step's ``envs.mdp.metrics.health`` scalars, taken before the resets."""
         self._clipped_fraction = torch.zeros((), device=dev)
         """Share of worlds whose summed reward was negative this step and clipped to 0 (``only_positive``)."""
@@ -594,6 +595,7 @@ class CasbotLocomotionEnv(VecEnv):
             self.last_actions,
             self.commands[:, :2],
             self.base_lin_vel[:, :2],
+            quantiles=self._health_quantiles,
         )
 
     def _update_episode_logs(self, dones: torch.Tensor) -> None:

@@ -77,8 +77,9 @@ def rollout_env_cfg(
     env_cfg.seed = seed
     env_cfg.terrain.curriculum = False
     env_cfg.commands.curriculum = False
-    if hold_command:
+    if hold_command:  # no resampling, and no heading mode rewriting the held yaw rate every step
         env_cfg.commands.resample_time_s = 1e9
+        env_cfg.commands.heading_command = False
     return env_cfg
 
 

@@ -18,6 +18,7 @@ import datetime as _dt
 import json
 import os
 import time
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -283,6 +284,37 @@ def check_symmetry(env: Any, train_cfg: dict, agent_cfg: RunnerCfg) -> None:
                 check_env(env)
             except ValueError as e:
                 raise RunError(f"{key}: {e}") from e
+    if agent_cfg.symmetric_actor.enabled:
+        # the symmetric actor's mirror is resolved by name (envs.mdp.symmetry.mirror_group), i.e. the
+        # default robot's: another robot or observation layout would be mirrored wrongly
+        from envs.mdp.symmetry import default_mirror, mirror_of
+
+        mine, default = mirror_of(env), default_mirror()
+        if mine.joint_map != default.joint_map or {g: [t.tolist() for t in v] for g, v in mine.frames.items()} != {
+            g: [t.tolist() for t in v] for g, v in default.frames.items()
+        }:
+            raise RunError(
+                "agent.symmetric_actor mirrors the default robot's observations; this env's robot or layout differs "
+                "(point agent.symmetric_actor at this robot's Mirror, docs/robots.md)"
+            )
+
+
+def teacher_control(opts: TrainOptions, task: Task) -> Any:
+    """The ``ControlCfg`` (actuator model, action scale) the student's teacher trained with, from
+    the teacher's recorded ``config.json``: the student imitates the teacher's actions, which mean
+    joint targets only under the teacher's servos."""
+    from cfg.records import RecordError, env_from_record, read_record
+    from tmp_rsl.teacher import TeacherError, resolve_teacher
+
+    try:
+        t_dir, _ = resolve_teacher(
+            opts.teacher, Path(opts.log_root) / (task.teacher_task or "casbot_teacher"), opts.teacher_checkpoint
+        )
+        with warnings.catch_warnings():  # fields a teacher record lacks are no concern of its control
+            warnings.simplefilter("ignore")
+            return env_from_record(read_record(t_dir)["env"], task.env_cfg(), source=str(t_dir / "config.json")).control
+    except (TeacherError, RecordError) as e:
+        raise RunError(str(e)) from e
 
 
 def teacher_spec(opts: TrainOptions, task: Task, env: Any) -> dict:
@@ -359,6 +391,8 @@ def build(opts: TrainOptions) -> Built:
     recorded = recorded_config(opts, task_dir, task.name)
     env_cfg = base_env_cfg(opts, task, recorded, defaults, task_dir)
     env_cfg.seed = opts.seed + rank
+    if task.needs_teacher and opts.teacher and not recorded:  # a new student drives the teacher's servos
+        env_cfg.control = teacher_control(opts, task)
     agent_cfg, items = apply_sets(opts, task, env_cfg, recorded)
     env_cfg.env_id_offset = rank * env_cfg.num_envs
     iterations = iteration_count(opts, defaults, agent_cfg)
@@ -385,12 +419,13 @@ def build(opts: TrainOptions) -> Built:
         train_cfg["teacher"] = teacher_spec(opts, task, env)
     if rank == 0:
         log_dir.mkdir(parents=True, exist_ok=True)
-        # a resume records the config it now trains with where that differs from the record (new
-        # --set items, flags, env size, fields the record lacked)
-        write_record(log_dir, run_record(task, device, train_cfg, env, env_cfg, items, world, tf32), recorded)
     # rank 0 alone writes logs and checkpoints (rsl-rl also disables the logger on the other ranks)
     runner = make_runner(task, env, train_cfg, str(log_dir) if rank == 0 else None, device)
     load_weights(runner, init_ckpt, resume_ckpt, device)
+    if rank == 0:  # once the weights fit: a resume that fails leaves the record as it was
+        # a resume records the config it now trains with where that differs from the record (new
+        # --set items, flags, env size, fields the record lacked)
+        write_record(log_dir, run_record(task, device, train_cfg, env, env_cfg, items, world, tf32), recorded)
     if resume_ckpt is not None and opts.max_iterations is None:  # resume runs to the task's total, not total + more
         iterations = max(1, iterations - runner.current_learning_iteration)
     return Built(runner, log_dir, iterations)

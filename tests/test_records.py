@@ -82,6 +82,22 @@ def test_keys_the_code_lacks_are_one_error_naming_each():
     assert "\n" not in msg
 
 
+def test_a_record_from_before_a_default_changed_reads_as_trained():
+    """A record without ``control.actuator`` or ``restitution_keeps_stiffness`` predates them: it
+    trained with the stiff servos and the old restitution mapping (``TRAINED_BEFORE``), not with
+    today's defaults; a removed switch it still holds is dropped with a warning."""
+    rec = record_of(teacher_env_cfg())
+    del rec["control"]["actuator"]
+    del rec["randomization"]["restitution_keeps_stiffness"]
+    rec["commands"]["curriculum_window"] = False
+    with pytest.warns(RecordWarning) as got:
+        cfg = env_from_record(rec, source="old/config.json")
+    text = " ".join(str(w.message) for w in got)
+    assert "env.commands.curriculum_window" in text and "env.control.actuator (as trained: 'stiff')" in text
+    assert cfg.control.actuator == "stiff" and cfg.randomization.restitution_keeps_stiffness is False
+    assert teacher_env_cfg().control.actuator == "derived"
+
+
 def test_fields_the_record_lacks_take_the_defaults_with_one_warning():
     rec = record_of(teacher_env_cfg())
     del rec["randomization"]["lag_step_s"]

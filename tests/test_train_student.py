@@ -651,6 +651,25 @@ def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_e
     assert rc == 0 and (root / "casbot_student" / "from_f16" / "model_0.pt").is_file()
 
 
+def test_a_new_student_drives_its_teachers_servos(teacher_run):
+    """The student imitates its teacher's actions, so a new student run takes the teacher record's
+    control section: the stiff servos of the shipped pack, the derived ones of a run trained now;
+    a --set env.control item still goes on top."""
+    from pathlib import Path
+
+    from cfg import get_task
+    from runs.training import teacher_control
+
+    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
+    student = get_task("casbot_student")
+    assert student.env_cfg().control.actuator == "derived"
+    opts = train.parse_args(["--task", "casbot_student", "--teacher", str(pack)])
+    assert teacher_control(opts, student).actuator == "stiff"
+    _, run = teacher_run
+    opts = train.parse_args(["--task", "casbot_student", "--teacher", str(run)])
+    assert teacher_control(opts, student).actuator == "derived"
+
+
 def test_shipped_teacher_loads_and_acts(student_env):
     """resources/teachers/casbot_teacher is a valid --teacher (dims checked) and acts finitely."""
     from pathlib import Path

@@ -34,15 +34,18 @@ def cost_of_transport(energy: torch.Tensor, mass: torch.Tensor, distance: torch.
     return torch.where(denom > 0, energy / denom.clamp(min=1e-12), torch.full_like(energy, float("nan")))
 
 
-def masked_quantiles(x: torch.Tensor, mask: torch.Tensor, qs: tuple[float, ...]) -> torch.Tensor:
+def masked_quantiles(x: torch.Tensor, mask: torch.Tensor, qs: tuple[float, ...] | torch.Tensor) -> torch.Tensor:
     """Quantiles of the entries of ``x`` where ``mask`` holds, ``(M,), (M,) -> (len(qs),)``.
 
     Lower empirical quantile (the sorted entry at ``floor(q (k - 1))`` of the ``k`` selected), 0
-    where nothing is selected; sort and gather only, so it stays on the device inside a CUDA graph.
+    where nothing is selected; sort and gather only. Inside a CUDA graph pass ``qs`` as a tensor on
+    ``x``'s device (a tuple is copied to the device on each call, which a capture does not allow).
     """
+    q = qs if isinstance(qs, torch.Tensor) else torch.tensor(qs, dtype=x.dtype, device=x.device)
+    if x.numel() == 0:
+        return torch.zeros_like(q)
     vals = torch.sort(torch.where(mask, x, torch.full_like(x, float("inf")))).values
     k = mask.sum()
-    q = torch.tensor(qs, dtype=x.dtype, device=x.device)
     idx = torch.floor(q * (k - 1).clamp(min=0).to(x.dtype)).long()
     out = vals.gather(0, idx)
     return torch.where(k > 0, out, torch.zeros_like(out))
@@ -63,6 +66,7 @@ def health(
     cmd_xy: torch.Tensor,
     v_xy: torch.Tensor,
     moving: float = 0.2,
+    quantiles: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """Scalars that tell a walker from a stomper, for one control step, ``(5,)`` (``HEALTH_NAMES``).
 
@@ -72,10 +76,13 @@ def health(
     - ``action_rate``: mean ``|a_t - a_(t-1)|`` over joints and robots [action units];
     - ``speed_ratio``: velocity along the command over the commanded speed, ``sum(v . c) / sum |c|^2``
       over the robots commanded at least ``moving`` m/s ``(N, 2)`` (0 when none is).
+
+    ``quantiles``: the tensor ``(0.5, 0.9)`` on the device, made once by a caller inside a CUDA graph.
     """
     at_limit = (torques.abs() >= 0.99 * torque_limit).float().mean()
     rel = (foot_forces / body_weight[:, None]).reshape(-1)
-    p50, p90 = masked_quantiles(rel, foot_contact.reshape(-1), (0.5, 0.9)).unbind(0)
+    q = (0.5, 0.9) if quantiles is None else quantiles
+    p50, p90 = masked_quantiles(rel, foot_contact.reshape(-1), q).unbind(0)
     rate = (actions - last_actions).abs().mean()
     c2 = (cmd_xy * cmd_xy).sum(dim=-1)
     w = (c2 >= moving * moving).to(v_xy.dtype)
@@ -91,6 +98,8 @@ def held_command_health(env, policy, command: tuple[float, float, float], steps:
     Returns ``HEALTH_NAMES`` (foot-force quantiles over all pooled contacts) plus ``falls`` per robot
     and ``speed`` (the mean velocity along the command [m/s]). Host syncs each step: a diagnostic.
     """
+    if steps <= warmup:
+        raise ValueError(f"held_command_health: steps ({steps}) must exceed warmup ({warmup})")
     dev = env.device
     cmd = torch.tensor(command, dtype=torch.float32, device=dev)
     env.cfg.commands.resample_time_s = 1e9

@@ -161,11 +161,11 @@ def collision(env, threshold: float = 0.1) -> torch.Tensor:
 
 
 def action_smoothness(env, first: float = 0.0, magnitude: float = 0.0) -> torch.Tensor:
-    """||a_t - 2 a_{t-1} + a_{t-2}||_2 (penalised), the paper's second difference.
+    """||a_t - 2 a_{t-1} + a_{t-2}||_2 (penalised), the paper's second difference (its table's norm).
 
     ``first`` adds ``first x ||a_t - a_{t-1}||^2`` and ``magnitude`` adds ``magnitude x sum |a_t|``:
-    the source codebases' smoothness term (humanoid-gym, EngineAI) is the second difference squared
-    plus the first difference squared plus 0.05 sum |a|.
+    the source codebases' smoothness term (humanoid-gym, EngineAI) adds both (first = 1, magnitude
+    = 0.05) to the second difference, which they square.
     """
     r = torch.linalg.vector_norm(env.actions - 2.0 * env.last_actions + env.last_last_actions, dim=-1)
     if first:
