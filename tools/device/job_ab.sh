@@ -6,5 +6,5 @@
 set -u
 T0=$(date +%s) BUDGET=${TRAIN_S:-380} bash tools/device/job_multi.sh
 VX=${VX:-1.0} bash tools/device/job_eval.sh
-cd "$OUT" && tar -cf results.tar ./*_run.tar.xz held.jsonl eval.tar.xz 2>/dev/null && rm -f ./*_run.tar.xz held.jsonl eval.tar.xz
+cd "$OUT" && tar -cf results.tar ./*_run.tar.xz eval.tar.xz 2>/dev/null && rm -f ./*_run.tar.xz eval.tar.xz
 ls -la "$OUT"

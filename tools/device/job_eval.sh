@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # After job_multi.sh on the same warm GPU machine: gait health of the trained runs and the shipped
-# teacher under held forward commands (tools/device/held.py: nominal robot, level 0), then
+# teacher under held forward commands (evaluate.py --held: nominal robot, level 0), then
 # evaluate.py over the rough-terrain runs (4096 robots over the 4 types, levels 0-9, commands
 # U[-1.5, 1.5] m/s, one 20 s episode: the bar of docs/actuators.md).
 #   EVAL_RUNS="ab_stiff_flat ab_derived_flat ab_src_flat ab_derived_rough" ROUGH="ab_derived_rough" bash tools/device/job_eval.sh
-# Writes $OUT/held.jsonl and $OUT/eval.tar.xz (results.json + table.md).
+# Writes $OUT/eval.tar.xz (held/held.json + held.md, eval4096/results.json + table.md).
 # DEVICE=cpu NE_HELD=4 STEPS_HELD=60 NE_BIG=8 STEPS_BIG=10 tries it on a CPU.
 set -u
 export PYTHONPATH=/tmp/site:.
@@ -14,11 +14,11 @@ EVAL_RUNS=${EVAL_RUNS:-"ab_stiff_flat ab_derived_flat ab_src_flat ab_derived_rou
 ROUGH=${ROUGH:-"ab_derived_rough"}
 DEVICE=${DEVICE:-cuda:0}
 EV=/tmp/eval; rm -rf "$EV"; mkdir -p "$EV"
-held=()
-for r in $EVAL_RUNS; do [[ -f $LOGS/casbot_teacher/$r/config.json ]] && held+=("$LOGS/casbot_teacher/$r"); done
-echo "$(date +%T) held commands: ${held[*]} + the shipped teacher"
-python tools/device/held.py --device "$DEVICE" --num_envs "${NE_HELD:-64}" --steps "${STEPS_HELD:-300}" \
-  resources/teachers/casbot_teacher "${held[@]}" --vx ${VX:-0.5 1.0 1.5} 2>/tmp/held.err | tee "$OUT/held.jsonl"
+held=(--run shipped=resources/teachers/casbot_teacher)
+for r in $EVAL_RUNS; do [[ -f $LOGS/casbot_teacher/$r/config.json ]] && held+=(--run "$r=$LOGS/casbot_teacher/$r"); done
+echo "$(date +%T) held commands: ${held[*]}"
+python evaluate.py "${held[@]}" --held ${VX:-0.5 1.0 1.5} --device "$DEVICE" --num_envs "${NE_HELD:-64}" \
+  --steps "${STEPS_HELD:-300}" --out "$EV/held" 2>/tmp/held.err | grep -E "^\|"
 grep -E "Error|error" /tmp/held.err | tail -3
 runs=()
 for r in $ROUGH; do [[ -f $LOGS/casbot_teacher/$r/config.json ]] && runs+=(--run "$r=$LOGS/casbot_teacher/$r"); done
