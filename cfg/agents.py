@@ -114,6 +114,13 @@ class TMPStudentCfg(PPOCfg):
     """Student gets lambda_disc * softplus(-D(s, a_student)) through its deterministic action."""
     disc_reward: bool = True
     """Add disc_reward_coef * softplus(-D) ... see TMPStudent for the exact form."""
+    disc_reward_action: str = "mean"
+    """Action the rollout's discriminator reward scores: "mean" (the actor's deterministic action) or
+    "sampled" (the executed action, so each sample gets its own credit)."""
+    aux_loss_reduction: str = "mean"
+    """L_aux over the A aux targets: "mean" (averaged) or "sum" (the paper's squared norm, A x larger)."""
+    aux_target_norm: bool = False
+    """Normalise the aux targets by their running mean/std before the loss (the head predicts z-scores)."""
     cuda_graph_update: bool = False
     """Experimental: capture the mini-batch step (student + discriminator, fused capturable Adam) as
     one CUDA graph and replay it over static mini-batch buffers (CUDA, one GPU, fixed learning rate

@@ -144,6 +144,4 @@ def test_speed_terms_by_hand():
     env = state(actions=a[:2], last_actions=torch.zeros(2, 12), last_last_actions=torch.zeros(2, 12))
     # second difference ||1||_2 = sqrt(12); first difference squared 12; magnitude 12
     assert R.action_smoothness(env).tolist() == pytest.approx([math.sqrt(12)] * 2)
-    assert R.action_smoothness(env, first=1.0, magnitude=0.05).tolist() == pytest.approx(
-        [math.sqrt(12) + 12 + 0.6] * 2
-    )
+    assert R.action_smoothness(env, first=1.0, magnitude=0.05).tolist() == pytest.approx([math.sqrt(12) + 12 + 0.6] * 2)

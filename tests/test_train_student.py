@@ -504,43 +504,115 @@ def test_resume_floors_the_saved_command_ranges_at_the_configs():
     assert restored(curriculum=False, init_lin_vel=0.8, init_yaw=0.4) == pytest.approx((0.8, 0.4))
 
 
-def test_static_buffer_update_path_equals_the_regular_update():
-    """``_update_static`` (what ``cuda_graph_update`` captures on CUDA) run eagerly gives the same
-    parameters and logged terms as the regular mini-batch loop, and the observation normalisers
-    keep their ``_std`` tensors (a captured step reads them by address)."""
-    import copy
-    import types
+SYNTHETIC_DIMS = {"policy": 705, "privileged": 639, "critic": 780, "aux": 48, "disc_state": 2600}
+"""The CASBOT SE's observation group widths, for TMPStudent tests on random observations (no env)."""
 
-    from rsl_rl.utils import resolve_class
+
+def _random_obs(n: int = 8):
     from tensordict import TensorDict
 
+    return TensorDict({k: torch.randn(n, d) for k, d in SYNTHETIC_DIMS.items()}, batch_size=[n])
+
+
+def _synthetic_student_cfg(**alg_overrides) -> dict:
+    """The student runner config with a random teacher of the default architecture."""
+    from rsl_rl.utils import resolve_class
+
     from cfg.agents import student_runner_cfg
-    from tmp_rsl.algorithms.tmp_student import TMPStudent
 
-    torch.manual_seed(0)
-    n, dims = 8, {"policy": 705, "privileged": 639, "critic": 780, "aux": 48, "disc_state": 2600}
-
-    def obs() -> TensorDict:
-        return TensorDict({k: torch.randn(n, d) for k, d in dims.items()}, batch_size=[n])
-
-    o = obs()
     cfg = student_runner_cfg().to_dict()
     cfg["multi_gpu"] = None
+    cfg["algorithm"].update(alg_overrides)
     tcls, tcfg = resolve_class(teacher_runner_cfg().to_dict()["actor"])
-    teacher = tcls(o, {"actor": ["policy", "privileged"]}, "actor", 12, **tcfg)
+    teacher = tcls(_random_obs(), {"actor": ["policy", "privileged"]}, "actor", 12, **tcfg)
     cfg["teacher"] = {
         "actor": teacher_runner_cfg().to_dict()["actor"],
         "obs_groups": ["policy", "privileged"],
         "state_dict": teacher.state_dict(),
     }
-    steps = [(obs(), torch.randn(n)) for _ in range(cfg["num_steps_per_env"])]
+    return cfg
 
-    def build() -> TMPStudent:
+
+def _build_student(cfg: dict, n: int = 8):
+    """A TMPStudent in train mode for ``n`` synthetic envs."""
+    import copy
+    import types
+
+    from tmp_rsl.algorithms import TMPStudent
+
+    env = types.SimpleNamespace(num_envs=n, num_actions=12)
+    alg = TMPStudent.construct_algorithm(_random_obs(n), env, copy.deepcopy(cfg), "cpu")
+    alg.train_mode()
+    return alg
+
+
+def _synthetic_student(**alg_overrides):
+    return _build_student(_synthetic_student_cfg(**alg_overrides)), _random_obs
+
+
+def test_aux_loss_reductions_and_target_normalisation_by_hand():
+    torch.manual_seed(0)
+    pred, target = torch.randn(16, 48), 3.0 + 5.0 * torch.randn(16, 48)
+    mean_alg, _ = _synthetic_student()
+    sum_alg, _ = _synthetic_student(aux_loss_reduction="sum")
+    by_hand = ((pred - target) ** 2).sum(-1).mean()  # the paper's E_t ||o_hat - o||^2
+    assert float(sum_alg.aux_loss(pred, target)) == pytest.approx(float(by_hand), rel=1e-5)
+    assert float(mean_alg.aux_loss(pred, target)) == pytest.approx(float(by_hand) / 48, rel=1e-5)
+
+    norm_alg, obs = _synthetic_student(aux_target_norm=True)
+    rollout = []
+    for _ in range(norm_alg.storage.num_transitions_per_env):
+        ob = obs()
+        ob["aux"] = 3.0 + 5.0 * ob["aux"]
+        rollout.append(ob["aux"])
+        norm_alg.act(ob)
+        norm_alg.process_env_step(ob, torch.randn(8), torch.zeros(8, dtype=torch.long), {})
+    norm_alg.compute_returns(ob)
+    std_buffer = norm_alg.aux_normalizer._std
+    norm_alg.update()
+    seen = torch.cat(rollout)
+    m = norm_alg.aux_normalizer
+    assert torch.allclose(m._mean[0], seen.mean(0), atol=1e-4)
+    assert torch.allclose(m._std[0], seen.std(0, unbiased=False), atol=1e-4)
+    assert m._std is std_buffer  # updated in place: a captured update step reads the new values
+    z = (target - m._mean) / (m._std + m.eps)
+    assert float(norm_alg.aux_loss(pred, target)) == pytest.approx(float(((pred - z) ** 2).mean()), rel=1e-5)
+    # the statistics travel with the checkpoint
+    fresh, _ = _synthetic_student(aux_target_norm=True)
+    fresh.load(norm_alg.save(), None, strict=True)
+    assert torch.equal(fresh.aux_normalizer._mean, m._mean)
+    with pytest.raises(ValueError, match="aux_loss_reduction"):
+        _synthetic_student(aux_loss_reduction="max")
+
+
+def test_discriminator_reward_scores_the_mean_or_the_sampled_action():
+    torch.manual_seed(0)
+    for which in ("mean", "sampled"):
+        alg, obs = _synthetic_student(disc_reward_action=which)
+        ob = obs()
+        actions = alg.act(ob)
+        scored = alg.actor.output_mean if which == "mean" else actions
+        with torch.no_grad():
+            expected = F.softplus(alg.discriminator(ob["disc_state"], scored))
+        assert torch.allclose(alg.transition.disc_reward, expected)
+        assert not torch.allclose(actions, alg.actor.output_mean)  # the two choices differ
+    with pytest.raises(ValueError, match="disc_reward_action"):
+        _synthetic_student(disc_reward_action="teacher")
+
+
+@pytest.mark.parametrize("aux_target_norm", [False, True])
+def test_static_buffer_update_path_equals_the_regular_update(aux_target_norm):
+    """``_update_static`` (what ``cuda_graph_update`` captures on CUDA) run eagerly gives the same
+    parameters and logged terms as the regular mini-batch loop, and the observation normalisers
+    keep their ``_std`` tensors (a captured step reads them by address)."""
+    torch.manual_seed(0)
+    n = 8
+    cfg = _synthetic_student_cfg(aux_target_norm=aux_target_norm)
+    steps = [(_random_obs(n), torch.randn(n)) for _ in range(cfg["num_steps_per_env"])]
+
+    def build():
         torch.manual_seed(2)  # identical initial parameters
-        alg = TMPStudent.construct_algorithm(
-            o, types.SimpleNamespace(num_envs=n, num_actions=12), copy.deepcopy(cfg), "cpu"
-        )
-        alg.train_mode()
+        alg = _build_student(cfg, n)
         torch.manual_seed(3)  # identical sampled actions
         disc = task = 0.0
         for ob, rew in steps:

@@ -29,7 +29,9 @@ squared weight (O(1e-3..1e-2) at init): the same penalty shape at a scale where 
 Student (one optimiser over actor, critic and aux head)::
 
     L_student = L_clip + lambda_v L_v - lambda_e L_e + lambda_aux L_aux + lambda_disc L_adv
-    L_aux = MSE(aux_head(o), o^aux)
+    L_aux = mean_A (aux_head(o) - n(o^aux))^2        (aux_loss_reduction="mean")
+          = sum_A  (aux_head(o) - n(o^aux))^2        ("sum": the paper's ||.||^2, A = 48 x "mean")
+    n = running mean/std normalisation of the targets (aux_target_norm) or the identity
     L_adv = E[ softplus(-l(s, a^s)) ] = E[ -log D(s, a^s) ]
 
 The paper lists ``L_disc`` inside ``L_student``; ``L_disc``'s student-dependent part is its
@@ -39,7 +41,9 @@ that makes its action look like the teacher's (switch: ``adversarial_actor_loss`
 
 Reward: ``r = r_task + disc_reward_coef * r_disc`` with ``r_disc = -log(1 - D(s, a^s)) =
 softplus(l(s, a^s))``, which grows as the student looks teacher-like (the paper's
-``softplus(-D(s))`` with D read as the *student* logit; switch: ``disc_reward``).
+``softplus(-D(s))`` with D read as the *student* logit; switch: ``disc_reward``). ``a^s`` is the
+deterministic action (``disc_reward_action="mean"``) or the sampled, executed one ("sampled": each
+sample's own credit).
 """
 
 from __future__ import annotations
@@ -52,6 +56,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 from rsl_rl.algorithms import PPO
 from rsl_rl.models import MLPModel
+from rsl_rl.modules import EmpiricalNormalization
 from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class
 from tensordict import TensorDict
@@ -139,11 +144,18 @@ class TMPStudent(PPO):
         disc_grad_penalty_on: str = "both",
         adversarial_actor_loss: bool = True,
         disc_reward: bool = True,
+        aux_loss_reduction: str = "mean",
+        aux_target_norm: bool = False,
+        disc_reward_action: str = "mean",
         cuda_graph_update: bool = False,
         **ppo_kwargs,
     ) -> None:
         if disc_grad_penalty_on not in ("both", "teacher"):
             raise ValueError(f"disc_grad_penalty_on must be 'both' or 'teacher', got {disc_grad_penalty_on!r}")
+        if aux_loss_reduction not in ("mean", "sum"):
+            raise ValueError(f"aux_loss_reduction must be 'mean' or 'sum', got {aux_loss_reduction!r}")
+        if disc_reward_action not in ("mean", "sampled"):
+            raise ValueError(f"disc_reward_action must be 'mean' or 'sampled', got {disc_reward_action!r}")
         super().__init__(actor, critic, storage, **ppo_kwargs)
         self.disc_grad_penalty_on = disc_grad_penalty_on
         self.teacher = teacher.to(self.device).eval()
@@ -161,6 +173,12 @@ class TMPStudent(PPO):
         self.disc_reward_coef = disc_reward_coef
         self.adversarial_actor_loss = adversarial_actor_loss
         self.use_disc_reward = disc_reward
+        self.aux_loss_reduction = aux_loss_reduction
+        self.aux_target_norm = aux_target_norm
+        self.disc_reward_action = disc_reward_action
+        # running mean/std of the aux targets (so no target dominates L_aux by its units alone)
+        aux_dim = [m for m in self.aux_head.head.modules() if isinstance(m, nn.Linear)][-1].out_features
+        self.aux_normalizer = EmpiricalNormalization(aux_dim).to(self.device) if aux_target_norm else nn.Identity()
         self.cuda_graph_update = cuda_graph_update
         self.cuda_graph_update_eager = False
         """Tests: run the static-buffer update path eagerly (what ``cuda_graph_update`` captures)."""
@@ -187,7 +205,8 @@ class TMPStudent(PPO):
         with torch.no_grad():
             self.transition.teacher_actions = self.teacher(obs)
             if self.use_disc_reward:
-                logit = self.discriminator(obs[self.disc_obs_group], self.actor.output_mean)
+                scored = self.actor.output_mean if self.disc_reward_action == "mean" else actions
+                logit = self.discriminator(obs[self.disc_obs_group], scored)
                 self.transition.disc_reward = F.softplus(logit)
         return actions
 
@@ -263,6 +282,12 @@ class TMPStudent(PPO):
         }
         return loss, info
 
+    def aux_loss(self, pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """``L_aux`` of predictions ``pred (B, A)`` against raw targets ``target (B, A)`` (scalar)."""
+        err = (pred.float() - self.aux_normalizer(target)).square()
+        # "sum": the paper's E_t ||o_hat - o||^2; "mean": averaged over the A targets as well
+        return err.sum(-1).mean() if self.aux_loss_reduction == "sum" else err.mean()
+
     def _minibatch_step(self, batch) -> tuple[list[str], torch.Tensor]:
         """One student step and one discriminator step on ``batch`` (Algorithm 2).
 
@@ -274,7 +299,7 @@ class TMPStudent(PPO):
             ppo = ppo_minibatch_losses(self, batch, actor_forward=self._actor_forward_keep_features)
             mean_actions, value_loss, surrogate, entropy = ppo.mean_actions, ppo.value_loss, ppo.surrogate, ppo.entropy
             aux_pred = self.aux_head.head(self._shared_features)  # the actor's own first-layer output
-            aux_loss = F.mse_loss(aux_pred.float(), obs[self.aux_obs_group])
+            aux_loss = self.aux_loss(aux_pred, obs[self.aux_obs_group])
             state = obs[self.disc_obs_group]
             # the state part of the discriminator's first layer, shared by the adversarial term
             # (detached: no discriminator gradients from the student loss) and the disc step
@@ -427,6 +452,12 @@ class TMPStudent(PPO):
 
     def update(self) -> dict[str, float]:
         keys = self._update_keys()
+        if self.aux_target_norm:  # this rollout's targets join the statistics before the update uses them
+            m = self.aux_normalizer
+            std = m._std
+            m.update(self.storage.observations[self.aux_obs_group].flatten(0, 1))
+            std.copy_(m._std)  # the same buffer a captured step reads
+            m._std = std
         if self.graph_update_active or self.cuda_graph_update_eager:
             names, sums = self._update_static(keys, capture=self.graph_update_active)
         else:
@@ -472,6 +503,8 @@ class TMPStudent(PPO):
     def save(self) -> dict:
         d = super().save()
         d["aux_head_state_dict"] = self.aux_head.head.state_dict()
+        if self.aux_target_norm:
+            d["aux_normalizer_state_dict"] = self.aux_normalizer.state_dict()
         d["discriminator_state_dict"] = self.discriminator.state_dict()
         d["disc_optimizer_state_dict"] = self.disc_optimizer.state_dict()
         return d
@@ -481,6 +514,8 @@ class TMPStudent(PPO):
         it = super().load(loaded_dict, load_cfg, strict)
         if "aux_head_state_dict" in loaded_dict and (load_cfg is None or load_cfg.get("aux", True)):
             self.aux_head.head.load_state_dict(loaded_dict["aux_head_state_dict"], strict=strict)
+            if self.aux_target_norm and "aux_normalizer_state_dict" in loaded_dict:
+                self.aux_normalizer.load_state_dict(loaded_dict["aux_normalizer_state_dict"])
         if "discriminator_state_dict" in loaded_dict and (load_cfg is None or load_cfg.get("discriminator", True)):
             self.discriminator.load_state_dict(loaded_dict["discriminator_state_dict"], strict=strict)
             if "disc_optimizer_state_dict" in loaded_dict:
