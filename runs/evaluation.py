@@ -295,22 +295,23 @@ def held_health(
 
     rows = []
     for method, task, path in runs:
+        env, runner, ckpt, _ = load_run(
+            task,
+            path,
+            log_root=log_root,
+            device=device,
+            num_envs=num_envs,
+            seed=seed,
+            hold_command=True,
+            sets=[*NOMINAL, *sets],
+            teacher=teacher,
+        )
+        policy = runner.get_inference_policy(device=env.device)
         for vx in commands:
-            env, runner, ckpt, _ = load_run(
-                task,
-                path,
-                log_root=log_root,
-                device=device,
-                num_envs=num_envs,
-                seed=seed,
-                hold_command=True,
-                sets=[*NOMINAL, *sets],
-                teacher=teacher,
-            )
-            place(env, level=0, command=(vx, 0.0, 0.0))
-            h = held_command_health(env, runner.get_inference_policy(device=env.device), (vx, 0.0, 0.0), steps)
-            env.close()
+            place(env, level=0, command=(vx, 0.0, 0.0))  # resets every robot: a fresh episode per command
+            h = held_command_health(env, policy, (vx, 0.0, 0.0), steps)
             rows.append({"method": method, "run": str(path), "checkpoint": ckpt.name, "vx": vx, **h})
+        env.close()
     return rows
 
 

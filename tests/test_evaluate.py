@@ -343,3 +343,18 @@ def test_footholds_classes_spheres_and_counts_the_steps_before_each_fall(runs, c
     argv = [run, "--num_envs", "12", "--steps", "5", "--levels", "0", "--set", "env.termination.min_base_height=5.0"]
     assert footholds.main(argv) == 0
     assert "stairs_down" in capsys.readouterr().out
+
+
+def test_held_gait_health_of_the_shipped_teacher(tmp_path):
+    """``--held``: one record per run and command in held.json and a row each in held.md; the shipped
+    teacher stays up and walks faster under the faster of two held forward commands (one env build,
+    a fresh episode per command)."""
+    out = tmp_path / "held"
+    argv = ["--run", "shipped=resources/teachers/casbot_teacher", "--held", "0.3", "0.8"]
+    assert evaluate.main(argv + ["--device", "cpu", "--num_envs", "4", "--steps", "150", "--out", str(out)]) == 0
+    rows = json.loads((out / "held.json").read_text())["rows"]
+    assert [(r["method"], r["vx"]) for r in rows] == [("shipped", 0.3), ("shipped", 0.8)]
+    assert all(r["falls"] == 0 for r in rows)
+    assert 0.1 < rows[0]["speed"] < rows[1]["speed"]
+    assert all(0.0 <= r["torque_at_limit"] <= 1.0 and r["foot_force_p50"] <= r["foot_force_p90"] for r in rows)
+    assert len((out / "held.md").read_text().splitlines()) == 2 + len(rows)
