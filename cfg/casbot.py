@@ -101,11 +101,16 @@ class RewardsCfg:
     velocity_mismatch: RewardTerm = _term(R.velocity_mismatch, 0.5, w=5.0)
     tracking_lin_vel: RewardTerm = _term(R.tracking_lin_vel, 1.4, w=5.0, planar=False)
     tracking_ang_vel: RewardTerm = _term(R.tracking_ang_vel, 1.1, w=5.0, yaw_only=False, filter_s=0.0)
-    contact_forces: RewardTerm = _term(R.contact_forces, -0.05, threshold=400.0, max_excess=100.0)
+    # The table's max(F - 400, 0, 100) x -0.05 puts its threshold below this robot's weight (46 kg:
+    # 451 N) and stops growing at 500 N. The default is the paper's source codebases' (EngineAI)
+    # (F - 500).clip(0, 350) x -0.02, part of the recipe that won the GPU A/B (docs/actuators.md).
+    contact_forces: RewardTerm = _term(R.contact_forces, -0.02, threshold=500.0, max_excess=350.0)
     contact_pattern: RewardTerm = _term(R.contact_pattern, 1.4, w=float("inf"))
     feet_clearance: RewardTerm = _term(R.feet_clearance, 1.6, w=500.0)
     collision: RewardTerm = _term(R.collision, -0.5, threshold=0.1)
-    action_smoothness: RewardTerm = _term(R.action_smoothness, -0.003, first=0.0, magnitude=0.0)
+    # The table's second difference plus the source codebases' first difference and magnitude (the
+    # table is silent on them; part of the A/B winner, docs/actuators.md).
+    action_smoothness: RewardTerm = _term(R.action_smoothness, -0.003, first=1.0, magnitude=0.05)
     joint_acceleration: RewardTerm = _term(R.joint_acceleration, -1e-9)
     joint_torque: RewardTerm = _term(R.joint_torque, -1e-9)
     # The table prints +2e-5 for joint power, a regularisation term; a penalty needs a negative weight.
@@ -117,10 +122,13 @@ class RewardsCfg:
     # or touches the ground with its base (not on time-outs), added after the clip
     # (--set env.rewards.termination.weight=-200.0: -4 per fall at dt 0.02). See envs.mdp.rewards.termination.
     termination: RewardTerm = _term(R.termination, 0.0, after_clip=True)
-    # Not in the paper's table (off): the source codebases' terms that pay for walking at the commanded
-    # speed (humanoid-gym / EngineAI weights 0.5 and 0.2). See envs.mdp.rewards.track_vel_hard, low_speed.
-    track_vel_hard: RewardTerm = _term(R.track_vel_hard, 0.0, w=10.0, linear=0.2)
-    low_speed: RewardTerm = _term(R.low_speed, 0.0, low=0.5, high=1.2, min_command=0.1)
+    # Not in the paper's table, on by default: the source codebases' terms that pay for walking at the
+    # commanded speed (humanoid-gym / EngineAI weights 0.5 and 0.2). Under the table's terms alone the
+    # teacher learns to stand, which earns half the tracking reward at the first commands (|v| <= 0.5
+    # m/s): 0.00 of a held 0.5 m/s command after 1110 iterations, 0.68 with these terms (the GPU A/B
+    # of docs/actuators.md). See envs.mdp.rewards.track_vel_hard, low_speed.
+    track_vel_hard: RewardTerm = _term(R.track_vel_hard, 0.5, w=10.0, linear=0.2)
+    low_speed: RewardTerm = _term(R.low_speed, 0.2, low=0.5, high=1.2, min_command=0.1)
     scale_by_dt: bool = True
     """Multiply weights by the control dt (legged_gym convention)."""
     only_positive: bool = True

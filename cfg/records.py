@@ -22,7 +22,8 @@ Reading rules:
   the task's config, and one ``RecordWarning`` names every such field; except the fields of
   ``TRAINED_BEFORE``, whose default changed when they were added: a record without one was trained
   with the value given there (the stiff servos, the restitution mapping that kept the damping ratio
-  alone). Where a default is not how the run trained, write the value into the run's ``config.json``.
+  alone, the source codebases' reward terms at weight 0). Where a default is not how the run
+  trained, write the value into the run's ``config.json``.
 - A key of ``REMOVED`` (a switch that left the code after losing its A/B) is dropped with a
   ``RecordWarning``.
 
@@ -50,8 +51,15 @@ T = TypeVar("T")
 TRAINED_BEFORE: dict[str, Any] = {
     "env.control.actuator": "stiff",
     "env.randomization.restitution_keeps_stiffness": False,
+    # the source codebases' speed terms and smoothness items were added at weight 0
+    "env.rewards.track_vel_hard.weight": 0.0,
+    "env.rewards.low_speed.weight": 0.0,
+    "env.rewards.action_smoothness.params.first": 0.0,
+    "env.rewards.action_smoothness.params.magnitude": 0.0,
 }
-"""Fields whose value in a record that predates them is not today's default, and that value."""
+"""Config paths whose value in a record that predates them is not today's default, and that value.
+A path may lead into a field the record lacks (``env.rewards.low_speed.weight``: a record without
+``low_speed`` gets today's term at that weight) or name a dict key (a reward term's ``params``)."""
 
 REMOVED: frozenset[str] = frozenset({"env.commands.curriculum_window"})
 """Keys that older records hold and this code ignores (the behaviour they selected is gone)."""
@@ -194,9 +202,31 @@ def _dict(key: str, value: dict, default: dict | None, kind: Any, report: _Repor
             report.unknown.append(f"{key}.{k}")
     for k, v in default.items():
         if k not in value:
-            out[k] = copy.deepcopy(v)
-            report.missing.append(f"{key}.{k}")
+            out[k] = _as_trained(f"{key}.{k}", copy.deepcopy(v), report)
     return out
+
+
+def _as_trained(key: str, value: Any, report: _Report) -> Any:
+    """``value`` (a copy of today's default of the field or dict key ``key``, which the record lacks)
+    with every ``TRAINED_BEFORE`` entry at or under ``key`` applied; each gap goes into ``report``."""
+    hits = []
+    for path, v in TRAINED_BEFORE.items():
+        if path == key:
+            value = copy.deepcopy(v)
+        elif path.startswith(key + "."):
+            *parents, last = path[len(key) + 1 :].split(".")
+            obj = value
+            for part in parents:
+                obj = obj[part] if isinstance(obj, dict) else getattr(obj, part)
+            if isinstance(obj, dict):
+                obj[last] = copy.deepcopy(v)
+            else:
+                setattr(obj, last, copy.deepcopy(v))
+        else:
+            continue
+        hits.append(repr(v) if path == key else f"{path[len(key) + 1 :]} = {v!r}")
+    report.missing.append(f"{key} (as trained: {', '.join(hits)})" if hits else key)
+    return value
 
 
 def _dataclass(key: str, value: dict, default: Any, report: _Report) -> Any:
@@ -218,12 +248,8 @@ def _dataclass(key: str, value: dict, default: Any, report: _Report) -> Any:
             continue
         if name in value:
             kwargs[name] = _read(f"{key}.{name}", hints.get(name), value[name], getattr(default, name), report)
-        elif f"{key}.{name}" in TRAINED_BEFORE:
-            kwargs[name] = copy.deepcopy(TRAINED_BEFORE[f"{key}.{name}"])
-            report.missing.append(f"{key}.{name} (as trained: {TRAINED_BEFORE[f'{key}.{name}']!r})")
         else:
-            kwargs[name] = copy.deepcopy(getattr(default, name))
-            report.missing.append(f"{key}.{name}")
+            kwargs[name] = _as_trained(f"{key}.{name}", copy.deepcopy(getattr(default, name)), report)
     return cls(**kwargs)
 
 

@@ -633,16 +633,16 @@ def test_reward_breakdown_sums_to_the_step_reward():
     cfg.rewards.only_positive = False
     env = CasbotLocomotionEnv(cfg, "cpu")
     env.step(0.3 * torch.randn(4, 12))
-    env.foot_forces[0] = torch.tensor([450.0, 700.0])  # 50 N over the threshold, and one capped at 100 N
+    env.foot_forces[0] = torch.tensor([550.0, 900.0])  # 50 N over the 500 N threshold, and one capped at 350 N
     r = env.reward_breakdown()
     assert r.shape == (len(env.active_reward_names), 4)
     assert "contact_forces" in env.active_reward_names and "collision" in env.active_reward_names
     torch.testing.assert_close(r.sum(0), env._compute_rewards())
     # one row by hand: the contact-force penalty of the recorded foot forces
     cf = env.reward_terms["contact_forces"]
-    want = (env.foot_forces - 400.0).clamp(0.0, 100.0).sum(-1) * cf.weight * env.dt
+    want = (env.foot_forces - 500.0).clamp(0.0, 350.0).sum(-1) * cf.weight * env.dt
     torch.testing.assert_close(r[env.active_reward_names.index("contact_forces")], want)
-    assert float(want[0]) == pytest.approx(150.0 * -0.05 * env.dt)
+    assert float(want[0]) == pytest.approx(400.0 * -0.02 * env.dt)
 
 
 def test_restitution_keeps_stiffness_bounces_near_the_table_value():

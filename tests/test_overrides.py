@@ -30,7 +30,7 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
         [
             "env.rewards.only_positive=false",  # bool
             "env.rewards.contact_forces.weight=-0.01",  # float field of a reward term
-            "env.rewards.contact_forces.params.threshold=500",  # dict entry, int widened to float
+            "env.rewards.contact_forces.params.threshold=600",  # dict entry, int widened to float
             "env.commands.resample_time_s=20",  # float from an int
             "env.terrain.num_levels=5",  # int
             "env.randomization.friction=[0.3, 1.0]",  # tuple from a list
@@ -44,7 +44,7 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
     env, agent = r["env"], r["agent"]
     assert env.rewards.only_positive is False
     assert env.rewards.contact_forces.weight == -0.01
-    assert env.rewards.contact_forces.params["threshold"] == 500.0
+    assert env.rewards.contact_forces.params["threshold"] == 600.0
     assert isinstance(env.rewards.contact_forces.params["threshold"], float)
     assert env.commands.resample_time_s == 20.0 and isinstance(env.commands.resample_time_s, float)
     assert env.terrain.num_levels == 5
@@ -55,7 +55,7 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
     assert agent.actor["hidden_dims"] == [256, 128]
     assert agent.experiment_name == "ablation"
     assert (
-        done[0] == "env.rewards.only_positive=false" and done[2] == "env.rewards.contact_forces.params.threshold=500.0"
+        done[0] == "env.rewards.only_positive=false" and done[2] == "env.rewards.contact_forces.params.threshold=600.0"
     )
     # the canonical form applies again to the same result
     again = roots()

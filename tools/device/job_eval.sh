@@ -3,15 +3,15 @@
 # teacher under held forward commands (evaluate.py --held: nominal robot, level 0), then
 # evaluate.py over the rough-terrain runs (4096 robots over the 4 types, levels 0-9, commands
 # U[-1.5, 1.5] m/s, one 20 s episode: the bar of docs/actuators.md).
-#   EVAL_RUNS="ab_stiff_flat ab_derived_flat ab_src_flat ab_derived_rough" ROUGH="ab_derived_rough" bash tools/device/job_eval.sh
+#   EVAL_RUNS="ab_stiff_src_rough ab_fullcmd_rough" ROUGH="ab_fullcmd_rough" bash tools/device/job_eval.sh
 # Writes $OUT/eval.tar.xz (held/held.json + held.md, eval4096/results.json + table.md).
 # DEVICE=cpu NE_HELD=4 STEPS_HELD=60 NE_BIG=8 STEPS_BIG=10 tries it on a CPU.
 set -u
 export PYTHONPATH=/tmp/site:.
 export PYTHONUNBUFFERED=1
 LOGS=${LOGS:-/tmp/logs}
-EVAL_RUNS=${EVAL_RUNS:-"ab_stiff_flat ab_derived_flat ab_src_flat ab_derived_rough"}
-ROUGH=${ROUGH:-"ab_derived_rough"}
+EVAL_RUNS=${EVAL_RUNS:-"ab_stiff_src_rough ab_fullcmd_rough"}
+ROUGH=${ROUGH:-"ab_fullcmd_rough"}
 DEVICE=${DEVICE:-cuda:0}
 EV=/tmp/eval; rm -rf "$EV"; mkdir -p "$EV"
 held=(--run shipped=resources/teachers/casbot_teacher)

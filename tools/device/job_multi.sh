@@ -4,27 +4,33 @@
 #   T0=$(date +%s) BUDGET=540 RUNS="s16n" NE=8192 bash tools/device/job_multi.sh
 # On a short lease: PACK_S=30 reserves 15 s less for packing. The Warp cache is not packed (four runs fill
 # the 8 files a call returns); NO_CACHE=0 packs it.
-# Specs: the actuator A/B of docs/actuators.md (4096 envs each, side by side on one card).
+# Specs: the actuator and reward A/B of docs/actuators.md (4096 envs each, side by side on one card).
 source tools/device/common.sh
 NE=${NE:-4096}
-RUNS=${RUNS:-"ab_stiff_flat ab_derived_flat ab_src_flat ab_derived_rough"}
+RUNS=${RUNS:-"ab_stiff_src_rough ab_fullcmd_rough"}
 PACK_S=${PACK_S:-45}      # seconds kept for packing at the end
 TEACHER=${TEACHER:-resources/teachers/casbot_teacher}
 FLAT=(--set env.terrain.kind=flat)
-# the paper's source codebases (EngineAI zqsa01/PM01): speed terms, first-difference smoothness, and
-# their contact-force penalty (|F| - 500).clip(0, 350) x -0.02 (the table's 400 N is below this robot's weight)
-SRC=(--set env.rewards.track_vel_hard.weight=0.5 --set env.rewards.low_speed.weight=0.2
-     --set env.rewards.action_smoothness.params.first=1.0 --set env.rewards.action_smoothness.params.magnitude=0.05
-     --set env.rewards.contact_forces.params.threshold=500
-     --set env.rewards.contact_forces.params.max_excess=350 --set env.rewards.contact_forces.weight=-0.02)
+# the paper's reward table alone: without the source codebases' speed terms and first-difference
+# smoothness, with its contact-force penalty max(F - 400, 0, 100) x -0.05 (the defaults add the former
+# and use EngineAI's (F - 500).clip(0, 350) x -0.02: docs/actuators.md, "Reward terms")
+TABLE=(--set env.rewards.track_vel_hard.weight=0.0 --set env.rewards.low_speed.weight=0.0
+       --set env.rewards.action_smoothness.params.first=0.0 --set env.rewards.action_smoothness.params.magnitude=0.0
+       --set env.rewards.contact_forces.params.threshold=400 --set env.rewards.contact_forces.params.max_excess=100
+       --set env.rewards.contact_forces.weight=-0.05)
+STIFF=(--set env.control.actuator=stiff)
+# the paper's commands: U[-1.5, 1.5] m/s from the start, no command curriculum
+FULLCMD=(--set env.commands.curriculum=false --set env.commands.init_lin_vel=1.5 --set env.commands.init_yaw=1.0)
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
-    ab_stiff_flat) TASK=casbot_teacher; SETS=(--set env.control.actuator=stiff "${FLAT[@]}") ;;  # the stiff servos
-    ab_derived_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                                # the default
-    ab_src_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}" "${SRC[@]}") ;;                        # + source terms
-    ab_stiff_rough) TASK=casbot_teacher; SETS=(--set env.control.actuator=stiff) ;;
-    ab_derived_rough) TASK=casbot_teacher; SETS=() ;;                                           # train.py defaults
-    ab_src_rough) TASK=casbot_teacher; SETS=("${SRC[@]}") ;;
+    ab_stiff_flat) TASK=casbot_teacher; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
+    ab_table_flat) TASK=casbot_teacher; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
+    ab_default_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                            # train.py defaults
+    ab_stiff_rough) TASK=casbot_teacher; SETS=("${STIFF[@]}" "${TABLE[@]}") ;;
+    ab_table_rough) TASK=casbot_teacher; SETS=("${TABLE[@]}") ;;
+    ab_default_rough) TASK=casbot_teacher; SETS=() ;;
+    ab_stiff_src_rough) TASK=casbot_teacher; SETS=("${STIFF[@]}") ;;       # stiff servos, default rewards
+    ab_fullcmd_rough) TASK=casbot_teacher; SETS=("${FULLCMD[@]}") ;;       # defaults, the paper's commands
     student) TASK=casbot_student; SETS=(--teacher "$TEACHER" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
   esac
