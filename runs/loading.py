@@ -85,7 +85,9 @@ def rollout_env_cfg(
 
 def rollout_teacher(task: Task, record: dict, run_dir: Path, env: Any, teacher: str | None, log_root: Path) -> dict:
     """The frozen teacher of a student run: ``teacher`` (a run or checkpoint) where given, else the
-    checkpoint the run's record names, which must be on this machine."""
+    checkpoint the run's record names where it is on this machine, else (a packed student) the
+    teacher actor the record's ``teacher_spec`` describes, untrained: a rollout runs the student's
+    actor only, the teacher acts in training alone."""
     from tmp_rsl.teacher import TeacherError, load_teacher_spec, resolve_teacher
 
     recorded = record.get("teacher")
@@ -94,6 +96,8 @@ def rollout_teacher(task: Task, record: dict, run_dir: Path, env: Any, teacher: 
             t_dir, t_ckpt = resolve_teacher(teacher, log_root / (task.teacher_task or ""))
         elif recorded and Path(recorded).is_file():
             t_dir, t_ckpt = Path(recorded).parent, Path(recorded)
+        elif isinstance(record.get("teacher_spec"), dict):
+            return {**record["teacher_spec"], "state_dict": None, "path": recorded}
         else:
             raise RunError(
                 f"student run {run_dir} names teacher {recorded!r}, which is not on this machine"

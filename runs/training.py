@@ -334,14 +334,18 @@ def run_record(
     task: Task, device: str, train_cfg: dict, env: Any, env_cfg: EnvCfg, items: list[str], world: int, tf32: bool
 ) -> dict:
     """The run's ``config.json``: task, device, resolved agent and env configs, observation widths,
-    the ``--set`` items, world size and TF32 (the teacher as its checkpoint path)."""
+    the ``--set`` items, world size and TF32. A student's teacher appears as its checkpoint path
+    (``teacher``) and its actor's class and observation groups (``teacher_spec``, enough to build the
+    frozen teacher of a rollout where the checkpoint is not at hand: ``runs.loading.rollout_teacher``)."""
     from cfg.overrides import jsonable
 
+    teacher = train_cfg.get("teacher") or {}
     return {
         "task": task.name,
         "device": device,
         "agent": {k: v for k, v in train_cfg.items() if k != "teacher"},
-        "teacher": (train_cfg.get("teacher") or {}).get("path"),
+        "teacher": teacher.get("path"),
+        "teacher_spec": {k: teacher[k] for k in ("actor", "obs_groups")} if teacher else None,
         "env": jsonable(dataclasses.asdict(env_cfg)),
         "obs_dims": env_dims(env),
         "num_actions": env.num_actions,

@@ -131,7 +131,7 @@ def test_export_onnx_runs_a_batch_of_64_in_onnxruntime(exported):
 def test_shipped_teacher_walks_in_native_mujoco(exported):
     """The exported shipped teacher, driven by the deploy loop in native MuJoCo on flat ground at a
     held 0.5 m/s for 10 s (its privileged frame from the simulator), stays up and walks forward.
-    Measured on the CPU: +0.45 m/s, 0 falls (training env: +0.46 m/s); threshold 0.25 m/s."""
+    Measured on the CPU: +0.347 m/s, 0 falls (training env: +0.345 m/s); threshold 0.25 m/s."""
     out, _ = exported
     spec, policy = load_policy(out)
     robot = SimRobot(build_model(spec, SceneCfg()), spec)

@@ -167,20 +167,21 @@ def test_action_std_range_bounds_the_policy_noise_and_is_recorded(tmp_path):
 
 def test_a_std_outside_its_range_is_projected_into_it_and_keeps_learning(tmp_path):
     """rsl-rl clamps the std parameter where it reads it, so an entry outside ``std_range`` has zero
-    gradient and stays frozen. The shipped teacher's std parameters (trained without a bound, 11 of
-    12 above 1.0, up to 11.0) loaded under ``std_range=[0.2, 1.0]`` are projected to the bound, the
-    one entry inside is kept, and one PPO iteration moves the entries at the bound."""
+    gradient and stays frozen. The shipped teacher's std parameters (trained without a bound, 8 of
+    12 below 0.2, down to 0.10) loaded under ``std_range=[0.2, 1.0]`` are projected to the bound,
+    the four entries inside are kept, and one PPO iteration moves the entries at the bound."""
     import torch
 
     from tmp_rsl.runners import std_projection
 
-    pack = torch.load("resources/teachers/casbot_teacher/model_962.pt", map_location="cpu", weights_only=False)
+    pack = torch.load("resources/teachers/casbot_teacher/model_2434.pt", map_location="cpu", weights_only=False)
     raw = pack["actor_state_dict"]["distribution.std_param"].float()
-    assert int((raw > 1.0).sum()) == 11 and float(raw.max()) > 10.0  # the pack's unbounded std entries
-    # the problem: rsl-rl's read-time clamp gives the entries above the bound no gradient
+    low = raw < 0.2
+    assert int(low.sum()) == 8 and float(raw.min()) < 0.11  # the pack's unbounded std entries
+    # the problem: rsl-rl's read-time clamp gives the entries below the bound no gradient
     param = torch.nn.Parameter(raw.clone())
     param.clamp(0.2, 1.0).sum().backward()
-    assert torch.equal(param.grad != 0, raw <= 1.0)
+    assert torch.equal(param.grad != 0, ~low)
     sets = ["--set", "agent.actor.distribution_cfg.std_range=[0.2, 1.0]"]
     init = ["--init_from", "resources/teachers/casbot_teacher"]
     args = train.parse_args(
@@ -192,7 +193,7 @@ def test_a_std_outside_its_range_is_projected_into_it_and_keeps_learning(tmp_pat
     runner.learn_for(1)
     after = runner.alg.actor.distribution.std_param.detach()
     assert bool(((after >= 0.2) & (after <= 1.0)).all())  # still in range after the optimiser steps
-    assert bool((after[raw > 1.0] != 1.0).any())  # entries at the bound learn (unprojected they stay frozen)
+    assert bool((after[low] != std[low]).any())  # entries at the bound learn (unprojected they stay frozen)
     assert std_projection(torch.nn.Linear(2, 2)) is None  # no distribution: nothing to project
 
 

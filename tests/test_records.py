@@ -21,6 +21,7 @@ from runs.training import build
 
 ARGS = ["--device", "cpu", "--num_envs", "4", "--terrain_levels", "2", "--max_iterations", "1"]
 PACK = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
+STUDENT_PACK = PACK.parents[1] / "students" / "casbot_student"
 
 
 def record_of(cfg) -> dict:
@@ -183,22 +184,26 @@ def test_from_record_does_not_touch_the_default_or_the_record():
     assert rec == before and default.rewards.collision.params["threshold"] == 0.1
 
 
-def test_the_shipped_pack_records_every_field_and_the_stiff_actuators():
-    """The shipped teacher's config.json is complete for this code's EnvCfg (a field added to
-    EnvCfg needs its value in that record: the one the teacher trained with), and it loads with
-    the actuator model, lag reading and restitution mapping it was trained with."""
-    record = read_record(PACK)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", RecordWarning)
-        cfg = env_from_record(record["env"], get_task(record["task"]).env_cfg())
-    assert cfg.control.actuator == "stiff" and cfg.control.action_scale == 0.25
-    assert cfg.randomization.lag_step_s == 0.001 and cfg.randomization.restitution_keeps_stiffness is False
-    assert cfg.commands.curriculum_interval_s == 0.0
-    assert cfg.rewards.termination.weight == 0.0 and not cfg.rewards.tracking_lin_vel.after_clip
-    # its recorded --set items are already in its env section
-    again = copy.deepcopy(cfg)
-    apply_overrides({"env": again}, [o for o in record["overrides"] if o.startswith("env.")])
-    assert again == cfg
+def test_the_shipped_packs_record_every_field_and_train_py_defaults():
+    """The shipped teacher's and student's config.json are complete for this code's EnvCfg (a field
+    added to EnvCfg needs its value in those records: the one the policy trained with), and both
+    were trained with ``train.py``'s defaults: their env sections equal the task's default env
+    (the seed, the number of envs and the teacher's reward ``--set`` items, since made defaults,
+    aside)."""
+    for pack in (PACK, STUDENT_PACK):
+        record = read_record(pack)
+        task = get_task(record["task"])
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", RecordWarning)
+            cfg = env_from_record(record["env"], task.env_cfg())
+        default = task.env_cfg()
+        default.num_envs, default.seed = cfg.num_envs, cfg.seed
+        assert cfg == default, pack
+        assert cfg.control.actuator == "derived" and cfg.randomization.restitution_keeps_stiffness is True
+        # its recorded --set items are already in its env section
+        again = copy.deepcopy(cfg)
+        apply_overrides({"env": again}, [o for o in record["overrides"] if o.startswith("env.")])
+        assert again == cfg
 
 
 def test_read_record_errors_name_the_file(tmp_path):

@@ -688,7 +688,7 @@ def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_e
     arguments; float32 acts identically, float16 weights within half precision, normaliser kept."""
     from rsl_rl.utils import resolve_class
 
-    from tmp_rsl.teacher import load_teacher_spec, pack_teacher, resolve_teacher
+    from tmp_rsl.teacher import load_teacher_spec, pack_actor, resolve_teacher
 
     root, run = teacher_run
     dims = env_dims(student_env)
@@ -704,8 +704,8 @@ def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_e
             return actor(obs), spec["state_dict"]
 
     full, full_sd = actions(run)
-    f32 = pack_teacher(run, tmp_path / "f32")
-    f16 = pack_teacher(run, tmp_path / "f16", half=True)
+    f32 = pack_actor(run, tmp_path / "f32")
+    f16 = pack_actor(run, tmp_path / "f16", half=True)
     a32, _ = actions(tmp_path / "f32")
     a16, sd16 = actions(tmp_path / "f16")
     assert torch.equal(a32, full)
@@ -723,23 +723,69 @@ def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_e
     assert rc == 0 and (root / "casbot_student" / "from_f16" / "model_0.pt").is_file()
 
 
-def test_a_new_student_drives_its_teachers_servos(teacher_run):
+def test_packed_student_plays_without_its_teachers_checkpoint(teacher_run, tmp_path):
+    """A student run records its teacher's actor class and groups (``teacher_spec``); its pack
+    (``pack_actor``) loads for a rollout after the teacher's checkpoint is gone and acts exactly as
+    the run did with its teacher at hand; without ``teacher_spec`` the error names ``--teacher``."""
+    import shutil
+
+    from runs import RunError
+    from runs.loading import load_run
+    from tmp_rsl.teacher import pack_actor
+
+    root, run = teacher_run
+    teacher = tmp_path / "teacher"
+    pack_actor(run, teacher, half=True)
+    rc = train.main(
+        ["--task", "casbot_student", "--teacher", str(teacher), "--max_iterations", "1"]
+        + ["--run_name", "to_pack", "--log_root", str(root)]
+        + ARGS
+    )
+    student = root / "casbot_student" / "to_pack"
+    record = json.loads((student / "config.json").read_text())
+    assert rc == 0 and record["teacher_spec"]["obs_groups"] == ["policy", "privileged"]
+    pack_actor(student, tmp_path / "student")
+    assert set(torch.load(tmp_path / "student" / "model_0.pt", weights_only=False)) == {
+        "actor_state_dict",
+        "iter",
+        "infos",
+    }
+    ref = load_run(None, student, device="cpu", num_envs=2)
+    obs = ref.env.get_observations()
+    with torch.no_grad():
+        a_ref = ref.runner.get_inference_policy(device="cpu")(obs)
+    shutil.rmtree(teacher)
+    packed = load_run(None, tmp_path / "student", device="cpu", num_envs=2)
+    with torch.no_grad():
+        assert torch.equal(packed.runner.get_inference_policy(device="cpu")(obs), a_ref)
+    record.pop("teacher_spec")
+    (student / "config.json").write_text(json.dumps(record))
+    with pytest.raises(RunError, match="pass --teacher"):
+        load_run(None, student, device="cpu", num_envs=2)
+
+
+def test_a_new_student_drives_its_teachers_servos(teacher_run, tmp_path):
     """The student imitates its teacher's actions, so a new student run takes the teacher record's
-    control section: the stiff servos of the shipped pack, the derived ones of a run trained now;
-    a --set env.control item still goes on top."""
-    from pathlib import Path
+    control section: the derived servos of a run trained now, the stiff ones of a teacher whose
+    record names them (a copy of the run's record with ``control.actuator`` = ``stiff``)."""
+    import shutil
 
     from cfg import get_task
     from runs.training import teacher_control
 
-    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
     student = get_task("casbot_student")
     assert student.env_cfg().control.actuator == "derived"
-    opts = train.parse_args(["--task", "casbot_student", "--teacher", str(pack)])
-    assert teacher_control(opts, student).actuator == "stiff"
     _, run = teacher_run
     opts = train.parse_args(["--task", "casbot_student", "--teacher", str(run)])
     assert teacher_control(opts, student).actuator == "derived"
+    stiff = tmp_path / "stiff"
+    stiff.mkdir()
+    record = json.loads((run / "config.json").read_text())
+    record["env"]["control"]["actuator"] = "stiff"
+    (stiff / "config.json").write_text(json.dumps(record))
+    shutil.copy(next(run.glob("model_*.pt")), stiff / "model_0.pt")
+    opts = train.parse_args(["--task", "casbot_student", "--teacher", str(stiff)])
+    assert teacher_control(opts, student).actuator == "stiff"
 
 
 def test_shipped_teacher_loads_and_acts(student_env):
@@ -763,16 +809,17 @@ def test_shipped_teacher_loads_and_acts(student_env):
     assert int(actor.obs_normalizer.count) > 0  # trained normaliser statistics came along
 
 
-def _shipped_pack(command: list[float] | None, num_envs: int = 8):
-    """``(env, runner)`` of the shipped teacher as play.py rolls it out: ``num_envs`` robots at level 0
-    on the CPU, seed 0, ``command`` held (None: the env's own commands)."""
+def _shipped_pack(command: list[float] | None, num_envs: int = 8, pack: str = "teachers/casbot_teacher"):
+    """``(env, runner)`` of a shipped pack (``resources/<pack>``, default the teacher) as play.py
+    rolls it out: ``num_envs`` robots at level 0 on the CPU, seed 0, ``command`` held (None: the
+    env's own commands)."""
     from pathlib import Path
 
     from runs.loading import load_run, place
 
-    pack = Path(__file__).resolve().parents[1] / "resources" / "teachers" / "casbot_teacher"
+    folder = Path(__file__).resolve().parents[1] / "resources" / pack
     env, runner, _, _ = load_run(
-        "casbot_teacher", pack, device="cpu", num_envs=num_envs, seed=0, hold_command=command is not None
+        None, folder, device="cpu", num_envs=num_envs, seed=0, hold_command=command is not None
     )
     place(env, level=0, command=command)
     return env, runner
@@ -782,9 +829,9 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
     """Behaviour of the shipped teacher against the PD stand (zero actions) under the paper's
     randomization, 8 robots at level 0 of the curriculum terrain for 250 control steps (5 s),
     commands from the initial 0.5 m/s range: the teacher falls at most twice, the stand at least 6
-    times (measured with the shipped pack: 0 / 0 teacher falls and 10 / 15 stand falls for seeds
-    0 / 1), and the teacher tracks the commands better (0.30 / 0.25 m/s against the stand's
-    0.55 / 0.63)."""
+    times (measured with the shipped pack: 0 / 0 teacher falls and 22 / 20 stand falls for seeds
+    0 / 1), and the teacher tracks the commands better (0.39 / 0.28 m/s against the stand's
+    0.66 / 0.75)."""
     from runs.rollout import rollout
 
     results = {}
@@ -800,12 +847,12 @@ def test_shipped_teacher_stays_up_where_zero_actions_fall():
 
 
 def _held_command_rollout(
-    command: list[float], num_envs: int = 8, steps: int = 200
+    command: list[float], num_envs: int = 8, steps: int = 200, pack: str = "teachers/casbot_teacher"
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """The shipped teacher's robots under a held ``(vx, vy, yaw)`` command: each robot's mean
+    """A shipped pack's robots under a held ``(vx, vy, yaw)`` command: each robot's mean
     forward velocity [m/s] and body yaw rate [rad/s] over control steps 50 to ``steps``, both
     ``(num_envs,)``."""
-    env, runner = _shipped_pack(command, num_envs)
+    env, runner = _shipped_pack(command, num_envs, pack)
     env.cfg.commands.resample_time_s = 1e9  # hold the command
     policy = runner.get_inference_policy(device=env.device)
     obs, vx, wz = env.get_observations(), [], []
@@ -821,7 +868,7 @@ def _held_command_rollout(
 def test_shipped_teacher_walks_forward_under_a_forward_command():
     """The shipped teacher walks: 8 robots at level 0 under a held (vx, vy, yaw) = (0.5, 0, 0)
     command move forward at > 0.3 m/s on average over steps 50-200 (measured with the shipped pack:
-    0.45 / 0.45 for seeds 0 / 1, slowest robot 0.35 / 0.26; a teacher that steps in place gives about
+    0.35 / 0.34 for seeds 0 / 1, slowest robot 0.27 / 0.30; a teacher that steps in place gives about
     0.1), and every robot moves forward."""
     per_robot, _ = _held_command_rollout([0.5, 0.0, 0.0])
     assert float(per_robot.mean()) > 0.3, per_robot
@@ -831,12 +878,21 @@ def test_shipped_teacher_walks_forward_under_a_forward_command():
 def test_shipped_teacher_turns_the_way_a_yaw_command_asks():
     """Under held yaw-rate commands of +0.5 and -0.5 rad/s (no walking command) the shipped teacher
     turns left and right: the mean yaw rates of 16 robots over steps 50-250 have opposite signs and
-    are > 0.2 rad/s apart. Measured with the shipped pack, trained with the filtered yaw-rate error:
-    +0.13 / -0.28 rad/s for seed 0, +0.20 / -0.07 for seed 1, +0.14 / -0.35 for seed 2. Its
-    predecessor, trained without that filter, turned right under both (-0.15 / -0.32, -0.22 / -0.30,
-    -0.49 / -0.22), so the test tells a teacher that follows yaw commands from one that does not."""
+    are > 0.2 rad/s apart (measured with the shipped pack: +0.30 / -0.13 rad/s for seed 0, +0.29 / -0.11 for seed 1).
+    A policy that does not follow yaw commands turns one way under both (the shipped student:
+    +0.34 / +0.25), so the test tells the two apart."""
     left, right = (float(_held_command_rollout([0.0, 0.0, yaw], 16, 250)[1].mean()) for yaw in (0.5, -0.5))
     assert left > 0.0 > right and left - right > 0.2, (left, right)
+
+
+def test_shipped_student_walks_forward_without_its_teacher_at_hand():
+    """resources/students/casbot_student loads from its record alone (its teacher's checkpoint is
+    not in the repository) and walks: 8 robots at level 0 under a held 0.5 m/s command move forward
+    at > 0.3 m/s on average over steps 50-200, every robot forward (measured: 0.43 / 0.32 for seeds
+    0 / 1, slowest robot 0.19 / 0.09)."""
+    per_robot, _ = _held_command_rollout([0.5, 0.0, 0.0], pack="students/casbot_student")
+    assert float(per_robot.mean()) > 0.3, per_robot
+    assert bool((per_robot > 0.05).all()), per_robot
 
 
 def test_slim_checkpoint_without_optimizer_loads_its_networks(teacher_run, tmp_path):

@@ -85,7 +85,9 @@ def build_teacher(obs, cfg: dict, sets: list[str], num_actions: int, device: str
     """The frozen teacher of a student algorithm from ``cfg["teacher"]`` (a ``load_teacher_spec`` dict).
 
     Adds the teacher's groups to ``cfg["obs_groups"]`` and resolves it for ``sets + ["teacher"]``
-    (in place, as rsl-rl's ``construct_algorithm`` does), then builds and loads the teacher model.
+    (in place, as rsl-rl's ``construct_algorithm`` does), then builds the teacher model and loads
+    ``cfg["teacher"]["state_dict"]``; a spec without one (a rollout of a packed student, whose
+    teacher acts only in training) keeps the initial weights.
     """
     tcfg = cfg.get("teacher")
     if not tcfg:
@@ -94,7 +96,8 @@ def build_teacher(obs, cfg: dict, sets: list[str], num_actions: int, device: str
     cfg["obs_groups"] = resolve_obs_groups(obs, cfg["obs_groups"], [*sets, "teacher"])
     t_class, t_cfg = resolve_class(tcfg["actor"])
     teacher = t_class(obs, cfg["obs_groups"], "teacher", num_actions, **t_cfg).to(device)
-    teacher.load_state_dict(tcfg["state_dict"])
+    if tcfg.get("state_dict") is not None:
+        teacher.load_state_dict(tcfg["state_dict"])
     return teacher
 
 
@@ -108,22 +111,35 @@ def half_weights(state_dict: dict) -> dict:
     }
 
 
-def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half: bool = False) -> Path:
-    """Copy a teacher run's ``config.json`` and an actor-only checkpoint into ``out_dir``.
+def pack_actor(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half: bool = False) -> Path:
+    """Copy a run's ``config.json`` and an actor-only checkpoint into ``out_dir``.
 
-    The packed folder is a valid ``--teacher`` argument (the student needs only the actor; the
-    critic and optimiser state are dropped, ~4x smaller). ``half`` stores the network weights as
-    float16 (half the size again; ``load_state_dict`` casts them back into the float32 model) and
-    keeps the observation normaliser's statistics in float32 (a float16 mean can be off by a
-    large fraction of a small std). Returns the written checkpoint path.
+    A packed teacher is a valid ``--teacher`` argument (the student needs only the actor; the
+    critic and optimiser state are dropped, ~4x smaller); a packed student plays, evaluates and
+    exports without its teacher's checkpoint: a record that names a teacher gets its
+    ``teacher_spec`` (actor class and observation groups, read from the teacher's own record where
+    the run's lacks it). ``half`` stores the network weights as float16 (half the size again;
+    ``load_state_dict`` casts them back into the float32 model) and keeps the observation
+    normaliser's statistics in float32 (a float16 mean can be off by a large fraction of a small
+    std). Returns the written checkpoint path.
     """
     run_dir, ckpt = resolve_teacher(str(run_dir), run_dir.parent, checkpoint)
     try:
         data = torch.load(ckpt, map_location="cpu", weights_only=False)
     except Exception as e:
-        raise TeacherError(f"teacher checkpoint {ckpt} cannot be read: {type(e).__name__}: {e}") from e
+        raise TeacherError(f"checkpoint {ckpt} cannot be read: {type(e).__name__}: {e}") from e
     if not isinstance(data, dict) or "actor_state_dict" not in data:
-        raise TeacherError(f"teacher checkpoint {ckpt} has no actor_state_dict")
+        raise TeacherError(f"checkpoint {ckpt} has no actor_state_dict")
+    record = json.loads((run_dir / "config.json").read_text())
+    if record.get("teacher") and not record.get("teacher_spec"):
+        t_record = Path(record["teacher"]).parent / "config.json"
+        try:
+            agent = json.loads(t_record.read_text())["agent"]
+            record["teacher_spec"] = {"actor": agent["actor"], "obs_groups": agent["obs_groups"]["actor"]}
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise TeacherError(
+                f"student run {run_dir} records no teacher_spec and its teacher's record {t_record} is unreadable ({e})"
+            ) from e
     out_dir.mkdir(parents=True, exist_ok=True)
     actor = data["actor_state_dict"]
     if half:
@@ -134,7 +150,7 @@ def pack_teacher(run_dir: Path, out_dir: Path, checkpoint: str | None = None, ha
     torch.save(slim, tmp)
     os.replace(tmp, dst)
     cfg_tmp = out_dir / "config.json.tmp"
-    cfg_tmp.write_text((run_dir / "config.json").read_text())
+    cfg_tmp.write_text(json.dumps(record, indent=2))
     os.replace(cfg_tmp, out_dir / "config.json")
     return dst
 
@@ -143,14 +159,14 @@ if __name__ == "__main__":
     import argparse
     import sys
 
-    ap = argparse.ArgumentParser(description="pack a teacher run (config.json + actor-only checkpoint)")
+    ap = argparse.ArgumentParser(description="pack a run (config.json + actor-only checkpoint)")
     ap.add_argument("run_dir", type=Path)
     ap.add_argument("out_dir", type=Path)
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--half", action="store_true", help="float16 network weights (normaliser stays float32)")
     a = ap.parse_args()
     try:
-        print(pack_teacher(a.run_dir, a.out_dir, a.checkpoint, a.half))
+        print(pack_actor(a.run_dir, a.out_dir, a.checkpoint, a.half))
     except TeacherError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)
