@@ -130,7 +130,10 @@ def pack_actor(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half
         raise TeacherError(f"checkpoint {ckpt} cannot be read: {type(e).__name__}: {e}") from e
     if not isinstance(data, dict) or "actor_state_dict" not in data:
         raise TeacherError(f"checkpoint {ckpt} has no actor_state_dict")
-    record = json.loads((run_dir / "config.json").read_text())
+    try:
+        record = json.loads((run_dir / "config.json").read_text())
+    except (OSError, ValueError) as e:
+        raise TeacherError(f"run record {run_dir / 'config.json'} unreadable: {e}") from e
     if record.get("teacher") and not record.get("teacher_spec"):
         t_record = Path(record["teacher"]).parent / "config.json"
         try:
