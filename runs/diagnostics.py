@@ -64,15 +64,27 @@ def held_parser(doc: str, steps: int) -> argparse.ArgumentParser:
 
 
 def add_forward(p: argparse.ArgumentParser) -> None:
-    """Add ``--forward VX [VX ...]``: hold these forward commands (vy = yaw = 0) instead of a script's own."""
+    """Add ``--forward VX [VX ...]`` (vy = yaw = 0) and ``--command VX VY YAW`` (repeatable): hold
+    these commands instead of a script's own."""
     p.add_argument(
         "--forward", type=float, nargs="+", metavar="VX", help="hold these forward commands (vy = yaw = 0) instead"
+    )
+    p.add_argument(
+        "--command",
+        type=float,
+        nargs=3,
+        action="append",
+        metavar=("VX", "VY", "YAW"),
+        help="hold this (vx [m/s], vy [m/s], yaw rate [rad/s]) command instead; repeatable, after --forward's",
     )
 
 
 def held_commands(a: argparse.Namespace, default: Sequence[Sequence[float]]) -> list[list[float]]:
-    """The commands to hold: ``[vx, 0, 0]`` per ``--forward`` value, else the script's ``default``."""
-    return [[vx, 0.0, 0.0] for vx in a.forward] if getattr(a, "forward", None) else [list(c) for c in default]
+    """The commands to hold: ``[vx, 0, 0]`` per ``--forward`` value, then each ``--command``, else
+    the script's ``default``."""
+    cmds = [[vx, 0.0, 0.0] for vx in getattr(a, "forward", None) or []]
+    cmds += [list(c) for c in getattr(a, "command", None) or []]
+    return cmds or [list(c) for c in default]
 
 
 def load_held(a: argparse.Namespace, cmd: Sequence[float] | None, with_runner: bool = False) -> tuple:

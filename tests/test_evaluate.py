@@ -358,3 +358,19 @@ def test_held_gait_health_of_the_shipped_teacher(tmp_path):
     assert 0.1 < rows[0]["speed"] < rows[1]["speed"]
     assert all(0.0 <= r["torque_at_limit"] <= 1.0 and r["foot_force_p50"] <= r["foot_force_p90"] for r in rows)
     assert len((out / "held.md").read_text().splitlines()) == 2 + len(rows)
+
+
+def test_diagnostics_hold_forward_then_full_commands_else_their_own():
+    """``--forward VX ...`` holds (vx, 0, 0) commands, each ``--command VX VY YAW`` one more, in that
+    order; without either a script holds its own list."""
+    import argparse
+
+    from runs.diagnostics import add_forward, held_commands
+
+    p = argparse.ArgumentParser()
+    add_forward(p)
+    a = p.parse_args(["--forward", "0.5", "1.0", "--command", "-0.5", "0", "0", "--command", "0", "0.5", "0.2"])
+    assert held_commands(a, [[9.0, 9.0, 9.0]]) == [[0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [-0.5, 0.0, 0.0], [0.0, 0.5, 0.2]]
+    assert held_commands(p.parse_args([]), [[1.0, 0.0, 0.0]]) == [[1.0, 0.0, 0.0]]
+    with pytest.raises(SystemExit):
+        p.parse_args(["--command", "0.5", "0"])  # three numbers or none

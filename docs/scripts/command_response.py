@@ -20,11 +20,17 @@ The same pair on the yaw rate's exponential moving average (time constant ``--ya
     python docs/scripts/command_response.py RUN --forward 1.0 --mirrored      # its mirror image: turns the other way?
     python docs/scripts/command_response.py RUN --forward 1.0 --symmetrized   # mean of the two: cannot turn
 
+    python docs/scripts/command_response.py RUN --command -0.5 0 0 --command 0 0.5 0   # backward, sideways
+
 Per command it also prints the range of the per-robot mean forward speeds and the resets (falls and
-time-outs) during the rollout. For a TMP student it adds the auxiliary head's estimate of the forward
+time-outs) during the rollout, and for a planar command the mean lateral speed, the share of the
+command the mean body velocity covers along it and the mean of ``tracking_lin_vel``'s kernel (the
+share of its largest the term pays). For a TMP student it adds the auxiliary head's estimate of the forward
 speed (read from the actor's first layer at every kept step) against the true speed: the mean of
 both, the per-step RMS error and their correlation.
 """
+
+import math
 
 from runs.diagnostics import add_forward, held_commands, held_parser, load_held
 
@@ -45,7 +51,7 @@ def main() -> None:
         if aux is not None:
             aux.eval()
         obs = env.get_observations()
-        wz, vx, acts, aux_vx, resets = [], [], [], [], 0
+        wz, vx, vy, vz, acts, aux_vx, resets = [], [], [], [], [], [], 0
         for t in range(a.steps):
             with torch.inference_mode():
                 if aux is not None and t >= a.warmup:  # the estimate at this step's state, before it
@@ -56,8 +62,11 @@ def main() -> None:
             if t >= a.warmup:
                 wz.append(env.base_ang_vel[:, 2].clone())
                 vx.append(env.base_lin_vel[:, 0].clone())
+                vy.append(env.base_lin_vel[:, 1].clone())
+                vz.append(env.base_lin_vel[:, 2].clone())
                 acts.append(act.clone())
-        wz, vx, acts = torch.stack(wz), torch.stack(vx), torch.stack(acts)  # (T, N), (T, N), (T, N, 12)
+        wz, vx, vy, vz = torch.stack(wz), torch.stack(vx), torch.stack(vy), torch.stack(vz)  # (T, N) each
+        acts = torch.stack(acts)  # (T, N, 12)
         dev = wz - wz.mean(0)
         hf = float(dev.square().mean().sqrt())
         power = torch.fft.rfft(dev, dim=0).abs().square().mean(1)[1:]  # (T//2,), the mean left out
@@ -79,7 +88,15 @@ def main() -> None:
         kf_now = float(torch.exp(-kw * (wz_f - cmd[2]).square()).mean())
         kf_on = float(torch.exp(-kw * (wz_f - wz_f.mean(0)).square()).mean())
         lo, hi = float(vx.mean(0).min()), float(vx.mean(0).max())  # per-robot mean forward speeds
-        est = ""
+        est, planar = "", math.hypot(cmd[0], cmd[1])
+        if planar > 0:  # the mean body velocity's component along the planar command, over the command
+            along = (float(vx.mean()) * cmd[0] + float(vy.mean()) * cmd[1]) / planar**2
+            # tracking_lin_vel's kernel per step (envs.mdp.rewards; v_z in it unless planar): the share
+            # of its largest the term pays
+            params = env.cfg.rewards.tracking_lin_vel.params
+            err = (vx - cmd[0]).square() + (vy - cmd[1]).square() + (0 if params.get("planar") else vz.square())
+            k_lin = float(torch.exp(-params.get("w", 5.0) * err).mean())
+            est += f"; vy {float(vy.mean()):+.3f} m/s, {along:.2f} of the command along it, lin kernel {k_lin:.3f}"
         if aux_vx:  # vx[t] is read after step t: the speed at step t's state is vx[t - 1]
             e, v = torch.stack(aux_vx)[1:], vx[:-1]
             rms = float((e - v).square().mean().sqrt())
