@@ -63,7 +63,7 @@ def held_parser(doc: str, steps: int) -> argparse.ArgumentParser:
     return p
 
 
-def add_forward(p: argparse.ArgumentParser) -> None:
+def add_held_commands(p: argparse.ArgumentParser) -> None:
     """Add ``--forward VX [VX ...]`` (vy = yaw = 0) and ``--command VX VY YAW`` (repeatable): hold
     these commands instead of a script's own."""
     p.add_argument(

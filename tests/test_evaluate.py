@@ -365,10 +365,10 @@ def test_diagnostics_hold_forward_then_full_commands_else_their_own():
     order; without either a script holds its own list."""
     import argparse
 
-    from runs.diagnostics import add_forward, held_commands
+    from runs.diagnostics import add_held_commands, held_commands
 
     p = argparse.ArgumentParser()
-    add_forward(p)
+    add_held_commands(p)
     a = p.parse_args(["--forward", "0.5", "1.0", "--command", "-0.5", "0", "0", "--command", "0", "0.5", "0.2"])
     assert held_commands(a, [[9.0, 9.0, 9.0]]) == [[0.5, 0.0, 0.0], [1.0, 0.0, 0.0], [-0.5, 0.0, 0.0], [0.0, 0.5, 0.2]]
     assert held_commands(p.parse_args([]), [[1.0, 0.0, 0.0]]) == [[1.0, 0.0, 0.0]]

@@ -32,7 +32,7 @@ both, the per-step RMS error and their correlation.
 
 import math
 
-from runs.diagnostics import add_forward, held_commands, held_parser, load_held
+from runs.diagnostics import add_held_commands, held_commands, held_parser, load_held
 
 COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.0, 0.0, 0.5], [0.0, 0.0, -0.5])
 
@@ -42,7 +42,7 @@ def main() -> None:
 
     p = held_parser(__doc__, steps=400)
     p.add_argument("--yaw_filter_s", type=float, default=0.25, help="time constant of the filtered yaw rate [s]")
-    add_forward(p)
+    add_held_commands(p)
     a = p.parse_args()
     for cmd in held_commands(a, COMMANDS):
         env, policy, runner = load_held(a, cmd, with_runner=True)

@@ -24,7 +24,7 @@ Steps in which a world resets are left out (the state after the step is the rese
 
 import types
 
-from runs.diagnostics import add_forward, held_commands, held_parser, load_held
+from runs.diagnostics import add_held_commands, held_commands, held_parser, load_held
 
 COMMANDS = ([0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.3, 0.3, 0.0], [0.0, 0.0, 0.5])
 
@@ -40,7 +40,7 @@ def main() -> None:
 
     p = held_parser(__doc__, steps=250)
     p.add_argument("--thresholds", type=float, nargs="*", default=[400.0, 500.0, 600.0, 700.0])
-    add_forward(p)
+    add_held_commands(p)
     a = p.parse_args()
     for cmd in held_commands(a, COMMANDS):
         env, policy = load_held(a, cmd)
