@@ -20,21 +20,27 @@ from cfg.agents import (
     ts_student_runner_cfg,
     ts_teacher_runner_cfg,
 )
-from cfg.casbot import EnvCfg
+from cfg.casbot import EnvCfg, commanded_walking
 
 
 def teacher_env_cfg() -> EnvCfg:
+    """The CASBOT SE env under the default recipe (``cfg.casbot.commanded_walking``)."""
+    return commanded_walking(EnvCfg())
+
+
+def paper_teacher_env_cfg() -> EnvCfg:
+    """The CASBOT SE env with the paper's reward table (the ``EnvCfg`` defaults)."""
     return EnvCfg()
 
 
 def student_env_cfg() -> EnvCfg:
-    cfg = EnvCfg()
+    cfg = teacher_env_cfg()
     cfg.observations.groups = ("policy", "privileged", "critic", "aux", "disc_state")
     return cfg
 
 
 def flat_env_cfg() -> EnvCfg:
-    cfg = EnvCfg()
+    cfg = teacher_env_cfg()
     cfg.terrain.kind = "flat"
     cfg.terrain.curriculum = False
     return cfg
@@ -43,6 +49,12 @@ def flat_env_cfg() -> EnvCfg:
 def flat_runner_cfg() -> RunnerCfg:
     cfg = teacher_runner_cfg()
     cfg.experiment_name = "casbot_teacher_flat"
+    return cfg
+
+
+def paper_runner_cfg() -> RunnerCfg:
+    cfg = teacher_runner_cfg()
+    cfg.experiment_name = "casbot_teacher_paper"
     return cfg
 
 
@@ -73,6 +85,14 @@ TASKS: dict[str, Task] = {
             False,
             "TMP teacher: PPO on proprio + privileged",
             method="teacher",
+        ),
+        Task(
+            "casbot_teacher_paper",
+            paper_teacher_env_cfg,
+            paper_runner_cfg,
+            False,
+            "TMP teacher under the paper's reward table",
+            method="teacher_paper",
         ),
         Task(
             "casbot_teacher_flat",

@@ -232,6 +232,20 @@ class CommandsCfg:
     robot has turned. Off (default): the paper's uniform yaw-rate commands."""
     heading_stiffness: float = 0.5
     """Gain from heading error [rad] to yaw-rate command [rad/s] in heading mode."""
+    standing_share: float = 0.0
+    """Share of the draws that command standing still (vx = vy = yaw rate = 0; mjlab: 0.1)."""
+    forward_share: float = 0.0
+    """Share of the draws that command walking straight ahead: vx uniform in
+    ``[forward_min, forward range]``, vy = yaw rate = 0 (mjlab: 0.2). In heading mode these
+    worlds and the standing ones get a yaw-rate command of 0."""
+    forward_min: float = 0.3
+    """Slowest forward-only command [m/s] (``forward_share``; capped at the forward range)."""
+    curriculum_axes: str = "all"
+    """What the command curriculum widens. ``"all"``: |vx|, |vy| and the yaw rate together.
+    ``"forward"``: the forward range (vx > 0) alone, as legged_gym's rule; backward, lateral
+    and yaw-rate commands keep their initial ranges."""
+    curriculum_term: str = "tracking_lin_vel"
+    """The reward term whose per-second episode mean gates the command curriculum."""
 
 
 @dataclass
@@ -306,3 +320,41 @@ class EnvCfg:
     env_id_offset: int = 0
     """Global index of this process's first env (multi-GPU: rank x num_envs): env ``i`` starts in
     terrain column ``(i + env_id_offset) % num_terrains``, so the ranks together cover the columns."""
+
+
+def commanded_walking(cfg: EnvCfg) -> EnvCfg:
+    """The default recipe of every task (edits ``cfg`` in place and returns it): the reward table
+    trimmed to what learns commanded walking fast. Tracking dominates (planar and yaw-only kernels
+    ``exp(-4 e^2)`` at weights 2.0 / 1.0), no zero clip of the summed reward but a fall penalty
+    (Isaac Lab, mjlab), no gait-shaping terms (base height, velocity mismatch, contact pattern,
+    foot clearance, the source codebases' speed terms), a lighter default-pose term (0.3). Of the
+    commands, a tenth stand and a fifth walk straight ahead (mjlab's shares), and the command
+    curriculum widens the forward range alone (legged_gym's rule).
+
+    Measured on one H100, flat-ground teachers side by side, 2048 envs each (``docs/results.md``,
+    "The default recipe"): these rewards against the table's, speed / command in training 0.66
+    against 0.24 at ~2200 iterations; with the command shares and the forward-axis curriculum
+    against the same rewards without them, at ~1400 iterations: forward range 1.1 against 0.5 m/s,
+    held 1.0 m/s followed at 0.85 against 0.62. The table itself stays the dataclass defaults
+    above, trained by the task ``casbot_teacher_paper``."""
+    r = cfg.rewards
+    for name in (
+        "base_height",
+        "velocity_mismatch",
+        "contact_pattern",
+        "feet_clearance",
+        "track_vel_hard",
+        "low_speed",
+    ):
+        getattr(r, name).weight = 0.0
+    r.default_joint_pos.weight = 0.3
+    r.tracking_lin_vel.weight = 2.0
+    r.tracking_lin_vel.params.update(w=4.0, planar=True)
+    r.tracking_ang_vel.weight = 1.0
+    r.tracking_ang_vel.params.update(w=4.0, yaw_only=True)
+    r.only_positive = False
+    r.termination.weight = -200.0
+    c = cfg.commands
+    c.standing_share, c.forward_share = 0.1, 0.2
+    c.curriculum_axes = "forward"
+    return cfg

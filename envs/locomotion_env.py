@@ -34,6 +34,8 @@ from envs.mdp import gait
 from envs.mdp import randomization as dr
 from envs.mdp import rewards as R
 from envs.mdp.buffers import FrameStack, LagBuffer
+from envs.mdp.commands import VelocityCommands
+from envs.mdp.curriculum import TerrainCurriculum
 from envs.mdp.layout import ObsLayout, env_layout
 from envs.mdp.math import (
     euler_xyz_from_quat,
@@ -108,20 +110,11 @@ class CasbotLocomotionEnv(VecEnv):
         self._episode_start = torch.zeros(n, dtype=torch.long, device=dev)
         """``episode_length_buf`` at which each world's current episode began to be counted, ``(N,)``
         long: 0, except for the first episode after an assignment (rsl-rl's random initial lengths)."""
-        self.commands = torch.zeros(n, 3, device=dev)
-        self.heading_target = torch.zeros(n, device=dev)
-        """Target heading [rad] of each world, ``(N,)`` (``CommandsCfg.heading_command`` only)."""
-        self.cmd_lin_range = torch.tensor(cfg.commands.init_lin_vel, device=dev)
-        self.cmd_yaw_range = torch.tensor(cfg.commands.init_yaw, device=dev)
-        if cfg.commands.curriculum_interval_s < 0:
-            raise ValueError(f"commands.curriculum_interval_s must be >= 0, got {cfg.commands.curriculum_interval_s}")
-        self._cmd_widen_every = int(round(cfg.commands.curriculum_interval_s / self.dt))
-        self.cmd_widen_age = torch.tensor(0, dtype=torch.long, device=dev)
-        """Env steps since the command curriculum last decided, a scalar."""
-        self.cmd_window_sum = torch.zeros((), device=dev)
-        """Sum of the per-second ``tracking_lin_vel`` means of the time-outs since the last decision."""
-        self.cmd_window_count = torch.zeros((), device=dev)
-        """How many time-outs that sum holds."""
+        self.command_manager = VelocityCommands(cfg.commands, n, self.dt, dev)
+        """The velocity commands, their sampling and curriculum (``envs.mdp.commands``)."""
+        self.commands = self.command_manager.commands
+        """``(N, 3)`` vx, vy [m/s] (base frame), yaw rate [rad/s]: the command manager's tensor."""
+        self.heading_target = self.command_manager.heading_target
         self.actions = torch.zeros(n, self.num_actions, device=dev)
         self.last_actions = torch.zeros_like(self.actions)
         self.last_last_actions = torch.zeros_like(self.actions)
@@ -160,19 +153,16 @@ class CasbotLocomotionEnv(VecEnv):
         self.graph_mode = cfg.sim.use_cuda_graph and self.device.type == "cuda" and self.graph_scope in ("env", "split")
 
     def _setup_terrain_curriculum(self) -> None:
-        """Each world's terrain level (row) and column, its block origin, spawn point and commanded path."""
-        t = self.cfg.terrain
-        n, dev = self.num_envs, self.device
-        self.terrain_levels = torch.randint(0, t.max_init_level + 1, (n,), device=dev)
-        self.terrain_cols = (torch.arange(n, device=dev) + self.cfg.env_id_offset) % t.num_terrains
-        self.env_origins = self.tterrain.origins[self.terrain_levels, self.terrain_cols].clone()  # (N, 3)
-        if t.demotion not in ("commanded_path", "legged_gym"):
-            raise ValueError(f"terrain.demotion must be 'commanded_path' or 'legged_gym', got {t.demotion!r}")
-        self.spawn_xy = torch.zeros(n, 2, device=dev)
-        """Where each robot started its episode (world xy) [m], ``(N, 2)``."""
-        self.cmd_path = torch.zeros(n, 2, device=dev)
-        """Commanded planar velocity integrated along the robot's heading since its reset [m], ``(N, 2)``
-        (world frame): where a perfect tracker would be relative to ``spawn_xy``."""
+        """Each world's terrain block and the curriculum that moves it (``envs.mdp.curriculum``); the
+        env's ``terrain_levels``, ``terrain_cols``, ``env_origins``, ``spawn_xy``, ``cmd_path`` are
+        the curriculum's tensors."""
+        cfg = self.cfg
+        tc = TerrainCurriculum(
+            cfg.terrain, self.tterrain, self.num_envs, cfg.episode_length_s, cfg.env_id_offset, self.device
+        )
+        self.terrain_curriculum = tc
+        self.terrain_levels, self.terrain_cols, self.env_origins = tc.levels, tc.cols, tc.origins
+        self.spawn_xy, self.cmd_path = tc.spawn_xy, tc.cmd_path
 
     def _setup_lags(self) -> None:
         """Lag histories at control rate (actions) and physics rate (motor, IMU snapshots)."""
@@ -263,7 +253,13 @@ class CasbotLocomotionEnv(VecEnv):
             [k for k in range(len(self._active_terms)) if k not in after], dtype=torch.long, device=dev
         )
         self._log_names = [f"/rew/{k}" for k in names]
-        self._log_names += ["/terrain/level", "/commands/lin_vel_range", "/faults/count", "/faults/overflow"]
+        self._log_names += [
+            "/terrain/level",
+            "/commands/lin_vel_range",
+            "/commands/forward_range",
+            "/faults/count",
+            "/faults/overflow",
+        ]
         self._log_names += ["/rew/clipped_fraction", "/rew/clipped_by_contact_forces"]
         self._log_names += [f"/health/{k}" for k in HEALTH_NAMES]
         self._health = torch.zeros(len(HEALTH_NAMES), device=dev)
@@ -471,8 +467,8 @@ class CasbotLocomotionEnv(VecEnv):
             self._compute_state()
             if self._yaw_filter_alpha > 0:
                 self.yaw_rate_filtered.lerp_(self.base_ang_vel[:, 2], self._yaw_filter_alpha)
-            if c.terrain.demotion == "commanded_path":  # the step's command, turned by the robot's own yaw
-                self.cmd_path += self.dt * rotate_xy_by_yaw(self.commands[:, None, :2], self.euler[:, 2])[:, 0]
+            if self.terrain_curriculum.tracks_path:  # the step's command, turned by the robot's own yaw
+                self.terrain_curriculum.integrate(self.commands, self.euler[:, 2], self.dt)
             self.motor_hist.push(
                 torch.cat(
                     [self.sim.snap_qpos[:, :, self.leg_qpos_ids], self.sim.snap_qvel[:, :, self.leg_dof_ids]], dim=-1
@@ -491,7 +487,11 @@ class CasbotLocomotionEnv(VecEnv):
         with record_function("env/reset"):
             # commands due on the timer are drawn with the reset worlds' (one draw for both)
             self._reset(
-                dones, curriculum=c.terrain.curriculum, faults=faults, resample=self._commands_due(), fell=terminated
+                dones,
+                curriculum=c.terrain.curriculum,
+                faults=faults,
+                resample=self.command_manager.due(self.episode_length_buf),
+                fell=terminated,
             )
             self._compute_state(only=dones)
         with record_function("env/observations"):
@@ -614,6 +614,7 @@ class CasbotLocomotionEnv(VecEnv):
             [
                 self.terrain_levels.float().mean(),
                 self.cmd_lin_range.float(),
+                self.cmd_forward_range.float(),
                 self.fault_count.float(),
                 self.overflow_count.float(),
                 self._clipped_fraction,
@@ -663,11 +664,10 @@ class CasbotLocomotionEnv(VecEnv):
         if curriculum:
             moved = mask if faults is None else mask & ~faults
             # a partial episode (random initial length) is no verdict on its block
-            self._update_terrain_curriculum(moved & (self._episode_start == 0), fell)
+            xy = self.sim.qpos[:, :2]
+            self.terrain_curriculum.update(moved & (self._episode_start == 0), xy, self.commands, fell)
             self._update_command_curriculum(moved)
-        self.env_origins.copy_(
-            torch.where(mask[:, None], self.tterrain.origins[self.terrain_levels, self.terrain_cols], self.env_origins)
-        )
+        self.terrain_curriculum.assign_blocks(mask)
         with record_function("env/reset/randomization"):
             dr.sample(self, mask)
         with record_function("env/reset/sim_reset_worlds"):
@@ -685,8 +685,7 @@ class CasbotLocomotionEnv(VecEnv):
         qpos[:, 3:7] = quat_from_yaw(dr.uniform(-math.pi, math.pi, (n,), dev))
         m1 = mask[:, None]
         self.sim.qpos.copy_(torch.where(m1, qpos, self.sim.qpos))
-        self.spawn_xy.copy_(torch.where(m1, qpos[:, 0:2], self.spawn_xy))
-        self.cmd_path.masked_fill_(m1, 0.0)
+        self.terrain_curriculum.start_episodes(mask, qpos[:, 0:2])
         self.yaw_rate_filtered.masked_fill_(mask, 0.0)  # the robot starts at rest
         self.sim.qvel.masked_fill_(m1, 0.0)
         self.sim.qacc_warmstart.masked_fill_(m1, 0.0)
@@ -700,9 +699,9 @@ class CasbotLocomotionEnv(VecEnv):
         self.push_timer.masked_fill_(mask, 0.0)
         self.push_remaining.masked_fill_(mask, 0.0)
         self.push_wrench.masked_fill_(m1, 0.0)
-        self._resample_commands(mask if resample is None else mask | resample)
+        self.command_manager.resample(mask if resample is None else mask | resample)
         if self.cfg.commands.heading_command:  # every world, every step (_reset runs once per step)
-            self._update_heading_command()
+            self.command_manager.update_heading(yaw_from_quat(self.sim.qpos[:, 3:7]))
         zeros_a = torch.zeros(n, self.num_actions, device=dev)
         self.action_hist.fill(mask, zeros_a)
         self.obs_action_hist.fill(mask, zeros_a)
@@ -712,94 +711,42 @@ class CasbotLocomotionEnv(VecEnv):
         self.imu_hist.fill(mask, torch.cat([q[:, 3:7], v[:, 3:6]], dim=-1))
 
     def terrain_moves(self, fell: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
-        """The curriculum's verdict on every world's episode so far, ``(up, down)``, both ``(N,)`` bool:
-        up when out of its block (more than half a block from its centre); down by
-        ``TerrainCfg.demotion``'s rule. ``fell (N,)``: episodes that ended in a termination."""
-        t = self.cfg.terrain
-        xy = self.sim.qpos[:, :2]
-        dist = torch.linalg.vector_norm(xy - self.env_origins[:, :2], dim=1)
-        up = dist > t.block_size / 2
-        if t.demotion == "legged_gym":
-            commanded = torch.linalg.vector_norm(self.commands[:, :2], dim=1) * self.cfg.episode_length_s * 0.5
-            down = (dist < commanded) & ~up
-        else:
-            walked = torch.linalg.vector_norm(xy - self.spawn_xy, dim=1)
-            short = walked < 0.5 * torch.linalg.vector_norm(self.cmd_path, dim=1)
-            down = (short if fell is None else short | fell) & ~up
-        return up, down
-
-    def _update_terrain_curriculum(self, mask: torch.Tensor, fell: torch.Tensor | None = None) -> None:
-        """The game-inspired curriculum on the envs in ``mask (N,)`` (moves of :meth:`terrain_moves`)."""
-        t = self.cfg.terrain
-        up, down = self.terrain_moves(fell)
-        level = self.terrain_levels + up.long() - down.long()
-        level = torch.where(level >= t.num_levels, torch.randint_like(level, 0, t.num_levels), level)
-        level = level.clamp(min=0)
-        self.terrain_levels.copy_(torch.where(mask, level, self.terrain_levels))
+        """The terrain curriculum's verdict on every world's episode so far, ``(up, down)``, both
+        ``(N,)`` bool (``envs.mdp.curriculum.TerrainCurriculum.moves``); ``fell (N,)``: episodes
+        that ended in a termination."""
+        return self.terrain_curriculum.moves(self.sim.qpos[:, :2], self.commands, fell)
 
     @property
-    def tracking_lin_vel_max_per_s(self) -> float:
-        """The largest per-second episode mean of the weighted ``tracking_lin_vel`` term (a perfect
-        tracker's): the command curriculum widens above ``curriculum_threshold`` times this."""
-        w = self.reward_terms["tracking_lin_vel"].weight * (self.dt if self.cfg.rewards.scale_by_dt else 1.0)
-        return w / self.dt
+    def cmd_lin_range(self) -> torch.Tensor:
+        """The command curriculum's |vy| and backward range [m/s] (0-d; also the forward range
+        unless ``commands.curriculum_axes == "forward"``)."""
+        return self.command_manager.lin_range
+
+    @property
+    def cmd_forward_range(self) -> torch.Tensor:
+        """The command curriculum's forward range [m/s] (0-d)."""
+        return self.command_manager.forward_range
+
+    @property
+    def cmd_yaw_range(self) -> torch.Tensor:
+        """The command curriculum's yaw-rate range [rad/s] (0-d)."""
+        return self.command_manager.yaw_range
+
+    @property
+    def curriculum_max_per_s(self) -> float:
+        """The largest per-second episode mean of the weighted term that gates the command curriculum
+        (``commands.curriculum_term``; a perfect tracker's): it widens above
+        ``curriculum_threshold`` times this."""
+        w = self.reward_terms[self.cfg.commands.curriculum_term].weight
+        return w * (self.dt if self.cfg.rewards.scale_by_dt else 1.0) / self.dt
 
     def _update_command_curriculum(self, mask: torch.Tensor) -> None:
-        """Widen the command ranges by ``curriculum_step`` when the time-outs among the worlds in
-        ``mask (N,)`` track well: their mean ``tracking_lin_vel`` per second above
-        ``curriculum_threshold`` x :attr:`tracking_lin_vel_max_per_s`.
-
-        The mean is over every time-out of the last ``curriculum_interval_s``, and the rule decides
-        once at the end of each such window (a window without a time-out stays open). No host sync."""
-        cc = self.cfg.commands
-        if not cc.curriculum:
-            return
-        # weighted reward per second of the episode that just ended (``_update_episode_logs`` has
-        # stored it and zeroed the running sum before the reset)
-        per_sec = self.last_episode_means["tracking_lin_vel"]
-        full = (mask & (self.episode_length_buf >= self.max_episode_length)).float()
-        step_sum, step_count = (per_sec * full).sum(), full.sum()  # this step's time-outs
-        threshold = cc.curriculum_threshold * self.tracking_lin_vel_max_per_s
-        self.cmd_widen_age.add_(1)
-        due = self.cmd_widen_age >= self._cmd_widen_every  # rate limit (curriculum_interval_s)
-        self.cmd_window_sum.add_(step_sum)
-        self.cmd_window_count.add_(step_count)
-        decide = due & (self.cmd_window_count > 0)
-        good = decide & (self.cmd_window_sum > threshold * self.cmd_window_count)
-        # the next window starts after each decision, widened or not
-        self.cmd_window_sum.masked_fill_(decide, 0.0)
-        self.cmd_window_count.masked_fill_(decide, 0.0)
-        self.cmd_widen_age.masked_fill_(decide, 0)
-        self.cmd_lin_range.copy_(
-            torch.where(good, (self.cmd_lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.cmd_lin_range)
-        )
-        self.cmd_yaw_range.copy_(
-            torch.where(good, (self.cmd_yaw_range + cc.curriculum_step).clamp(max=cc.yaw_limit), self.cmd_yaw_range)
-        )
-
-    def _resample_commands(self, mask: torch.Tensor) -> None:
-        n, dev = self.num_envs, self.device
-        u = torch.rand(n, 3, device=dev) * 2.0 - 1.0
-        cmd = torch.stack(
-            [u[:, 0] * self.cmd_lin_range, u[:, 1] * self.cmd_lin_range, u[:, 2] * self.cmd_yaw_range], dim=-1
-        )
-        small = torch.linalg.vector_norm(cmd[:, :2], dim=1) < self.cfg.commands.zero_below
-        cmd[:, :2] = cmd[:, :2] * (~small)[:, None]
-        self.commands.copy_(torch.where(mask[:, None], cmd, self.commands))
-        if self.cfg.commands.heading_command:  # the same uniform draw, as a heading in [-pi, pi]
-            self.heading_target.copy_(torch.where(mask, u[:, 2] * math.pi, self.heading_target))
-
-    def _update_heading_command(self) -> None:
-        """Heading mode: yaw-rate command ``(N,)`` from every world's heading error (current qpos)."""
-        yaw = yaw_from_quat(self.sim.qpos[:, 3:7])
-        err = torch.remainder(self.heading_target - yaw + math.pi, 2.0 * math.pi) - math.pi
-        rate = self.cfg.commands.heading_stiffness * err
-        self.commands[:, 2] = torch.clamp(rate, -self.cmd_yaw_range, self.cmd_yaw_range)
-
-    def _commands_due(self) -> torch.Tensor:
-        """Worlds whose command is due for resampling (every ``resample_time_s`` of an episode) ``(N,)``."""
-        every = max(1, int(round(self.cfg.commands.resample_time_s / self.dt)))
-        return (self.episode_length_buf % every == 0) & (self.episode_length_buf > 0)
+        """The command curriculum on the time-outs among the worlds in ``mask (N,)``, gated by the
+        per-second means of ``commands.curriculum_term`` of the episodes that just ended
+        (``_update_episode_logs`` stored them before the reset)."""
+        per_sec = self.last_episode_means[self.cfg.commands.curriculum_term]
+        timed_out = mask & (self.episode_length_buf >= self.max_episode_length)
+        self.command_manager.update_curriculum(timed_out, per_sec, self.curriculum_max_per_s)
 
     def _apply_pushes(self) -> None:
         """Pushes as a base wrench held for ``push_duration_s`` (velocity change / duration)."""
@@ -916,8 +863,7 @@ class CasbotLocomotionEnv(VecEnv):
     # ------------------------------------------------------------------ misc
     def place_envs(self, levels: torch.Tensor, cols: torch.Tensor) -> None:
         """Pin envs to terrain blocks (evaluation) and reset them there."""
-        self.terrain_levels.copy_(levels.to(self.device).long())
-        self.terrain_cols.copy_(cols.to(self.device).long())
+        self.terrain_curriculum.place(levels, cols)
         all_envs = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
         self._reset(all_envs, curriculum=False)
         self._compute_state()
@@ -926,43 +872,25 @@ class CasbotLocomotionEnv(VecEnv):
     def curriculum_state(self) -> dict[str, torch.Tensor]:
         """The training state a checkpoint must carry to resume the curricula (CPU copies).
 
-        ``terrain_levels`` ``(N,)`` and the command ranges ``cmd_lin_range``, ``cmd_yaw_range``
-        (scalars). Columns are not saved (fixed by env index and ``env_id_offset``), nor is the
-        physics state: resumed worlds restart at their block origins.
+        ``terrain_levels`` ``(N,)`` and the command ranges ``cmd_lin_range``, ``cmd_forward_range``,
+        ``cmd_yaw_range`` (scalars). Columns are not saved (fixed by env index and
+        ``env_id_offset``), nor is the physics state: resumed worlds restart at their block origins.
         """
-        return {
-            "terrain_levels": self.terrain_levels.cpu().clone(),
-            "cmd_lin_range": self.cmd_lin_range.cpu().clone(),
-            "cmd_yaw_range": self.cmd_yaw_range.cpu().clone(),
-        }
+        return {**self.terrain_curriculum.state_dict(), **self.command_manager.state_dict()}
 
     def load_curriculum_state(self, state: dict[str, torch.Tensor]) -> None:
         """Restore :meth:`curriculum_state` and reset every world onto its restored block.
 
         Terrain levels and command ranges are restored; columns stay this env's own assignment
-        (so each rank of a multi-GPU run keeps its own).
-        With a different env count the saved levels are resampled with replacement, which keeps
-        their distribution.
-
-        The config's command ranges (``commands.init_lin_vel``, ``init_yaw``) are a floor: a resume
-        given wider ones (``--set env.commands.init_lin_vel=1.5``) trains at them, never past
-        ``lin_vel_limit`` / ``yaw_limit``, and a curriculum that had widened further keeps its
-        range. With ``commands.curriculum`` off the config's ranges are taken as they are, since
-        nothing would widen them.
+        (so each rank of a multi-GPU run keeps its own). With a different env count the saved
+        levels are resampled with replacement, which keeps their distribution. The command ranges
+        follow ``envs.mdp.commands.VelocityCommands.load_state_dict``: the config's initial ranges
+        are a floor (``--set env.commands.init_lin_vel=1.5`` on a resume trains at 1.5, never past
+        the limits), a wider range reached by the curriculum stays, and with ``commands.curriculum``
+        off the config's ranges are taken as they are.
         """
-        levels = state["terrain_levels"].to(self.device).long()
-        if levels.shape[0] != self.num_envs:
-            levels = levels[torch.randint(0, levels.shape[0], (self.num_envs,), device=self.device)]
-        levels = levels.clamp(0, self.cfg.terrain.num_levels - 1)
-        cc = self.cfg.commands
-        if cc.curriculum:
-            lin = state["cmd_lin_range"].to(self.device).clamp(min=min(cc.init_lin_vel, cc.lin_vel_limit))
-            yaw = state["cmd_yaw_range"].to(self.device).clamp(min=min(cc.init_yaw, cc.yaw_limit))
-            self.cmd_lin_range.copy_(lin)
-            self.cmd_yaw_range.copy_(yaw)
-        else:
-            self.cmd_lin_range.fill_(cc.init_lin_vel)
-            self.cmd_yaw_range.fill_(cc.init_yaw)
+        levels = self.terrain_curriculum.saved_levels(state)
+        self.command_manager.load_state_dict(state)
         self.place_envs(levels, self.terrain_cols.clone())
 
     def terrain_type_of_envs(self) -> torch.Tensor:

@@ -105,6 +105,17 @@ class TerrainCfg:
     episode_length_s / 2`` for the last command (legged_gym, Isaac Lab); with yaw-rate commands
     resampled every 10 s it demotes 42 % of perfect trackers at the initial 0.5 m/s range
     (``python docs/scripts/curriculum_oracle.py``; docs/paper_mapping.md, "Terrain curriculum")."""
+    promotion: str = "block"
+    """Who the curriculum promotes on reset. ``"block"`` (legged_gym): robots that walked out of
+    their block, more than ``block_size / 2`` from the block centre. ``"commanded"``: those, and
+    robots that did not fall, were commanded at least ``promotion_min_path`` metres and walked at
+    least ``promotion_fraction`` of it (their displacement from the spawn point against the
+    commanded path's): a fixed half block is out of reach for slow commands (mjlab scales it with
+    the commanded distance)."""
+    promotion_fraction: float = 0.8
+    """``"commanded"`` promotion: share of the commanded path a robot must cover."""
+    promotion_min_path: float = 2.0
+    """``"commanded"`` promotion: shortest commanded path [m] that can promote (standing earns none)."""
     max_init_level: int = 0
     """Robots start at levels ``[0, max_init_level]`` (paper: all start at level 0)."""
     curriculum: bool = True

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from cfg import teacher_env_cfg
+from cfg import paper_teacher_env_cfg, teacher_env_cfg
 from cfg.casbot import EnvCfg
 from envs.locomotion_env import CasbotLocomotionEnv
 from envs.mdp.layout import env_layout
@@ -183,6 +183,11 @@ def test_nan_in_one_world_is_reset_and_others_untouched():
     assert torch.allclose(env._last_episode_means[:, 1], sums_before / (2 * env.dt))  # 2 steps, 1 counted
 
 
+def _move_terrain(env, mask, fell=None):
+    """One curriculum move of the worlds in ``mask`` from where the robots stand now."""
+    env.terrain_curriculum.update(mask, env.sim.qpos[:, :2], env.commands, fell)
+
+
 def test_terrain_curriculum_promotes_and_demotes_legged_gym_rule():
     cfg = quiet(small(teacher_env_cfg(), num_envs=3, levels=3))
     cfg.terrain.demotion = "legged_gym"
@@ -194,13 +199,13 @@ def test_terrain_curriculum_promotes_and_demotes_legged_gym_rule():
     # env 2 walked 3 m (between the thresholds: 20 s * 1 m/s * 0.5 = 10 m > 3 m): demote too
     env.sim.qpos[:, 0] = env.env_origins[:, 0] + torch.tensor([5.0, 0.0, 3.0])
     env.commands[2] = torch.tensor([0.2, 0.0, 0.0])  # commanded 2 m -> 3 m walked is enough: stay
-    env._update_terrain_curriculum(torch.tensor([True, True, True]))
+    _move_terrain(env, torch.tensor([True, True, True]))
     assert env.terrain_levels.tolist() == [2, 0, 1]
     # past the top level: a random level
     env.terrain_levels[:] = 2
     env.env_origins.copy_(env.tterrain.origins[env.terrain_levels, env.terrain_cols])
     env.sim.qpos[:, 0] = env.env_origins[:, 0] + 5.0
-    env._update_terrain_curriculum(torch.tensor([True, False, False]))
+    _move_terrain(env, torch.tensor([True, False, False]))
     assert 0 <= env.terrain_levels[0] < 3 and env.terrain_levels[1:].tolist() == [2, 2]
 
 
@@ -212,6 +217,7 @@ def _command_curriculum_env():
     kernel) and the stored per-second means to edit."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
     cfg.commands.curriculum_interval_s = 1.0
+    cfg.commands.curriculum_axes = "all"  # every range widens
     env = CasbotLocomotionEnv(cfg, "cpu")
     full = torch.tensor([True, True])
     env.episode_length_buf = torch.tensor([env.max_episode_length, 10])
@@ -235,7 +241,7 @@ def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
     assert float(env.cmd_lin_range) == pytest.approx(0.5)
     env._update_command_curriculum(full)  # its 50th step: 50 time-outs at 0.85
     assert float(env.cmd_lin_range) == pytest.approx(0.6) and float(env.cmd_yaw_range) == pytest.approx(0.6)
-    assert float(env.cmd_window_count) == 0.0 and int(env.cmd_widen_age) == 0  # a new window
+    assert float(env.command_manager.window_count) == 0.0 and int(env.command_manager.widen_age) == 0  # a new window
     # alternating lucky and poor steps: mean 0.75 < 0.8, no widening however many windows pass
     for i in range(150):
         means[0] = (0.95 if i % 2 == 0 else 0.55) * w
@@ -250,7 +256,7 @@ def test_command_curriculum_decides_once_per_window_on_all_its_time_outs():
     env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(0.7)
     # interval 0: one decision (and widening) per call, up to the limits (1.5 m/s, 1.0 rad/s)
-    env._cmd_widen_every = 0
+    env.command_manager._widen_every = 0
     for _ in range(12):
         env._update_command_curriculum(full)
     assert float(env.cmd_lin_range) == pytest.approx(1.5) and float(env.cmd_yaw_range) == pytest.approx(1.0)
@@ -295,13 +301,13 @@ def test_commanded_path_demotion_against_hand_computation():
     env.sim.qpos[:, 0] = env.env_origins[:, 0] + walked
     env.sim.qpos[:, 1] = env.env_origins[:, 1]
     fell = torch.tensor([False, False, False, True, True])
-    env._update_terrain_curriculum(torch.ones(5, dtype=torch.bool), fell)
+    _move_terrain(env, torch.ones(5, dtype=torch.bool), fell)
     assert env.terrain_levels.tolist() == [2, 1, 0, 0, 2]
     # the comparison is with the commanded displacement, not the last command's speed: the same 2 m
     # with a 3 m commanded path (e.g. a turn, or a resampled command) is enough to stay
     env.terrain_levels[:] = 1
     env.cmd_path[:] = torch.tensor([0.0, 3.0])
-    env._update_terrain_curriculum(torch.tensor([False, False, True, False, False]))
+    _move_terrain(env, torch.tensor([False, False, True, False, False]))
     assert env.terrain_levels.tolist() == [1, 1, 1, 1, 1]
 
 
@@ -396,16 +402,17 @@ def test_filtered_yaw_rate_is_the_moving_average_of_the_body_yaw_rate():
 def test_heading_mode_turns_the_heading_error_into_a_clipped_yaw_rate_command():
     """``heading_command``: yaw-rate command = clip(0.5 * wrap(heading - yaw), +-yaw range), the
     error wrapped through +-pi, recomputed every step from the current pose; resamples draw headings."""
-    from envs.mdp.math import euler_xyz_from_quat, quat_from_yaw
+    from envs.mdp.math import euler_xyz_from_quat, quat_from_yaw, yaw_from_quat
 
     cfg = quiet(small(teacher_env_cfg(), num_envs=4, levels=2))
     cfg.commands.heading_command = True
+    cfg.commands.standing_share = cfg.commands.forward_share = 0.0  # every world follows its heading
     env = CasbotLocomotionEnv(cfg, "cpu")
     assert float(env.cmd_yaw_range) == 0.5
     yaw = torch.tensor([0.0, 0.0, math.pi - 0.1, 0.3])
     env.sim.qpos[:, 3:7] = quat_from_yaw(yaw)
     env.heading_target[:] = torch.tensor([0.4, -3.0, -math.pi + 0.1, 0.3])
-    env._update_heading_command()
+    env.command_manager.update_heading(yaw_from_quat(env.sim.qpos[:, 3:7]))
     # 0.5 * 0.4 | 0.5 * -3 clipped to -0.5 | wrapped: (-pi + 0.1) - (pi - 0.1) = 0.2 | on heading
     assert torch.allclose(env.commands[:, 2], torch.tensor([0.2, -0.5, 0.1, 0.0]), atol=1e-5)
     env.step(torch.zeros(4, 12))
@@ -583,7 +590,7 @@ def test_gait_table_gives_the_gait_functions_of_the_episode_time():
 
 
 def test_clipped_reward_fraction_is_logged():
-    env = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=4)), "cpu")
+    env = CasbotLocomotionEnv(quiet(small(paper_teacher_env_cfg(), num_envs=4)), "cpu")  # clips at zero
     env.step(torch.zeros(4, 12))
     env.dof_acc[0] = 1e6  # a huge joint-acceleration penalty in world 0 only
     total = env._compute_rewards()
@@ -601,7 +608,7 @@ def test_clipped_reward_fraction_is_logged():
 
 
 def test_termination_penalty_is_paid_on_falls_after_the_clip():
-    cfg = quiet(small(teacher_env_cfg(), num_envs=4))
+    cfg = quiet(small(paper_teacher_env_cfg(), num_envs=4))  # the table's recipe clips at zero
     cfg.rewards.termination.weight = -50.0
     env = CasbotLocomotionEnv(cfg, "cpu")
     assert env.reward_terms["termination"].after_clip and "termination" in env.active_reward_names

@@ -50,7 +50,7 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
     assert env.terrain.num_levels == 5
     assert env.randomization.friction == (0.3, 1.0)
     assert env.randomization.lag_step_s == 0.005
-    assert env.rewards.tracking_ang_vel.params == {"w": 5.0, "yaw_only": True, "filter_s": 0.0}
+    assert env.rewards.tracking_ang_vel.params == {"w": 4.0, "yaw_only": True, "filter_s": 0.0}
     assert agent.algorithm.learning_rate == 5e-4
     assert agent.actor["hidden_dims"] == [256, 128]
     assert agent.experiment_name == "ablation"
@@ -70,7 +70,7 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
         ("policy.lr=1", "keys start with env. or agent."),
         ("env=1", "name a field inside env"),
         ("env.rewards.only_positiv=false", "did you mean only_positive"),
-        ("env.rewards.only_positive=1", "expected a value like true"),
+        ("env.rewards.only_positive=1", "expected a value like false"),
         ("env.terrain.num_levels=2.5", "expected a value like 20"),
         ("agent.algorithm.learning_rate=fast", "expected a value like 0.001"),
         ("agent.algorithm.learning_rate=true", "expected a value like 0.001"),

@@ -13,7 +13,7 @@ import pytest
 
 import play
 import train
-from cfg import TASKS, get_task, teacher_env_cfg
+from cfg import TASKS, get_task, paper_teacher_env_cfg, teacher_env_cfg
 from cfg.overrides import apply_overrides, jsonable
 from cfg.records import RecordError, RecordWarning, env_from_record, from_record, read_record
 from runs.loading import LoadedRun, load_run
@@ -104,7 +104,8 @@ def test_a_record_from_before_the_source_reward_terms_reads_without_them():
     """A record without ``track_vel_hard`` / ``low_speed`` or the smoothness term's ``first`` /
     ``magnitude`` params trained without them: they read at weight 0 and 0.0 (``TRAINED_BEFORE``
     paths into a missing field and into a dict), not at today's defaults, and the warning says so."""
-    rec = record_of(teacher_env_cfg())
+    paper = paper_teacher_env_cfg().rewards
+    rec = record_of(paper_teacher_env_cfg())
     del rec["rewards"]["track_vel_hard"], rec["rewards"]["low_speed"]
     del rec["rewards"]["action_smoothness"]["params"]["first"]
     del rec["rewards"]["action_smoothness"]["params"]["magnitude"]
@@ -117,9 +118,9 @@ def test_a_record_from_before_the_source_reward_terms_reads_without_them():
     assert r.track_vel_hard.weight == 0.0 and r.low_speed.weight == 0.0
     assert r.track_vel_hard.params == now.track_vel_hard.params and r.low_speed.func is now.low_speed.func
     assert r.action_smoothness.params == {"first": 0.0, "magnitude": 0.0}
-    assert now.track_vel_hard.weight == 0.5 and now.action_smoothness.params["first"] == 1.0
+    assert paper.track_vel_hard.weight == 0.5 and now.action_smoothness.params["first"] == 1.0
     # a record that has them keeps its values
-    full = env_from_record(record_of(teacher_env_cfg()))
+    full = env_from_record(record_of(paper_teacher_env_cfg()))
     assert full.rewards.low_speed.weight == 0.2 and full.rewards.action_smoothness.params["magnitude"] == 0.05
 
 
@@ -140,7 +141,7 @@ def test_fields_the_record_lacks_take_the_defaults_with_one_warning():
     ):
         assert key in msg
     assert msg.startswith("run/config.json")
-    default = teacher_env_cfg()
+    default = paper_teacher_env_cfg()  # EnvCfg(), what env_from_record fills in without a task's default
     assert cfg.randomization.lag_step_s == default.randomization.lag_step_s
     assert cfg.rewards.termination == default.rewards.termination
     assert cfg.rewards.tracking_ang_vel.params["filter_s"] == default.rewards.tracking_ang_vel.params["filter_s"]
@@ -187,17 +188,17 @@ def test_from_record_does_not_touch_the_default_or_the_record():
 def test_the_shipped_packs_record_every_field_and_train_py_defaults():
     """The shipped teacher's and student's config.json are complete for this code's EnvCfg (a field
     added to EnvCfg needs its value in those records: the one the policy trained with), and both
-    were trained with ``train.py``'s defaults: their env sections equal the task's default env
-    (the seed, the number of envs and the teacher's reward ``--set`` items, since made defaults,
-    aside)."""
+    were trained under the paper's reward table: their env sections equal ``casbot_teacher_paper``'s
+    env (the seed, the number of envs and the student's observation groups aside)."""
     for pack in (PACK, STUDENT_PACK):
         record = read_record(pack)
         task = get_task(record["task"])
         with warnings.catch_warnings():
             warnings.simplefilter("error", RecordWarning)
             cfg = env_from_record(record["env"], task.env_cfg())
-        default = task.env_cfg()
+        default = get_task("casbot_teacher_paper").env_cfg()
         default.num_envs, default.seed = cfg.num_envs, cfg.seed
+        default.observations.groups = task.env_cfg().observations.groups
         assert cfg == default, pack
         assert cfg.control.actuator == "derived" and cfg.randomization.restitution_keeps_stiffness is True
         # its recorded --set items are already in its env section

@@ -87,7 +87,7 @@ def main() -> None:
     # the command curriculum's measure: planar tracking reward per second of these episodes, as a share
     # of its maximum (the ranges widen when it exceeds commands.curriculum_threshold)
     secs = (env.episode_length_buf.float() * env.dt).clamp(min=env.dt)
-    tracking = float((env.episode_sums["tracking_lin_vel"] / secs)[ok].mean() / env.tracking_lin_vel_max_per_s)
+    tracking = float((env.episode_sums["tracking_lin_vel"] / secs)[ok].mean() / env.curriculum_max_per_s)
     # every robot's first episode, with the env's verdict on those that ended in a fall (taken at the
     # fall): where up and down balance, the mean level of training stays
     fell_up, fell_down = fell_moves.tolist()

@@ -21,8 +21,16 @@ TABLE=(--set env.rewards.track_vel_hard.weight=0.0 --set env.rewards.low_speed.w
 STIFF=(--set env.control.actuator=stiff)
 # the paper's commands: U[-1.5, 1.5] m/s from the start, no command curriculum
 FULLCMD=(--set env.commands.curriculum=false --set env.commands.init_lin_vel=1.5 --set env.commands.init_yaw=1.0)
+# the command-sampling mechanisms of the default recipe's ladder (docs/results.md, "The default recipe")
+MIX=(--set env.commands.standing_share=0.1 --set env.commands.forward_share=0.2)
+FWDCUR=(--set env.commands.curriculum_axes=forward)
+ROUGHWALK=(--set env.commands.heading_command=true --set env.terrain.promotion=commanded)
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
+    walk_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                                  # the default recipe
+    walk_mix_flat) TASK=casbot_teacher; SETS=("${MIX[@]}" "${FLAT[@]}") ;;                  # + standing / forward shares
+    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${MIX[@]}" "${FWDCUR[@]}" "${FLAT[@]}") ;; # + forward-axis curriculum
+    walk_mix_rough) TASK=casbot_teacher; SETS=("${MIX[@]}" "${ROUGHWALK[@]}") ;;            # full curriculum, heading, commanded promotion
     ab_stiff_flat) TASK=casbot_teacher; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
     ab_table_flat) TASK=casbot_teacher; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
     ab_default_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                            # train.py defaults

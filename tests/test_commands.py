@@ -1,0 +1,175 @@
+"""Velocity commands and the terrain curriculum (``envs.mdp.commands``, ``envs.mdp.curriculum``):
+sampling shares, the forward-axis command curriculum, heading mode, checkpoint state and the
+commanded-distance promotion, checked against hand-computed values."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from cfg import teacher_env_cfg
+from cfg.casbot import CommandsCfg
+from envs.locomotion_env import CasbotLocomotionEnv
+from envs.mdp.commands import FORWARD, STANDING, UNIFORM, VelocityCommands
+from envs.mdp.curriculum import TerrainCurriculum
+from envs.terrain import Terrain, TerrainCfg, TorchTerrain
+from tests.conftest import quiet, small
+
+DT = 0.02
+
+
+def _commands(n: int = 20000, **kw) -> VelocityCommands:
+    torch.manual_seed(0)
+    return VelocityCommands(CommandsCfg(**kw), n, DT, torch.device("cpu"))
+
+
+def test_shares_draw_standing_and_straight_ahead_commands():
+    """A tenth of the draws stand (all three commands 0), a fifth walk straight ahead (vx in
+    [forward_min, forward range], vy = yaw = 0), the rest are uniform in the ranges."""
+    vc = _commands(standing_share=0.1, forward_share=0.2, init_lin_vel=0.8)
+    vc.resample(torch.ones(vc.num_envs, dtype=torch.bool))
+    c, k = vc.commands, vc.kind
+    n = vc.num_envs
+    sd = math.sqrt(0.1 * 0.9 / n)
+    assert abs((k == STANDING).float().mean() - 0.1) < 4 * sd
+    assert abs((k == FORWARD).float().mean() - 0.2) < 4 * math.sqrt(0.2 * 0.8 / n)
+    assert c[k == STANDING].abs().max() == 0
+    fwd = c[k == FORWARD]
+    assert fwd[:, 1:].abs().max() == 0 and fwd[:, 0].min() >= 0.3 and fwd[:, 0].max() <= 0.8
+    assert abs(fwd[:, 0].mean() - 0.55) < 0.01  # uniform on [0.3, 0.8]
+    uni = c[k == UNIFORM]
+    assert uni[:, :2].abs().max() <= 0.8 and uni[:, 2].abs().max() <= 0.5
+    assert uni[:, 0].min() < -0.7 and uni[:, 0].max() > 0.7  # both signs, up to the range
+    # only the masked worlds draw
+    before = c.clone()
+    mask = torch.zeros(n, dtype=torch.bool)
+    mask[:5] = True
+    vc.resample(mask)
+    assert torch.equal(c[5:], before[5:]) and not torch.equal(c[:5], before[:5])
+
+
+def test_without_shares_the_draws_are_the_uniform_ones():
+    """Shares of 0 draw nothing more: the commands are those of the uniform rule alone."""
+    a, b = _commands(100), _commands(100, standing_share=0.0, forward_share=0.0)
+    torch.manual_seed(3)
+    a.resample(torch.ones(100, dtype=torch.bool))
+    torch.manual_seed(3)
+    b.resample(torch.ones(100, dtype=torch.bool))
+    assert torch.equal(a.commands, b.commands) and (a.kind == UNIFORM).all()
+
+
+def test_forward_axis_curriculum_widens_the_forward_range_alone():
+    """``curriculum_axes="forward"``: a good window widens vx's upper bound by ``curriculum_step``;
+    backward, lateral and yaw ranges stay. Sampling then reaches vx up to the forward range and
+    keeps vx >= -lin_range, |vy| <= lin_range."""
+    vc = _commands(1000, curriculum_axes="forward", curriculum_interval_s=0.0)
+    timed_out = torch.ones(1000, dtype=torch.bool)
+    good, max_per_s = torch.full((1000,), 1.7), 2.0  # 0.85 of the maximum > 0.8
+    for _ in range(5):
+        vc.update_curriculum(timed_out, good, max_per_s)
+    assert float(vc.forward_range) == pytest.approx(1.0)
+    assert float(vc.lin_range) == pytest.approx(0.5) and float(vc.yaw_range) == pytest.approx(0.5)
+    vc.update_curriculum(timed_out, torch.full((1000,), 1.5), max_per_s)  # 0.75: no widening
+    assert float(vc.forward_range) == pytest.approx(1.0)
+    vc.resample(timed_out)
+    c = vc.commands
+    assert c[:, 0].max() > 0.9 and c[:, 0].max() <= 1.0 and c[:, 0].min() >= -0.5
+    assert c[:, 1].abs().max() <= 0.5
+    # the "all" rule widens every axis, and lin_range is the forward range itself
+    va = _commands(10, curriculum_interval_s=0.0)
+    assert va.forward_range is va.lin_range
+    va.update_curriculum(torch.ones(10, dtype=torch.bool), torch.full((10,), 1.7), max_per_s)
+    assert float(va.lin_range) == pytest.approx(0.6) and float(va.yaw_range) == pytest.approx(0.6)
+
+
+def test_curriculum_state_round_trips_and_reads_older_checkpoints():
+    vc = _commands(4, curriculum_axes="forward")
+    vc.forward_range.fill_(1.2)
+    state = vc.state_dict()
+    assert float(state["cmd_forward_range"]) == pytest.approx(1.2) and float(state["cmd_lin_range"]) == 0.5
+    again = _commands(4, curriculum_axes="forward")
+    again.load_state_dict(state)
+    assert float(again.forward_range) == pytest.approx(1.2) and float(again.lin_range) == 0.5
+    # a checkpoint of the "all" rule has no forward range: its lin range is the forward range
+    old = {"cmd_lin_range": torch.tensor(0.9), "cmd_yaw_range": torch.tensor(0.7)}
+    again.load_state_dict(old)
+    assert float(again.forward_range) == pytest.approx(0.9) and float(again.lin_range) == pytest.approx(0.9)
+
+
+def test_heading_mode_gives_standing_and_forward_worlds_no_turn():
+    vc = _commands(3, heading_command=True, standing_share=0.5, forward_share=0.5)
+    vc.kind[:] = torch.tensor([UNIFORM, STANDING, FORWARD])
+    vc.heading_target[:] = 0.4
+    vc.update_heading(torch.zeros(3))
+    assert torch.allclose(vc.commands[:, 2], torch.tensor([0.2, 0.0, 0.0]))  # 0.5 x 0.4 for the uniform one
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("standing_share", 1.5, "standing_share must be in"),
+        ("forward_share", 0.95, "standing_share \\+ forward_share"),
+        ("curriculum_axes", "sideways", "curriculum_axes must be one of"),
+        ("lin_vel_limit", -1.0, "lin_vel_limit must be >= 0"),
+        ("resample_time_s", 0.0, "resample_time_s must be > 0"),
+    ],
+)
+def test_commands_cfg_out_of_range_is_refused(field, value, message):
+    cfg = CommandsCfg(standing_share=0.1)
+    setattr(cfg, field, value)
+    with pytest.raises(ValueError, match=message):
+        VelocityCommands(cfg, 2, DT, torch.device("cpu"))
+
+
+def _curriculum(**kw) -> TerrainCurriculum:
+    t = TerrainCfg(num_levels=3, num_terrains=2, **kw)
+    return TerrainCurriculum(t, TorchTerrain(Terrain(t), torch.device("cpu")), 5, 20.0, 0, torch.device("cpu"))
+
+
+def test_commanded_promotion_scales_with_the_commanded_path():
+    """``promotion="commanded"``: up when the robot did not fall, its commanded path is at least
+    ``promotion_min_path`` (2 m) and it walked at least 0.8 of it, or when it left its block.
+    Worlds (spawned at their block centres, all walking along x):
+    0: path 3 m, walked 2.5 m (>= 2.4): up | 1: path 3 m, walked 2.0 m: stays (>= 1.5, no demotion)
+    2: path 3 m, walked 2.5 m but fell: down | 3: path 1 m (< 2 m), walked 1 m: stays
+    4: path 6 m, walked 4.5 m: out of the block (> 4 m), up under either rule."""
+    tc = _curriculum(promotion="commanded")
+    tc.levels[:] = 1
+    tc.assign_blocks(torch.ones(5, dtype=torch.bool))
+    tc.start_episodes(torch.ones(5, dtype=torch.bool), tc.origins[:, :2])
+    tc.cmd_path[:, 0] = torch.tensor([3.0, 3.0, 3.0, 1.0, 6.0])
+    walked = torch.tensor([2.5, 2.0, 2.5, 1.0, 4.5])
+    xy = tc.origins[:, :2] + torch.stack([walked, torch.zeros(5)], dim=-1)
+    fell = torch.tensor([False, False, True, False, False])
+    commands = torch.zeros(5, 3)
+    up, down = tc.moves(xy, commands, fell)
+    assert up.tolist() == [True, False, False, False, True]
+    assert down.tolist() == [False, False, True, False, False]
+    tc.update(torch.ones(5, dtype=torch.bool), xy, commands, fell)
+    assert tc.levels.tolist() == [2, 1, 0, 1, 2]
+    # the legged_gym rule promotes only the robot that left its block
+    block = _curriculum()
+    block.levels[:] = 1
+    block.assign_blocks(torch.ones(5, dtype=torch.bool))
+    block.start_episodes(torch.ones(5, dtype=torch.bool), block.origins[:, :2])
+    block.cmd_path.copy_(tc.cmd_path)
+    up, _ = block.moves(block.origins[:, :2] + (xy - tc.origins[:, :2]), commands, fell)
+    assert up.tolist() == [False, False, False, False, True]
+    with pytest.raises(ValueError, match="terrain.promotion must be one of"):
+        _curriculum(promotion="faster")
+
+
+def test_default_recipe_env_logs_both_command_ranges():
+    """The default task's env draws the command shares and logs the forward range beside the
+    lateral one; its commands respect the kinds."""
+    env = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=64)), "cpu")
+    _, _, _, extras = env.step(torch.zeros(64, 12))
+    log = extras["log"]
+    assert float(log["/commands/forward_range"]) == 0.5 and float(log["/commands/lin_vel_range"]) == 0.5
+    k = env.command_manager.kind
+    assert (k == STANDING).any() and (k == FORWARD).any()
+    assert env.commands[k == STANDING].abs().max() == 0 and env.commands[k == FORWARD][:, 1:].abs().max() == 0
+    state = env.curriculum_state()
+    assert set(state) == {"terrain_levels", "cmd_lin_range", "cmd_forward_range", "cmd_yaw_range"}
