@@ -212,6 +212,10 @@ class RunnerCfg:
     num_steps_per_env: int = 24
     max_iterations: int = 3000
     save_interval: int = 50
+    keep_checkpoints: int = 5
+    """The run folder keeps this many newest ``model_<it>.pt`` checkpoints (0: every one)."""
+    keep_every: int = 0
+    """Also keep every checkpoint whose iteration is a multiple of this (0: none more)."""
     experiment_name: str = "casbot_teacher"
     run_name: str = ""
     logger: str = "tensorboard"

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import json
 import os
-import re
 from pathlib import Path
 
 import torch
 from rsl_rl.utils import resolve_class, resolve_obs_groups
+
+from tmp_rsl.checkpoints import CheckpointError, atomic_torch_save, load_checkpoint, run_checkpoints
 
 
 class TeacherError(ValueError):
@@ -21,9 +22,11 @@ class TeacherError(ValueError):
 
 
 def latest_checkpoint(run_dir: Path) -> Path:
-    ckpts = sorted(run_dir.glob("model_*.pt"), key=lambda p: int(re.findall(r"\d+", p.stem)[-1]))
+    """The ``model_<iteration>.pt`` of ``run_dir`` with the highest iteration (other names, such as
+    a ``model_best.pt``, are not checkpoints of the run's own)."""
+    ckpts = run_checkpoints(run_dir)
     if not ckpts:
-        raise TeacherError(f"teacher run {run_dir} has no checkpoint (model_*.pt)")
+        raise TeacherError(f"teacher run {run_dir} has no checkpoint (model_<iteration>.pt)")
     return ckpts[-1]
 
 
@@ -73,9 +76,9 @@ def load_teacher_spec(run_dir: Path, ckpt: Path, obs_dims: dict[str, int], num_a
         if saved_dims.get(g) != obs_dims[g]:
             raise TeacherError(f"teacher group {g!r} has dim {saved_dims.get(g)}, the env gives {obs_dims[g]}")
     try:
-        data = torch.load(ckpt, map_location="cpu", weights_only=False)
-    except Exception as e:  # corrupt or truncated file
-        raise TeacherError(f"teacher checkpoint {ckpt} cannot be read: {type(e).__name__}: {e}") from e
+        data = load_checkpoint(ckpt, map_location="cpu")
+    except CheckpointError as e:  # corrupt, truncated, or more than tensors and plain data
+        raise TeacherError(f"teacher {e}") from e
     if not isinstance(data, dict) or "actor_state_dict" not in data:
         raise TeacherError(f"teacher checkpoint {ckpt} has no actor_state_dict")
     return {"actor": actor_cfg, "obs_groups": list(groups), "state_dict": data["actor_state_dict"], "path": str(ckpt)}
@@ -97,8 +100,30 @@ def build_teacher(obs, cfg: dict, sets: list[str], num_actions: int, device: str
     t_class, t_cfg = resolve_class(tcfg["actor"])
     teacher = t_class(obs, cfg["obs_groups"], "teacher", num_actions, **t_cfg).to(device)
     if tcfg.get("state_dict") is not None:
-        teacher.load_state_dict(tcfg["state_dict"])
+        try:
+            teacher.load_state_dict(tcfg["state_dict"])
+        except RuntimeError as e:  # the checkpoint's tensors are not the shapes the record's actor has
+            raise TeacherError(
+                f"teacher checkpoint {tcfg.get('path')} does not fit the actor its config.json describes "
+                f"({state_dict_mismatch(teacher.state_dict(), tcfg['state_dict'])})"
+            ) from e
     return teacher
+
+
+def state_dict_mismatch(want: dict, got: dict) -> str:
+    """One line naming how ``got`` differs from a model's ``want`` state dict: missing and
+    unexpected keys, and the first entry of another shape."""
+    parts = []
+    missing, unexpected = sorted(set(want) - set(got)), sorted(set(got) - set(want))
+    if missing:
+        parts.append(f"{len(missing)} missing, e.g. {missing[0]}")
+    if unexpected:
+        parts.append(f"{len(unexpected)} unexpected, e.g. {unexpected[0]}")
+    shaped = [k for k in want if k in got and tuple(want[k].shape) != tuple(got[k].shape)]
+    if shaped:
+        k = shaped[0]
+        parts.append(f"{len(shaped)} of other shapes, e.g. {k}: {tuple(got[k].shape)} for {tuple(want[k].shape)}")
+    return "; ".join(parts) or "load_state_dict refused it"
 
 
 def half_weights(state_dict: dict) -> dict:
@@ -125,9 +150,9 @@ def pack_actor(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half
     """
     run_dir, ckpt = resolve_teacher(str(run_dir), run_dir.parent, checkpoint)
     try:
-        data = torch.load(ckpt, map_location="cpu", weights_only=False)
-    except Exception as e:
-        raise TeacherError(f"checkpoint {ckpt} cannot be read: {type(e).__name__}: {e}") from e
+        data = load_checkpoint(ckpt, map_location="cpu")
+    except CheckpointError as e:
+        raise TeacherError(str(e)) from e
     if not isinstance(data, dict) or "actor_state_dict" not in data:
         raise TeacherError(f"checkpoint {ckpt} has no actor_state_dict")
     try:
@@ -149,9 +174,7 @@ def pack_actor(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half
         actor = half_weights(actor)
     slim = {"actor_state_dict": actor, "iter": data.get("iter"), "infos": data.get("infos")}
     dst = out_dir / ckpt.name
-    tmp = dst.with_suffix(".pt.tmp")
-    torch.save(slim, tmp)
-    os.replace(tmp, dst)
+    atomic_torch_save(slim, dst)
     cfg_tmp = out_dir / "config.json.tmp"
     cfg_tmp.write_text(json.dumps(record, indent=2))
     os.replace(cfg_tmp, out_dir / "config.json")
