@@ -7,7 +7,8 @@
     torchrun --nproc_per_node=N train.py --task casbot_teacher --distributed --run_name RUN   # N GPUs
 
 Logs go to ``logs/<task>/<run>/``: TensorBoard events, ``config.json`` (resolved env + agent
-config), ``model_<it>.pt`` checkpoints (written atomically). Errors print one line and exit 2.
+config), ``model_<it>.pt`` checkpoints (written atomically; the newest ``--keep_checkpoints`` stay).
+Errors print one line and exit 2.
 
 ``--resume`` builds the env from the run's ``config.json`` (``cfg.records``), not from the task's
 current defaults, so a run continues in the env it trained in; the agent config is the task's with
@@ -41,7 +42,9 @@ def parse_args(argv: list[str] | None = None) -> TrainOptions:
     p.add_argument("--max_iterations", type=int, default=None)
     p.add_argument("--device", default=None, help="cuda:0 / cpu (default: cuda if available)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--run_name", default=None)
+    p.add_argument(
+        "--run_name", default=None, help="the run folder's name under LOG_ROOT/<task>/ (letters, digits, ._-)"
+    )
     p.add_argument("--resume", action="store_true", help="continue a run (--load_run) from its checkpoint")
     p.add_argument("--load_run", default=None)
     p.add_argument("--checkpoint", default=None, help="checkpoint file name inside the run (default: latest)")
@@ -67,7 +70,27 @@ def parse_args(argv: list[str] | None = None) -> TrainOptions:
         help="terrain levels (default: 20 on CUDA, 2 on CPU, the run's own on --resume)",
     )
     p.add_argument("--log_root", default=str(ROOT / "logs"))
-    p.add_argument("--save_interval", type=int, default=None)
+    p.add_argument(
+        "--save_interval",
+        type=int,
+        default=None,
+        help="checkpoint at every N-th iteration and at the end (default: the config's 50, the run's own on --resume)",
+    )
+    p.add_argument(
+        "--keep_checkpoints",
+        type=int,
+        default=None,
+        metavar="N",
+        help="keep the N newest model_<it>.pt of the run, remove older ones (default 5, the run's own on "
+        "--resume; 0: keep all)",
+    )
+    p.add_argument(
+        "--keep_every",
+        type=int,
+        default=None,
+        metavar="M",
+        help="also keep every checkpoint whose iteration is a multiple of M (default 0: none more)",
+    )
     p.add_argument(
         "--time_limit_min", type=float, default=None, help="stop (with a checkpoint) before this many minutes"
     )

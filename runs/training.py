@@ -17,6 +17,7 @@ import dataclasses
 import datetime as _dt
 import json
 import os
+import re
 import time
 import warnings
 from pathlib import Path
@@ -44,6 +45,10 @@ INIT_FROM_LOAD_CFG = {
     "discriminator": False,
 }
 """What ``init_from`` loads (``AtomicOnPolicyRunner.load`` drops the critic of actor-only packs)."""
+RUN_NAME = re.compile(r"[A-Za-z0-9._-]+")
+"""A run name: letters, digits, ``.``, ``_`` and ``-`` (no path separators), and not ``.`` or ``..``."""
+RECORDED_SCHEDULE = ("save_interval", "keep_checkpoints", "keep_every")
+"""Runner settings a flag sets (``--save_interval``, ...): a resume keeps the run's recorded ones."""
 
 
 @dataclasses.dataclass
@@ -67,6 +72,8 @@ class TrainOptions:
     terrain_levels: int | None = None
     log_root: str = str(LOG_ROOT)
     save_interval: int | None = None
+    keep_checkpoints: int | None = None
+    keep_every: int | None = None
     time_limit_min: float | None = None
     distributed: bool = False
     tf32: bool | None = None
@@ -82,6 +89,16 @@ class Built(NamedTuple):
     runner: Any
     log_dir: Path
     iterations: int
+
+
+def check_run_name(name: str | None) -> None:
+    """``RunError`` unless ``name`` (None: a time stamp) is a plain run name (``RUN_NAME``): a run
+    folder always lies directly under ``<log_root>/<task>/``."""
+    if name is not None and (not RUN_NAME.fullmatch(name) or name in (".", "..")):
+        raise RunError(
+            f"--run_name {name!r}: a run name is letters, digits, '.', '_' and '-' (no path), "
+            "and not '.' or '..'; --log_root chooses where runs go"
+        )
 
 
 def distributed_setup(
@@ -219,11 +236,27 @@ def init_checkpoint(init_from: str | None) -> Path | None:
 
 
 def apply_switches(opts: TrainOptions, task: Task, agent_cfg: RunnerCfg, recorded: dict) -> None:
-    """Per-run algorithm switches into ``agent_cfg.algorithm`` (``save_interval`` too). A resume
-    keeps the switches the run was started with (its config.json) unless the option is given again;
-    a switch the task's algorithm does not have raises ``RunError``."""
-    if opts.save_interval:
-        agent_cfg.save_interval = opts.save_interval
+    """Per-run switches into ``agent_cfg``: the checkpoint schedule (``save_interval``,
+    ``keep_checkpoints``, ``keep_every``) and the algorithm's. A resume keeps the values the run
+    recorded (its config.json) unless the option is given again; a switch the task's algorithm does
+    not have raises ``RunError``."""
+    recorded_agent = recorded.get("agent") or {}
+    for field, flag, low in (("save_interval", "--save_interval", 1), ("keep_checkpoints", "--keep_checkpoints", 0)):
+        value = getattr(opts, field)
+        if value is not None and value < low:
+            raise RunError(f"{flag} must be >= {low}, got {value}")
+    if opts.keep_every is not None and opts.keep_every < 0:
+        raise RunError(f"--keep_every must be >= 0, got {opts.keep_every}")
+    this_sets = {o.split("=", 1)[0].strip() for o in opts.overrides}
+    for field in RECORDED_SCHEDULE:
+        value = getattr(opts, field)
+        if value is None:
+            if f"agent.{field}" in this_sets:  # this command's --set item decides
+                continue
+            value = recorded_agent.get(field)
+            if not isinstance(value, int) or isinstance(value, bool):
+                continue  # a new run, or a record from before the setting: the config's
+        setattr(agent_cfg, field, value)
     recorded_alg = (recorded.get("agent") or {}).get("algorithm") or {}
     for flag, value, field, owner in (
         ("--cuda_graph_update", opts.cuda_graph_update, "cuda_graph_update", "the TMP student's update"),
@@ -299,6 +332,25 @@ def check_symmetry(env: Any, train_cfg: dict, agent_cfg: RunnerCfg) -> None:
             )
 
 
+def check_teacher_task(t_dir: Path, task: Task) -> None:
+    """``RunError`` unless the run at ``t_dir`` was trained as a teacher of ``task``: its record's
+    task is ``task.teacher_task`` or one of its variants (a task whose method extends the teacher's,
+    e.g. ``teacher_flat``). A student run or pack has matching observation sizes, but no teacher."""
+    from cfg import TASKS
+    from cfg.records import RecordError, read_record
+
+    try:
+        trained = read_record(t_dir).get("task")
+    except RecordError as e:
+        raise RunError(str(e)) from e
+    want = task.teacher_task or "casbot_teacher"
+    family = TASKS[want].method if want in TASKS else want
+    ok = trained in TASKS and (trained == want or TASKS[trained].method.startswith(f"{family}_"))
+    if not ok or TASKS[trained].needs_teacher:
+        what = f"a run of {trained!r}" if isinstance(trained, str) else "a run whose config.json names no task"
+        raise RunError(f"--teacher {t_dir}: {what}, not a teacher; task {task.name} learns from a run of {want}")
+
+
 def teacher_control(opts: TrainOptions, task: Task) -> Any:
     """The ``ControlCfg`` (actuator model, action scale) the student's teacher trained with, from
     the teacher's recorded ``config.json``: the student imitates the teacher's actions, which mean
@@ -310,6 +362,7 @@ def teacher_control(opts: TrainOptions, task: Task) -> Any:
         t_dir, _ = resolve_teacher(
             opts.teacher, Path(opts.log_root) / (task.teacher_task or "casbot_teacher"), opts.teacher_checkpoint
         )
+        check_teacher_task(t_dir, task)
         with warnings.catch_warnings():  # fields a teacher record lacks are no concern of its control
             warnings.simplefilter("ignore")
             return env_from_record(read_record(t_dir)["env"], task.env_cfg(), source=str(t_dir / "config.json")).control
@@ -325,6 +378,7 @@ def teacher_spec(opts: TrainOptions, task: Task, env: Any) -> dict:
         t_dir, t_ckpt = resolve_teacher(
             opts.teacher, Path(opts.log_root) / (task.teacher_task or "casbot_teacher"), opts.teacher_checkpoint
         )
+        check_teacher_task(t_dir, task)
         return load_teacher_spec(t_dir, t_ckpt, env_dims(env), env.num_actions)
     except TeacherError as e:
         raise RunError(str(e)) from e
@@ -367,18 +421,29 @@ def write_record(log_dir: Path, config: dict, recorded: dict) -> None:
 def load_weights(runner: Any, init_ckpt: Path | None, resume_ckpt: Path | None, device: str) -> None:
     """``init_ckpt``: its networks only (a new run keeps its own iteration count, optimiser and
     curricula); ``resume_ckpt``: the whole state, env curricula included, and the next iteration."""
+    from tmp_rsl.checkpoints import CheckpointError
+
     if init_ckpt is not None:
         try:
             runner.load(str(init_ckpt), load_cfg=INIT_FROM_LOAD_CFG, map_location=device)
+        except CheckpointError as e:
+            raise RunError(f"cannot start from it: {e}") from e
         except Exception as e:
-            raise RunError(f"cannot start from {init_ckpt}: {type(e).__name__}: {e}") from e
+            raise RunError(f"cannot start from {init_ckpt}: {type(e).__name__}: {one_line(e)}") from e
         print(f"weights from {init_ckpt}")
     if resume_ckpt is not None:
         try:
             runner.load(str(resume_ckpt), restore_env=True)
+        except CheckpointError as e:
+            raise RunError(f"cannot resume from it: {e}") from e
         except Exception as e:
-            raise RunError(f"cannot resume from {resume_ckpt}: {type(e).__name__}: {e}") from e
+            raise RunError(f"cannot resume from {resume_ckpt}: {type(e).__name__}: {one_line(e)}") from e
         runner.current_learning_iteration += 1
+
+
+def one_line(e: BaseException) -> str:
+    """An exception's message on one line (torch's ``load_state_dict`` errors span several)."""
+    return " ".join(str(e).split())
 
 
 def build(opts: TrainOptions) -> Built:
@@ -388,6 +453,7 @@ def build(opts: TrainOptions) -> Built:
     options alone. Rank 0 alone writes the record, logs and checkpoints.
     """
     task = task_named(opts.task)
+    check_run_name(opts.run_name)
     rank, world, local = distributed_setup(opts.distributed, opts.device, opts.resume, opts.run_name)
     device = f"cuda:{local}" if opts.distributed else pick_device(opts.device)
     defaults = GPU_DEFAULTS if device.startswith("cuda") else CPU_DEFAULTS
@@ -421,11 +487,17 @@ def build(opts: TrainOptions) -> Built:
     check_symmetry(env, train_cfg, agent_cfg)
     if task.needs_teacher:
         train_cfg["teacher"] = teacher_spec(opts, task, env)
+    from tmp_rsl.teacher import TeacherError
+
+    # rank 0 alone writes logs and checkpoints (rsl-rl also disables the logger on the other ranks);
+    # the run folder is made once the runner and its weights are ready: a failure leaves none behind
+    try:
+        runner = make_runner(task, env, train_cfg, str(log_dir) if rank == 0 else None, device)
+    except TeacherError as e:  # a teacher checkpoint that does not fit its recorded actor
+        raise RunError(str(e)) from e
+    load_weights(runner, init_ckpt, resume_ckpt, device)
     if rank == 0:
         log_dir.mkdir(parents=True, exist_ok=True)
-    # rank 0 alone writes logs and checkpoints (rsl-rl also disables the logger on the other ranks)
-    runner = make_runner(task, env, train_cfg, str(log_dir) if rank == 0 else None, device)
-    load_weights(runner, init_ckpt, resume_ckpt, device)
     if rank == 0:  # once the weights fit: a resume that fails leaves the record as it was
         # a resume records the config it now trains with where that differs from the record (new
         # --set items, flags, env size, fields the record lacked)

@@ -959,3 +959,160 @@ def test_bench_iteration_timing_includes_the_episode_bookkeeping(teacher_env):
     assert runner.logger.writer is None and runner.logger.ep_extras == []
     # 2 iterations x 4 steps were counted (episodes that ended restart at 0)
     assert 0 < float(runner.logger.cur_episode_length.max()) <= 8
+
+
+# ---------------------------------------------------------------------- trust: checkpoints and inputs
+class _Touch:
+    """Pickles as a call of ``Path.touch(marker)``: what an unrestricted ``torch.load`` runs."""
+
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        from pathlib import Path
+
+        return (Path.touch, (Path(self.marker),))
+
+
+def test_a_crafted_pickle_is_refused_and_runs_no_code(teacher_run, tmp_path, capsys):
+    """A checkpoint whose unpickling would create a marker file, given as --init_from, as the
+    checkpoint of a --resume, as --teacher, to play.py, to the pack and slim tools: each refuses
+    it with one error line (exit 2) and the marker is never created."""
+    import shutil
+
+    import play
+    from tests.conftest import load_script
+    from tmp_rsl.teacher import TeacherError, pack_actor
+
+    root, run = teacher_run
+    marker = tmp_path / "marker"
+    evil = tmp_path / "evil" / "casbot_teacher" / "e"
+    evil.mkdir(parents=True)
+    shutil.copy(run / "config.json", evil / "config.json")
+    torch.save({"actor_state_dict": _Touch(marker), "iter": 0}, evil / "model_0.pt")
+    log = ["--log_root", str(tmp_path / "evil")]
+    calls = [
+        (train.main, ["--task", "casbot_teacher", "--init_from", str(evil / "model_0.pt"), "--run_name", "n"] + log),
+        (train.main, ["--task", "casbot_teacher", "--resume", "--load_run", "e"] + log),
+        (train.main, ["--task", "casbot_student", "--teacher", str(evil), "--run_name", "s"] + log),
+        (play.main, ["--load_run", str(evil), "--device", "cpu", "--num_envs", "1", "--steps", "1"]),
+        (load_script("tools/device/slim.py").main, [str(evil / "model_0.pt"), str(tmp_path / "slim.pt")]),
+    ]
+    for main, argv in calls:
+        capsys.readouterr()
+        assert main(argv + (ARGS if main is train.main else [])) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("error:") and "holds an object other than tensors" in err[0], err
+        assert not marker.exists(), argv
+    with pytest.raises(TeacherError, match="could run code"):
+        pack_actor(evil, tmp_path / "pack")
+    assert not marker.exists()
+    assert not (tmp_path / "evil" / "casbot_teacher" / "n").exists()
+    assert not (tmp_path / "evil" / "casbot_student").exists() and not (tmp_path / "slim.pt").exists()
+
+
+@pytest.mark.parametrize("name", ["../../x", "/abs/x", "a/b", "..", ".", "sp ace", ""])
+def test_run_names_are_plain_names(name, tmp_path, capsys):
+    """--run_name is a folder name under LOG_ROOT/<task>/: a path, '.', '..' or other characters
+    are refused with one error line, exit 2, and nothing written anywhere under tmp_path."""
+    from pathlib import Path
+
+    root = tmp_path / "a" / "b" / "logs"
+    root.mkdir(parents=True)
+    before = set(tmp_path.rglob("*"))
+    assert train.main(["--task", "casbot_teacher", "--run_name", name, "--log_root", str(root)] + ARGS) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: --run_name"), err
+    assert set(tmp_path.rglob("*")) == before and not Path("/abs").exists()
+    from runs.training import check_run_name
+
+    for ok in ("t0", "run-1.b_2", "2024-01-01_10-00-00"):
+        check_run_name(ok)
+
+
+def test_learn_for_saves_once_per_interval_and_keeps_the_newest(tmp_path, teacher_env):
+    """``learn_for`` checkpoints at the multiples of save_interval and at its end, each once (not
+    twice per chunk); the folder keeps the ``keep_checkpoints`` newest plus the multiples of
+    ``keep_every``; other model_*.pt names stay; a stale model_*.pt.tmp goes when the runner starts."""
+    from cfg.agents import teacher_runner_cfg
+    from tmp_rsl.runners import AtomicOnPolicyRunner
+
+    def run(folder, keep, every, iterations=7):
+        folder.mkdir()
+        (folder / "model_3.pt.tmp").write_bytes(b"half written")
+        (folder / "model_best.pt").write_bytes(b"the user's")
+        cfg = teacher_runner_cfg().to_dict()
+        cfg.update(save_interval=2, num_steps_per_env=2, keep_checkpoints=keep, keep_every=every)
+        runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=str(folder), device="cpu")
+        assert not (folder / "model_3.pt.tmp").exists()
+        saves = []
+        stock = runner.alg.save
+        runner.alg.save = lambda: saves.append(runner.current_learning_iteration) or stock()
+        assert runner.learn_for(iterations) == iterations
+        names = sorted(p.name for p in folder.glob("model_*"))
+        return saves, names
+
+    saves, names = run(tmp_path / "all", keep=0, every=0)
+    assert saves == [0, 2, 4, 6]
+    assert names == ["model_0.pt", "model_2.pt", "model_4.pt", "model_6.pt", "model_best.pt"]
+    saves, names = run(tmp_path / "pruned", keep=2, every=4)
+    assert saves == [0, 2, 4, 6]
+    assert names == ["model_0.pt", "model_4.pt", "model_6.pt", "model_best.pt"]
+
+
+def test_resume_keeps_the_runs_schedule_and_ignores_other_model_names(teacher_run, tmp_path, capsys):
+    """A resume keeps the save_interval / keep_checkpoints the run recorded (config.json is not
+    rewritten) unless a flag or --set item is given again; a model_best.pt in the folder is no
+    checkpoint of the run: resume and play take the newest model_<it>.pt."""
+    import shutil
+
+    import play
+
+    _, run = teacher_run
+    copy = tmp_path / "casbot_teacher" / "r"
+    shutil.copytree(run, copy)
+    (copy / "model_best.pt").write_bytes((copy / "model_0.pt").read_bytes())
+    record = json.loads((copy / "config.json").read_text())
+    record["agent"]["save_interval"], record["agent"]["keep_checkpoints"] = 7, 3
+    record["agent"]["run_name"] = "r"  # the copy's folder name
+    (copy / "config.json").write_text(json.dumps(record))
+    before = (copy / "config.json").read_text()
+    resume = ["--task", "casbot_teacher", "--resume", "--load_run", "r", "--log_root", str(tmp_path)] + ARGS
+    runner, _, _ = build(train.parse_args(resume))
+    assert (runner.cfg["save_interval"], runner.cfg["keep_checkpoints"]) == (7, 3)
+    latest = max(int(c.stem.split("_")[1]) for c in copy.glob("model_[0-9]*.pt"))
+    assert runner.current_learning_iteration == latest + 1  # from the newest model_<it>.pt, not model_best.pt
+    assert (copy / "config.json").read_text() == before
+    runner, _, _ = build(train.parse_args(resume + ["--save_interval", "4", "--set", "agent.keep_checkpoints=2"]))
+    assert (runner.cfg["save_interval"], runner.cfg["keep_checkpoints"]) == (4, 2)
+    assert json.loads((copy / "config.json").read_text())["agent"]["save_interval"] == 4
+    del runner
+    capsys.readouterr()
+    assert play.main(["--load_run", str(copy), "--device", "cpu", "--num_envs", "1", "--steps", "2"]) == 0
+    assert f"checkpoint: {copy / f'model_{latest}.pt'}" in capsys.readouterr().out
+    assert train.main(resume + ["--keep_checkpoints", "-1"]) == 2
+    assert "--keep_checkpoints must be >= 0" in capsys.readouterr().err
+
+
+def test_teacher_must_be_a_teacher_run_that_fits_its_record(teacher_run, tmp_path, capsys):
+    """--teacher refuses a student run or pack (observation sizes alike) by its task, and a teacher
+    whose checkpoint does not fit the actor its config.json describes; one error line, exit 2, and
+    no run folder left behind."""
+    import shutil
+    from pathlib import Path
+
+    root, run = teacher_run
+    student_pack = Path(__file__).resolve().parents[1] / "resources" / "students" / "casbot_student"
+    base = ["--task", "casbot_student", "--log_root", str(tmp_path), "--run_name", "s"] + ARGS
+    assert train.main(base + ["--teacher", str(student_pack)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a run of 'casbot_student', not a teacher" in err[0], err
+    other = tmp_path / "misfit"
+    shutil.copytree(run, other)
+    record = json.loads((other / "config.json").read_text())
+    record["agent"]["actor"]["hidden_dims"] = [64, 64]
+    (other / "config.json").write_text(json.dumps(record))
+    assert train.main(base + ["--teacher", str(other)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not fit the actor its config.json describes" in err[0], err
+    assert not (tmp_path / "casbot_student").exists()
