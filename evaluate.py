@@ -56,7 +56,17 @@ import sys
 from pathlib import Path
 
 from runs import RunError
-from runs.evaluation import COMMAND_RANGE, check_sets, evaluate_run, expand_seeds, held_health, held_table, parse_runs
+from runs.evaluation import (
+    COMMAND_RANGE,
+    HELD_STEPS,
+    check_rollout_counts,
+    check_sets,
+    evaluate_run,
+    expand_seeds,
+    held_health,
+    held_table,
+    parse_runs,
+)
 from runs.report import (
     aggregate,
     final_level,
@@ -138,7 +148,7 @@ def held(runs: list[tuple[str, str, Path]], args: argparse.Namespace, out: Path)
         runs,
         args.held,
         num_envs=args.num_envs or 64,
-        steps=args.steps or 300,
+        steps=args.steps or HELD_STEPS,
         seed=args.seed,
         device=args.device,
         sets=args.set,
@@ -146,6 +156,7 @@ def held(runs: list[tuple[str, str, Path]], args: argparse.Namespace, out: Path)
         log_root=args.log_root,
     )
     lines = held_table(rows)
+    out.mkdir(parents=True, exist_ok=True)  # after the rollouts: a run that fails writes nothing
     (out / "held.json").write_text(json.dumps({"args": vars(args), "rows": rows}, indent=2))
     (out / "held.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
@@ -210,10 +221,10 @@ def main(argv: list[str] | None = None) -> int:
             raise RunError("give either --run (evaluate checkpoints) or --from_results (redraw earlier results)")
         if args.from_results:
             return redraw(args)
+        check_rollout_counts(args.num_envs, args.steps, args.held is not None)
         runs = parse_runs(expand_seeds(args.run, args.seeds))
         args.set = check_sets(args.set, [task for _, task, _ in runs])
         out = Path(args.out or ROOT / "results" / "eval")
-        out.mkdir(parents=True, exist_ok=True)
         if args.held is not None:
             return held(runs, args, out)
         results = evaluate_runs(runs, args)
@@ -221,6 +232,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     agg = aggregate(results)
+    out.mkdir(parents=True, exist_ok=True)
     write_results(out, vars(args), results, agg)
     write_report(results, agg, out)
     if args.training_curves:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from deploy.render import headless_gl, write_video
 from runs import RunError
-from runs.loading import TERRAIN_CHOICES, load_run, place, task_of_run
+from runs.loading import TERRAIN_CHOICES, check_count, load_run, place, task_of_run
 from runs.rollout import EnvVideo, rollout
 
 ROOT = Path(__file__).resolve().parent
@@ -78,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
     from deploy.spec import DeployError  # after the GL backend is chosen (--video): before any mujoco import
 
     try:
+        check_count("--steps", args.steps)
+        check_count("--num_envs", args.num_envs)
         if args.task is None:
             args.task = task_of_run(args.load_run)
         env, runner, ckpt, run_dir = load_run(

@@ -39,6 +39,21 @@ HELD_COLUMNS = ("speed_ratio", "speed", "torque_at_limit", "foot_force_p50", "fo
 """The ``held.md`` columns: ``held_command_health`` results."""
 NOMINAL = ("env.randomization.enabled=false", "env.randomization.push_robots=false")
 """The nominal robot of ``held_health``: no randomization, no pushes."""
+HELD_STEPS = 300
+"""``held_health``'s default rollout length [control steps]."""
+HELD_WARMUP = 50
+"""The first steps of a ``held_health`` rollout, left out of its numbers (``--steps`` must exceed it)."""
+
+
+def check_rollout_counts(num_envs: int | None, steps: int | None, held: bool) -> None:
+    """``--num_envs`` and ``--steps`` (None: the defaults) at least 1; with ``held``, ``--steps``
+    beyond the ``HELD_WARMUP`` steps it leaves out. ``RunError`` otherwise."""
+    from runs.loading import check_count
+
+    check_count("--num_envs", num_envs)
+    check_count("--steps", steps)
+    if held and steps is not None and steps <= HELD_WARMUP:
+        raise RunError(f"--steps must exceed the {HELD_WARMUP} warm-up steps that --held leaves out, got {steps}")
 
 
 # ---------------------------------------------------------------------- runs
@@ -67,7 +82,7 @@ def parse_runs(specs: list[str]) -> list[tuple[str, str, Path]]:
             raise RunError(f"--run {spec}: {run_dir} is not a run folder (no config.json)")
         try:
             task = json.loads(cfg_file.read_text())["task"]
-        except (json.JSONDecodeError, KeyError) as e:
+        except (json.JSONDecodeError, KeyError, TypeError) as e:
             raise RunError(f"--run {spec}: unreadable {cfg_file}: {e}") from e
         if task not in TASKS:
             raise RunError(f"--run {spec}: run of unknown task {task!r}")
@@ -281,7 +296,7 @@ def held_health(
     commands: Sequence[float],
     *,
     num_envs: int = 64,
-    steps: int = 300,
+    steps: int = HELD_STEPS,
     seed: int = 0,
     device: str | None = None,
     sets: Sequence[str] = (),
@@ -309,7 +324,7 @@ def held_health(
         policy = runner.get_inference_policy(device=env.device)
         for vx in commands:
             place(env, level=0, command=(vx, 0.0, 0.0))  # resets every robot: a fresh episode per command
-            h = held_command_health(env, policy, (vx, 0.0, 0.0), steps)
+            h = held_command_health(env, policy, (vx, 0.0, 0.0), steps, warmup=HELD_WARMUP)
             rows.append({"method": method, "run": str(path), "checkpoint": ckpt.name, "vx": vx, **h})
         env.close()
     return rows

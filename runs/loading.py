@@ -39,12 +39,25 @@ def task_of_run(run: str | Path) -> str:
     p = Path(run)
     record = (p if p.is_dir() else p.parent) / "config.json"
     try:
-        task = json.loads(record.read_text()).get("task")
-    except (OSError, ValueError, AttributeError):
-        task = None
+        text = record.read_text()
+    except OSError:
+        text = None
+    task = None
+    if text is not None:
+        try:
+            data = json.loads(text)
+        except ValueError as e:
+            raise RunError(f"{record} is not valid JSON: {e}") from e
+        task = data.get("task") if isinstance(data, dict) else None
     if not isinstance(task, str):
         raise RunError(f"--task is needed: {run} is not a run folder (or checkpoint) whose config.json names one")
     return task
+
+
+def check_count(flag: str, value: int | None) -> None:
+    """``RunError`` unless ``value`` (None: the default) is at least 1."""
+    if value is not None and value < 1:
+        raise RunError(f"{flag} must be >= 1, got {value}")
 
 
 def rollout_env_cfg(
@@ -134,6 +147,7 @@ def load_run(
     import torch
 
     from cfg.records import RecordError, read_record
+    from tmp_rsl.checkpoints import CheckpointError
     from tmp_rsl.teacher import TeacherError, resolve_teacher
 
     spec = task_named(task if task is not None else task_of_run(run))
@@ -147,22 +161,40 @@ def load_run(
         raise RunError(str(e)) from e
     if record.get("task", spec.name) != spec.name:
         raise RunError(f"run {run_dir} was trained as {record.get('task')!r}, not {spec.name!r}")
+    check_count("--num_envs", num_envs)
+    if not isinstance(record.get("agent"), dict):
+        raise RunError(f"{run_dir / 'config.json'} has no agent section (not a run written by train.py?)")
     device = pick_device(device)
     n = num_envs or (64 if device.startswith("cuda") else 4)
     env_cfg = rollout_env_cfg(spec, run_dir, record, sets, n, seed, hold_command)
     if env_overrides is not None:
         env_overrides(env_cfg)
-    env = make_env(spec, env_cfg, device)
+    try:
+        env = make_env(spec, env_cfg, device)
+    except ValueError as e:  # the env's own config checks (a --set value it refuses, ...)
+        raise RunError(f"invalid env config: {e}") from e
     agent = dict(record["agent"])
     if spec.needs_teacher:
         agent["teacher"] = rollout_teacher(spec, record, run_dir, env, teacher, Path(log_root))
-    runner = make_runner(spec, env, agent, None, device)
+    try:
+        runner = make_runner(spec, env, agent, None, device)
+    except TeacherError as e:  # a teacher checkpoint that does not fit its recorded actor
+        raise RunError(str(e)) from e
+    except (KeyError, TypeError, ValueError, AttributeError) as e:  # a section missing or of the wrong type
+        what = f"misses {e}" if isinstance(e, KeyError) else f"does not build: {type(e).__name__}: {_one_line(e)}"
+        raise RunError(f"{run_dir / 'config.json'}: the agent section {what}") from e
     try:
         runner.load(str(ckpt), map_location=device)
+    except CheckpointError as e:
+        raise RunError(str(e)) from e
     except Exception as e:
-        raise RunError(f"checkpoint {ckpt} cannot be loaded: {type(e).__name__}: {e}") from e
+        raise RunError(f"checkpoint {ckpt} cannot be loaded: {type(e).__name__}: {_one_line(e)}") from e
     torch.manual_seed(seed)
     return LoadedRun(env, runner, ckpt, run_dir)
+
+
+def _one_line(e: BaseException) -> str:
+    return " ".join(str(e).split())
 
 
 def place(env: Any, terrain: str = "any", level: int | None = None, command: Sequence[float] | None = None) -> None:

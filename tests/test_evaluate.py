@@ -374,3 +374,71 @@ def test_diagnostics_hold_forward_then_full_commands_else_their_own():
     assert held_commands(p.parse_args([]), [[1.0, 0.0, 0.0]]) == [[1.0, 0.0, 0.0]]
     with pytest.raises(SystemExit):
         p.parse_args(["--command", "0.5", "0"])  # three numbers or none
+
+
+# ---------------------------------------------------------------------- bad rollout inputs
+def _one_error(capsys, *expected: str) -> str:
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:"), err
+    for e in expected:
+        assert e in err[0], err
+    return err[0]
+
+
+def test_play_and_evaluate_refuse_bad_counts_and_env_values(tmp_path, capsys):
+    """play.py and evaluate.py: a --set value the env refuses, --num_envs below 1 (0 is no default),
+    --steps below 1 and --held --steps within the warm-up each give one error line, exit 2, and no
+    output folder."""
+    import play
+
+    pack = "resources/teachers/casbot_teacher"
+    base = ["--load_run", pack, "--device", "cpu"]
+    for argv, msg in (
+        (["--num_envs", "-3"], "--num_envs must be >= 1, got -3"),
+        (["--num_envs", "0"], "--num_envs must be >= 1, got 0"),
+        (["--steps", "-1"], "--steps must be >= 1, got -1"),
+        (["--num_envs", "1", "--set", "env.terrain.kind=lava"], "invalid env config: terrain kind must be"),
+    ):
+        assert play.main(base + argv) == 2, argv
+        _one_error(capsys, msg)
+    out = tmp_path / "out"
+    ev = ["--run", pack, "--device", "cpu", "--out", str(out)]
+    for argv, msg in (
+        (["--num_envs", "0"], "--num_envs must be >= 1, got 0"),
+        (["--steps", "-1"], "--steps must be >= 1"),
+        (["--held", "0.5", "--steps", "50"], "--steps must exceed the 50 warm-up steps"),
+        (["--num_envs", "4", "--steps", "2", "--set", "env.terrain.kind=lava"], "invalid env config"),
+    ):
+        assert evaluate.main(ev + argv) == 2, argv
+        _one_error(capsys, msg)
+        assert not out.exists(), argv
+
+
+def test_rollouts_report_a_broken_run_record(tmp_path, capsys):
+    """A config.json that is no JSON names the JSON error (not "--task is needed"); one whose agent
+    section is missing or of the wrong type is refused by name; one error line, exit 2, each."""
+    import shutil
+
+    import play
+
+    run = tmp_path / "run"
+    shutil.copytree("resources/teachers/casbot_teacher", run)
+    good = json.loads((run / "config.json").read_text())
+    argv = ["--load_run", str(run), "--device", "cpu", "--num_envs", "1", "--steps", "1"]
+    (run / "config.json").write_text('{"task": "casbot_teacher",')
+    assert play.main(argv) == 2
+    _one_error(capsys, "is not valid JSON")
+    for agent, msg in (
+        (None, "has no agent section"),
+        ([1, 2], "has no agent section"),
+        ({**good["agent"], "actor": "MLPModel"}, "the agent section does not build"),
+        ({k: v for k, v in good["agent"].items() if k != "algorithm"}, "the agent section misses 'algorithm'"),
+    ):
+        record = dict(good)
+        if agent is None:
+            record.pop("agent")
+        else:
+            record["agent"] = agent
+        (run / "config.json").write_text(json.dumps(record))
+        assert play.main(argv) == 2, agent
+        _one_error(capsys, msg)
