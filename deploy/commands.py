@@ -95,3 +95,52 @@ class PushSchedule:
             dx, dy = self.dv[k[0]]
             out[0:2] = mass * np.array([c * dx - s * dy, s * dx + c * dy]) / self.duration_s
         return out
+
+
+@dataclass(frozen=True)
+class CommandRange:
+    """The widest commands a policy met in training: ``|vx|, |vy| <= lin`` [m/s], ``|yaw rate| <= yaw`` [rad/s]."""
+
+    lin: float
+    yaw: float
+
+    @classmethod
+    def from_training_env(cls, env: dict) -> CommandRange | None:
+        """The range of a recorded env config (``policy.json`` ``training.env``): the command
+        curriculum's limits (``commands.lin_vel_limit``, ``yaw_limit``; the initial ranges where
+        they are wider), the widest commands training draws; None where the record does not say."""
+        c = env.get("commands") if isinstance(env, dict) else None
+        if not isinstance(c, dict):
+            return None
+        try:
+            lin = max(float(c["init_lin_vel"]), float(c["lin_vel_limit"]))
+            return cls(lin, max(float(c["init_yaw"]), float(c["yaw_limit"])))
+        except (KeyError, TypeError, ValueError):
+            return None
+
+    def outside(self, command: tuple[float, float, float]) -> list[str]:
+        """The components of ``command`` beyond the range, as ``"vx 99 > 1.5"`` strings."""
+        vx, vy, yaw = (float(v) for v in command)
+        out = [
+            f"{k} {v:g} beyond +-{lim:g}" for k, v, lim in (("vx", vx, self.lin), ("vy", vy, self.lin)) if abs(v) > lim
+        ]
+        if abs(yaw) > self.yaw:
+            out.append(f"yaw rate {yaw:g} beyond +-{self.yaw:g}")
+        return out
+
+
+def range_warnings(schedule: CommandSchedule, trained: CommandRange | None) -> list[str]:
+    """One ``warning:`` line per command of ``schedule`` outside the ``trained`` range (none where
+    the range is unknown)."""
+    if trained is None:
+        return []
+    lines = []
+    for s in schedule.segments:
+        bad = trained.outside(s.command)
+        if bad:
+            c = " ".join(f"{v:g}" for v in s.command)
+            lines.append(
+                f"warning: command {c} (from {s.start:g} s) lies outside the range the policy was trained on "
+                f"(|vx|, |vy| <= {trained.lin:g} m/s, |yaw rate| <= {trained.yaw:g} rad/s): {', '.join(bad)}"
+            )
+    return lines

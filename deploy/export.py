@@ -2,8 +2,10 @@
 
 ``export(runner, run_dir)`` writes the deployable actor (observation normaliser + MLP,
 deterministic) as ``policy.pt`` and ``policy.onnx`` with a dynamic batch axis, and the layout file
-``policy.json`` (``deploy.spec``) that the rest of ``deploy/`` reads; it returns the max abs
-difference of both files' actions against the in-memory policy on random inputs.
+``policy.json`` (``deploy.spec``) that the rest of ``deploy/`` reads, with the robot's MJCF and
+the assets it reads copied into ``robot/`` beside them (``deploy.bundle``: the folder deploys
+without the repository); it returns the max abs difference of both files' actions against the
+in-memory policy on random inputs.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from deploy.bundle import bundle_robot
 from deploy.spec import DeployError, layout_from_env, write_spec
 
 
@@ -60,8 +63,9 @@ def export(runner: Any, run_dir: Path, out_dir: Path | None = None, training: di
     the proprio history, its leading group) and are compared against the in-memory policy in eval
     mode on the same 64 random observations. ``policy.json`` holds the observation layout, the
     control and the actuator table of ``runner.env``; ``training`` (task, run, checkpoint) goes
-    into it too. It is left out for an input that no deployment builds (``policy_json`` in the
-    result says why). Files go into ``out_dir`` (default ``run_dir``).
+    into it too, and its ``robot.mjcf`` names the copy of the robot under ``out_dir/robot/``. It
+    is left out for an input that no deployment builds (``policy_json`` in the result says why).
+    Files go into ``out_dir`` (default ``run_dir``).
     """
     import torch
     from tensordict import TensorDict
@@ -93,6 +97,7 @@ def export(runner: Any, run_dir: Path, out_dir: Path | None = None, training: di
         out["policy_json"] = f"not written: {e}"
         (out_dir / "policy.json").unlink(missing_ok=True)  # an older export's layout must not stay beside this policy
     else:
+        layout["robot"]["mjcf"] = bundle_robot(runner.env.cfg.robot.mjcf_path, out_dir)  # relative to out_dir
         write_spec(out_dir / "policy.json", layout)
         out["policy_json"] = "written"
     return out

@@ -5,6 +5,7 @@
     python -m deploy.sim2sim RUN --commands "0 0.5 0 0; 5 0 0 0.5; 10 0 0 0" --seconds 15
     python -m deploy.sim2sim RUN --terrain stairs --step_height 0.05 --no_compare
     python -m deploy.sim2sim RUN --push_interval_s 4 --push_vel 0.4 --video walk.mp4
+    python -m deploy.sim2sim RUN --command 0.5 0 0 --headings 8 --no_compare   # 8 start headings
 
 ``RUN`` is a folder with ``policy.onnx`` and ``policy.json`` (``play.py --export`` writes both into
 the run, or into ``--export_dir``), or the path of the ``policy.onnx``. The native side loads the
@@ -18,6 +19,11 @@ Printed per command segment: mean forward and lateral speed and yaw rate (base f
 contact forces over body weight, the share of torques at their limit, the action rate. On flat
 ground the same rollout runs in the training env (nominal robot, MuJoCo-Warp on the CPU) and
 the gap is printed beside it (``--no_compare`` skips it). ``--json`` writes both reports.
+
+A command outside the range the policy was trained on (``policy.json`` ``training.env.commands``)
+prints a ``warning:`` line. ``--headings K`` runs the native side again from K start headings
+(yaw ``2 pi k / K``) and prints the speeds of each and their spread: the policy observes its
+absolute world yaw, so its walk may depend on the way it faces.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deploy.commands import CommandSchedule, PushSchedule
+from deploy.commands import CommandRange, CommandSchedule, PushSchedule, range_warnings
 from deploy.observations import PolicyInput, SimPrivilegedFrame
 from deploy.policy import OnnxPolicy, load_policy
 from deploy.render import headless_gl, write_video
@@ -60,6 +66,13 @@ def parse_args(argv=None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--mjcf", default=None, help="robot MJCF (default: the one policy.json names)")
     p.add_argument("--no_compare", action="store_true", help="skip the training-env rollout")
+    p.add_argument(
+        "--headings",
+        type=int,
+        default=None,
+        metavar="K",
+        help="also run the native side from K evenly spaced start headings and report the spread of the speeds",
+    )
     p.add_argument("--json", default=None, metavar="PATH", help="write the reports as JSON")
     p.add_argument("--video", default=None, metavar="PATH.mp4", help="render the native run offscreen")
     p.add_argument("--viewer", action="store_true", help="watch the native run in mujoco.viewer (needs a display)")
@@ -74,22 +87,24 @@ def run_native(
     pushes: PushSchedule | None = None,
     warmup_s: float = 1.0,
     on_step=None,
+    yaw: float = 0.0,
 ) -> dict:
     """``deploy.report`` dict of ``policy`` driving ``robot`` (a ``deploy.scene.SimRobot``) under
-    ``schedule``; ``on_step()`` runs after every control step (rendering, the viewer) and may
-    return False to stop."""
+    ``schedule``, starting (and restarting after a fall) facing ``yaw`` [rad]; pushes are drawn
+    relative to that heading. ``on_step()`` runs after every control step (rendering, the viewer)
+    and may return False to stop."""
     sim_only = SimPrivilegedFrame(spec, robot) if spec.simulation_only else None
     inputs = PolicyInput(spec, sim_only)
     rec = RolloutRecorder(robot.torque_limit, spec.contact_threshold, warmup_s)
     q0, scale, clip = spec.default_joint_pos, spec.action_scale, spec.clip_actions
-    robot.reset()
+    robot.reset(yaw=yaw)
     wrench = np.zeros(6)
     for k in range(int(round(schedule.seconds / spec.dt))):
         t = k * spec.dt
         cmd = schedule(t)
         obs = inputs.observe(robot.read_sensors(), cmd, wrench)
         act = np.clip(policy(obs), -clip, clip)
-        wrench = pushes.wrench(t, robot.mass) if pushes is not None else np.zeros(6)
+        wrench = pushes.wrench(t, robot.mass, yaw) if pushes is not None else np.zeros(6)
         robot.step(q0 + scale * act, wrench)
         last = inputs.action
         inputs.sent(act)
@@ -109,13 +124,64 @@ def run_native(
             [not fell],
         )
         if fell:
-            robot.reset()
+            robot.reset(yaw=yaw)
             inputs.reset()
             wrench = np.zeros(6)
         if on_step is not None and on_step() is False:
             schedule = CommandSchedule([(s.start, s.command) for s in schedule.segments if s.start <= t], t + spec.dt)
             break
     return rec.report(schedule)
+
+
+def run_headings(
+    spec: PolicySpec,
+    policy: OnnxPolicy,
+    robot,
+    schedule: CommandSchedule,
+    headings: int,
+    pushes: PushSchedule | None = None,
+    warmup_s: float = 1.0,
+) -> dict:
+    """The native run from ``headings`` evenly spaced start yaws ``2 pi k / headings``: per heading
+    its yaw and the first segment's speeds and the falls, and over the headings the min, max,
+    spread (max - min) and standard deviation of the forward speed and of the yaw rate."""
+    rows = []
+    for k in range(headings):
+        yaw = 2.0 * np.pi * k / headings
+        r = run_native(spec, policy, robot, schedule, pushes, warmup_s, yaw=yaw)
+        keys = ("forward_speed", "lateral_speed", "yaw_rate", "falls")
+        rows.append({"yaw": yaw, **{key: r[key] for key in keys}})
+    out: dict = {"command": list(schedule.segments[0].command), "headings": rows}
+    for key in ("forward_speed", "yaw_rate"):
+        v = np.array([r[key] for r in rows])
+        out[key] = {
+            "min": float(v.min()),
+            "max": float(v.max()),
+            "spread": float(v.max() - v.min()),
+            "std": float(v.std()),
+        }
+    out["falls"] = int(sum(r["falls"] for r in rows))
+    return out
+
+
+def format_headings(h: dict) -> str:
+    """``run_headings``'s result as lines: one per heading, then the spread."""
+    c = h["command"]
+    lines = [f"start headings (native MuJoCo, command {c[0]:+.2f} {c[1]:+.2f} {c[2]:+.2f}, first segment)"]
+    lines.append(
+        f"  {'yaw [deg]':>10s}{'forward [m/s]':>15s}{'lateral [m/s]':>15s}{'yaw rate [rad/s]':>18s}{'falls':>7s}"
+    )
+    for r in h["headings"]:
+        lines.append(
+            f"  {np.degrees(r['yaw']):10.1f}{r['forward_speed']:+15.3f}{r['lateral_speed']:+15.3f}"
+            f"{r['yaw_rate']:+18.3f}{r['falls']:7d}"
+        )
+    f, w = h["forward_speed"], h["yaw_rate"]
+    lines.append(
+        f"  forward speed {f['min']:+.3f} to {f['max']:+.3f} m/s (spread {f['spread']:.3f}, std {f['std']:.3f}); "
+        f"yaw rate {w['min']:+.3f} to {w['max']:+.3f} rad/s (spread {w['spread']:.3f}); falls {h['falls']}"
+    )
+    return "\n".join(lines)
 
 
 def _schedule(a: argparse.Namespace) -> CommandSchedule:
@@ -181,6 +247,10 @@ def main(argv=None) -> int:
         pushes = PushSchedule(a.push_interval_s, a.push_vel, schedule.seconds, a.seed) if a.push_interval_s else None
         if a.warmup_s < 0:
             raise DeployError(f"--warmup_s must be >= 0, got {a.warmup_s}")
+        if a.headings is not None and a.headings < 1:
+            raise DeployError(f"--headings must be >= 1, got {a.headings}")
+        for line in range_warnings(schedule, CommandRange.from_training_env(spec.training.get("env", {}))):
+            print(line, file=sys.stderr)
 
         from deploy.scene import SceneCfg, SimRobot, build_model
 
@@ -209,6 +279,11 @@ def main(argv=None) -> int:
             print(f"  {time.perf_counter() - start:.1f} s wall")
         elif not a.no_compare:
             print("training env: compared on flat ground only (its terrain is the curriculum grid)")
+        headings = None
+        if a.headings:
+            start = time.perf_counter()
+            headings = run_headings(spec, policy, robot, schedule, a.headings, pushes, a.warmup_s)
+            print(f"  {a.headings} start headings: {time.perf_counter() - start:.1f} s wall")
     except DeployError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -216,11 +291,15 @@ def main(argv=None) -> int:
         if viewer is not None:
             viewer.close()
     print(format_report(native, training))
+    if headings is not None:
+        print(format_headings(headings))
     if a.video and frames:
         write_video(a.video, frames, fps=int(round(1.0 / spec.dt)))
         print(f"video: {a.video} ({len(frames)} frames)")
     if a.json:
         out = {"policy": str(spec.path.parent), "terrain": a.terrain, "native": native, "training_env": training}
+        if headings is not None:
+            out["headings"] = headings
         Path(a.json).write_text(json.dumps(out, indent=2) + "\n")
         print(f"report: {a.json}")
     return 0

@@ -20,7 +20,9 @@ Sections:
 - ``actuators``: per joint ``kp`` [Nm/rad], ``kd`` [Nm s/rad], ``armature`` [kg m^2] and
   ``torque_limit`` [Nm], read from the training env's compiled MuJoCo model. The deploy side sets
   these on its own model, as a real deployment sends them to its motor drivers.
-- ``robot``: the MJCF, base body, IMU site, standing keyframe and touch sensors.
+- ``robot``: the MJCF (a path relative to the layout's folder: the export copies the robot and
+  the assets it reads into ``robot/`` there, ``deploy.bundle``), base body, IMU site, standing
+  keyframe and touch sensors.
 - ``simulation``: nominal contact friction and the fall criteria (sim2sim and the report).
 - ``training``: the task, the run and checkpoint, and the resolved env config (the training-env
   side of ``deploy.sim2sim``).

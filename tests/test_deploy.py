@@ -162,3 +162,81 @@ def test_sim2sim_refuses_a_policy_that_does_not_match_its_layout(exported, tmp_p
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: policy.onnx takes 10 inputs"), err
     assert "1344" in err[0]
+
+
+def test_export_folder_deploys_without_the_repository(exported, tmp_path, monkeypatch, capsys):
+    """The export copies the robot MJCF into its ``robot/`` folder and policy.json names it by a
+    relative path: a copy of the folder elsewhere runs the deploy loop with the repository's robot
+    out of reach."""
+    import deploy.spec
+
+    out, _ = exported
+    assert json.loads((out / "policy.json").read_text())["robot"]["mjcf"] == "robot/casbot_se.xml"
+    copy = tmp_path / "elsewhere" / "policy"
+    shutil.copytree(out, copy)
+    monkeypatch.setattr(deploy.spec, "REPO_ROOT", tmp_path / "no_repository")
+    spec = load_spec(copy / "policy.json")
+    assert spec.mjcf_path() == copy / "robot" / "casbot_se.xml"
+    capsys.readouterr()
+    assert sim2sim.main([str(copy), "--seconds", "1.5", "--no_compare"]) == 0
+    assert f"policy: {copy}" in capsys.readouterr().out
+
+
+def test_bundle_copies_includes_and_the_assets_they_name(tmp_path):
+    """``deploy.bundle``: the MJCF, its includes and the mesh, hfield and texture files under the
+    compiler's directories are copied with their relative places; a named file that is missing is
+    one ``DeployError``."""
+    from deploy.bundle import bundle_robot, mjcf_files
+
+    src = tmp_path / "src"
+    (src / "assets" / "meshes").mkdir(parents=True)
+    (src / "robot").mkdir()
+    (src / "assets" / "meshes" / "foot.stl").write_bytes(b"solid foot")
+    (src / "assets" / "grid.png").write_bytes(b"png")
+    (src / "robot" / "main.xml").write_text(
+        '<mujoco><compiler meshdir="../assets/meshes" texturedir="../assets"/><include file="legs.xml"/>'
+        '<asset><texture name="g" type="2d" file="grid.png"/></asset></mujoco>'
+    )
+    (src / "robot" / "legs.xml").write_text('<mujoco><asset><mesh name="foot" file="foot.stl"/></asset></mujoco>')
+    files = mjcf_files(src / "robot" / "main.xml")
+    names = [f.relative_to(src).as_posix() for f in files]
+    assert names[:2] == ["robot/main.xml", "robot/legs.xml"]
+    assert sorted(names[2:]) == ["assets/grid.png", "assets/meshes/foot.stl"]
+    rel = bundle_robot(src / "robot" / "main.xml", tmp_path / "export")
+    assert rel == "robot/robot/main.xml"
+    copied = sorted(p.relative_to(tmp_path / "export").as_posix() for p in (tmp_path / "export").rglob("*.*"))
+    assert copied == ["robot/assets/grid.png", "robot/assets/meshes/foot.stl", "robot/robot/legs.xml", rel]
+    (src / "assets" / "grid.png").unlink()
+    with pytest.raises(DeployError, match="grid.png, which does not exist"):
+        mjcf_files(src / "robot" / "main.xml")
+
+
+def test_sim2sim_warns_of_a_command_outside_the_trained_range(exported, capsys):
+    """A held command beyond the recorded command limits (|vx| <= 1.5 m/s) prints one warning line
+    naming the range; a command inside it prints none."""
+    out, _ = exported
+    assert sim2sim.main([str(out), "--command", "99", "0", "0", "--seconds", "0.5", "--no_compare"]) == 0
+    warn = [ln for ln in capsys.readouterr().err.splitlines() if ln.startswith("warning:")]
+    assert len(warn) == 1 and "outside the range the policy was trained on" in warn[0] and "vx 99" in warn[0], warn
+    assert sim2sim.main([str(out), "--command", "1.0", "0", "0.5", "--seconds", "0.5", "--no_compare"]) == 0
+    assert "warning:" not in capsys.readouterr().err
+
+
+def test_sim2sim_reports_the_spread_over_start_headings(exported, capsys):
+    """``--headings K``: the native run from K evenly spaced start yaws, each starting facing its
+    yaw, with the spread (max - min) of the forward speed over them."""
+    from deploy.observations import euler_xyz
+
+    out, _ = exported
+    spec, policy = load_policy(out)
+    robot = SimRobot(build_model(spec, SceneCfg()), spec)
+    robot.reset(yaw=2.0)
+    assert euler_xyz(robot.base_quat())[2] == pytest.approx(2.0)
+    h = sim2sim.run_headings(spec, policy, robot, CommandSchedule.held((0.5, 0.0, 0.0), 1.5), 3, warmup_s=0.5)
+    assert [r["yaw"] for r in h["headings"]] == pytest.approx([0.0, 2 * np.pi / 3, 4 * np.pi / 3])
+    speeds = [r["forward_speed"] for r in h["headings"]]
+    assert h["forward_speed"]["spread"] == pytest.approx(max(speeds) - min(speeds))
+    assert sim2sim.main([str(out), "--seconds", "1", "--headings", "2", "--no_compare"]) == 0
+    text = capsys.readouterr().out
+    assert "start headings" in text and "spread" in text
+    assert sim2sim.main([str(out), "--headings", "0", "--no_compare"]) == 2
