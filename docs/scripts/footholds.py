@@ -1,4 +1,4 @@
-"""Footholds before falls, per terrain type (docs/results.md, "Known limitations").
+"""Footholds before falls, per terrain type (documented in docs/diagnostics.md).
 
 The rollout is evaluate.py's (``evaluate_rollout``'s placement, commands and respawns, the run's
 training-time randomization and noise), with the 6 terrain types of ``--split_types``. At the start
