@@ -30,6 +30,7 @@ from tensordict import TensorDict
 from torch.profiler import record_function
 
 from cfg.casbot import EnvCfg
+from envs.checks import check_env_cfg
 from envs.mdp import gait
 from envs.mdp import randomization as dr
 from envs.mdp import rewards as R
@@ -62,6 +63,7 @@ class CasbotLocomotionEnv(VecEnv):
     for the observation groups."""
 
     def __init__(self, cfg: EnvCfg, device: str = "cpu"):
+        check_env_cfg(cfg)  # every range first: nothing is built from a config that makes no sense
         self.cfg = cfg
         self.device = torch.device(device)
         self.num_envs = cfg.num_envs
@@ -130,6 +132,12 @@ class CasbotLocomotionEnv(VecEnv):
         self.push_wrench = torch.zeros(n, 6, device=dev)
         self.push_remaining = torch.zeros(n, device=dev)
         self.fault_count = torch.zeros((), dtype=torch.long, device=dev)
+        self._action_fault = torch.zeros(n, dtype=torch.bool, device=dev)
+        """``(N,)`` worlds whose actions this step held NaN or inf (they act with zeros, then reset)."""
+        self._obs_fault = torch.zeros(n, dtype=torch.bool, device=dev)
+        """``(N,)`` worlds whose last observations held NaN or inf before cleaning (reset next step)."""
+        self.non_finite_action_count = torch.zeros((), dtype=torch.long, device=dev)
+        self.non_finite_obs_count = torch.zeros((), dtype=torch.long, device=dev)
         self.overflow_count = torch.zeros((), dtype=torch.long, device=dev)
         self._overflow_bit_values = torch.tensor(list(OVERFLOW_BITS.values()), dtype=torch.int32, device=dev)
         self._overflow_bit_counts = torch.zeros(len(OVERFLOW_BITS), dtype=torch.long, device=dev)
@@ -259,6 +267,8 @@ class CasbotLocomotionEnv(VecEnv):
             "/commands/forward_range",
             "/faults/count",
             "/faults/overflow",
+            "/faults/non_finite_actions",
+            "/faults/non_finite_obs",
         ]
         self._log_names += ["/rew/clipped_fraction", "/rew/clipped_by_contact_forces"]
         self._log_names += [f"/health/{k}" for k in HEALTH_NAMES]
@@ -442,7 +452,11 @@ class CasbotLocomotionEnv(VecEnv):
             clip = c.control.clip_actions
             self.last_last_actions.copy_(self.last_actions)
             self.last_actions.copy_(self.actions)
-            self.actions.copy_(self._actions_in.clamp(-clip, clip))
+            # a non-finite action would pass the clamp and slam the joints to their limits: that
+            # world acts with zeros this step and is reset as a fault (``_check_termination``)
+            finite = torch.isfinite(self._actions_in).all(dim=1)
+            self._action_fault.copy_(~finite)
+            self.actions.copy_(torch.where(finite[:, None], self._actions_in, 0.0).clamp(-clip, clip))
             self.last_dof_vel.copy_(self.sim.qvel[:, self.leg_dof_ids])
 
             # action lag at physics resolution: substep k uses the action issued ceil((L - k) / dec) steps ago
@@ -617,6 +631,8 @@ class CasbotLocomotionEnv(VecEnv):
                 self.cmd_forward_range.float(),
                 self.fault_count.float(),
                 self.overflow_count.float(),
+                self.non_finite_action_count.float(),
+                self.non_finite_obs_count.float(),
                 self._clipped_fraction,
                 self._clipped_by_contact,
             ]
@@ -631,8 +647,10 @@ class CasbotLocomotionEnv(VecEnv):
         finite = torch.isfinite(s.qpos).all(dim=1) & torch.isfinite(s.qvel).all(dim=1)
         big = (s.qvel.abs() > tc.max_joint_vel).any(dim=1)
         overflow = (s.overflow & FAULT_OVERFLOWS) != 0
-        faults = ~finite | big | overflow
+        faults = ~finite | big | overflow | self._action_fault | self._obs_fault
         self.fault_count += faults.sum()
+        self.non_finite_action_count += self._action_fault.sum()
+        self.non_finite_obs_count += self._obs_fault.sum()
         self.overflow_count += overflow.sum()
         self._overflow_bit_counts += ((s.overflow[:, None] & self._overflow_bit_values) != 0).sum(dim=0)
         low = self.base_height < tc.min_base_height
@@ -836,6 +854,9 @@ class CasbotLocomotionEnv(VecEnv):
         def clean(x: torch.Tensor) -> torch.Tensor:
             return torch.nan_to_num(x, nan=0.0, posinf=clip, neginf=-clip).clamp(-clip, clip)
 
+        # a world whose observations are not finite is counted and reset at the next step
+        finite = torch.isfinite(obs_policy).all(dim=1) & torch.isfinite(priv).all(dim=1)
+        self._obs_fault.copy_(~(finite & torch.isfinite(state).all(dim=1)))
         obs_policy, priv, state = clean(obs_policy), clean(priv), clean(state)
         groups["policy"] = self.stack_policy.push(obs_policy, reset)
         groups["privileged"] = self.stack_priv.push(priv, reset)

@@ -162,6 +162,36 @@ def test_reset_restores_spawn_state():
     assert env.actions[0].abs().max() == 0
 
 
+def test_non_finite_actions_and_observations_reset_their_world_and_are_counted():
+    """A NaN or inf action must not pass the clamp (the joints would slam to their limits): its
+    world acts with zeros, earns nothing and is reset as a fault, counted under
+    ``/faults/non_finite_actions``. A world whose observation is not finite (a NaN friction in its
+    privileged frame here) is counted under ``/faults/non_finite_obs`` and reset at the next step;
+    the policy never sees the NaN."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=3))
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    env.step(torch.zeros(3, 12))
+    actions = torch.zeros(3, 12)
+    actions[1, 4] = float("nan")
+    actions[2, 0] = float("inf")
+    obs, rew, dones, extras = env.step(actions)
+    assert dones.tolist() == [False, True, True] and not extras["time_outs"].any()
+    assert rew[1] == 0 and rew[2] == 0 and env.episode_length_buf[1:].tolist() == [0, 0]
+    assert torch.isfinite(env.actions).all() and torch.isfinite(env.sim.ctrl_sub).all()
+    assert env.sim.ctrl_sub[:, 1].sub(env.default_dof_pos).abs().max() < 1e-6  # zeros, not the limit
+    log = extras["log"]
+    assert float(log["/faults/non_finite_actions"]) == 2 and float(log["/faults/count"]) == 2
+    assert float(log["/faults/non_finite_obs"]) == 0
+    # a non-finite observation: cleaned for the policy, counted, and its world reset next step
+    env.friction[0] = float("nan")
+    obs, _, dones, extras = env.step(torch.zeros(3, 12))
+    assert not dones.any() and all(torch.isfinite(v).all() for v in obs.values())
+    env.friction[0] = 0.6
+    _, rew, dones, extras = env.step(torch.zeros(3, 12))
+    assert dones.tolist() == [True, False, False] and rew[0] == 0
+    assert float(extras["log"]["/faults/non_finite_obs"]) == 1 and float(extras["log"]["/faults/count"]) == 3
+
+
 def test_nan_in_one_world_is_reset_and_others_untouched():
     cfg = quiet(small(teacher_env_cfg(), num_envs=3))
     env = CasbotLocomotionEnv(cfg, "cpu")
@@ -284,7 +314,9 @@ def test_command_curriculum_sees_the_tracking_of_episodes_that_end_in_a_step():
     w = env.reward_terms["tracking_lin_vel"].weight
     tracking = env.last_episode_means["tracking_lin_vel"].mean() / w  # share of the maximum, by hand
     assert 0.05 < float(tracking) < 1.0
-    assert float(env.cmd_lin_range) == pytest.approx(0.6) and float(env.cmd_yaw_range) == pytest.approx(0.6)
+    # the default recipe's rule widens the forward range alone
+    assert float(env.cmd_forward_range) == pytest.approx(0.6)
+    assert float(env.cmd_lin_range) == pytest.approx(0.5) and float(env.cmd_yaw_range) == pytest.approx(0.5)
 
 
 def test_commanded_path_demotion_against_hand_computation():

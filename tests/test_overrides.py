@@ -210,4 +210,16 @@ def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):
     assert train.main(base + ["--set", 'env.rewards.default_joint_pos.params.joints=["elbow"]']) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: invalid env config:") and "['elbow'] match no joint" in err
+    # values outside their range (envs.checks.check_env_cfg) are refused before anything is built
+    for item, message in (
+        ("env.commands.lin_vel_limit=-1", "commands.lin_vel_limit must be >= 0"),
+        ("env.randomization.friction=[1.3, 0.2]", "randomization.friction must be (low, high)"),
+        ("env.episode_length_s=0", "episode_length_s must be > 0"),
+        ("env.commands.standing_share=0.9", "standing_share + forward_share must be <= 1"),
+    ):
+        assert train.main(base + ["--set", item]) == 2, item
+        err = capsys.readouterr().err
+        assert err.startswith("error: invalid env config:") and message in err, err
+        assert len(err.strip().splitlines()) == 1
     assert not list(tmp_path.rglob("config.json"))  # nothing written for a run that never started
+    assert not [p for p in tmp_path.rglob("*") if p.is_file()]

@@ -1,0 +1,112 @@
+"""Range checks of an env config, run before anything is built from it.
+
+``check_env_cfg(cfg)`` raises one ``ValueError`` naming the first field outside its valid range
+(``train.py``, ``play.py`` and ``evaluate.py`` print it as one ``error:`` line). Each owner module
+checks its own section (``envs.mdp.commands``, ``envs.mdp.curriculum``); the rest is here.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from envs.mdp.commands import check_commands_cfg
+from envs.mdp.curriculum import check_terrain_curriculum_cfg
+
+if TYPE_CHECKING:
+    from cfg.casbot import EnvCfg
+
+# randomization rows given as (low, high): low <= high; and those that must stay positive
+_RANGES = (
+    "friction",
+    "restitution",
+    "push_vel_xy",
+    "push_ang_vel",
+    "base_mass",
+    "com_displacement",
+    "stiffness",
+    "damping",
+    "torque",
+    "link_mass",
+    "motor_offset",
+    "joint_friction",
+    "joint_damping",
+    "joint_armature",
+    "action_lag",
+    "obs_motor_lag",
+    "obs_action_lag",
+    "obs_imu_lag",
+    "coulomb_friction",
+    "viscous_friction",
+)
+_NON_NEGATIVE = (
+    "friction",
+    "restitution",
+    "stiffness",
+    "damping",
+    "torque",
+    "link_mass",
+    "joint_friction",
+    "joint_damping",
+    "joint_armature",
+    "action_lag",
+    "obs_motor_lag",
+    "obs_action_lag",
+    "obs_imu_lag",
+    "coulomb_friction",
+    "viscous_friction",
+)
+
+
+def _positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be > 0, got {value!r}")
+
+
+def check_env_cfg(cfg: EnvCfg) -> None:
+    """One ``ValueError`` for the first value of ``cfg`` outside its valid range."""
+    if cfg.num_envs < 1:
+        raise ValueError(f"num_envs must be >= 1, got {cfg.num_envs}")
+    _positive("episode_length_s", cfg.episode_length_s)
+    if cfg.spawn_xy_range < 0:
+        raise ValueError(f"spawn_xy_range must be >= 0 [m], got {cfg.spawn_xy_range}")
+    check_commands_cfg(cfg.commands)
+    check_terrain_curriculum_cfg(cfg.terrain)
+    r = cfg.randomization
+    for name in _RANGES:
+        lo, hi = getattr(r, name)
+        if not lo <= hi:
+            raise ValueError(f"randomization.{name} must be (low, high) with low <= high, got {(lo, hi)}")
+        if name in _NON_NEGATIVE and lo < 0:
+            raise ValueError(f"randomization.{name} must be >= 0, got {(lo, hi)}")
+    if r.restitution[1] >= 1.0:
+        raise ValueError(f"randomization.restitution must stay below 1, got {r.restitution}")
+    _positive("randomization.lag_step_s [s per table step]", r.lag_step_s)
+    _positive("randomization.push_interval_s", r.push_interval_s)
+    _positive("randomization.push_duration_s", r.push_duration_s)
+    c = cfg.control
+    _positive("control.action_scale", c.action_scale)
+    _positive("control.natural_freq_hz", c.natural_freq_hz)
+    _positive("control.damping_ratio", c.damping_ratio)
+    _positive("control.clip_actions", c.clip_actions)
+    if c.contact_threshold < 0:
+        raise ValueError(f"control.contact_threshold must be >= 0 [N], got {c.contact_threshold}")
+    t = cfg.termination
+    _positive("termination.max_tilt", t.max_tilt)
+    _positive("termination.max_joint_vel", t.max_joint_vel)
+    if t.min_base_height < 0 or t.base_contact_force < 0:
+        raise ValueError(
+            "termination.min_base_height and base_contact_force must be >= 0, "
+            f"got {t.min_base_height}, {t.base_contact_force}"
+        )
+    g = cfg.gait
+    _positive("gait.cycle_time", g.cycle_time)
+    if not 0.0 <= g.ds_fraction < 1.0:
+        raise ValueError(f"gait.ds_fraction must be in [0, 1), got {g.ds_fraction}")
+    o = cfg.observations
+    for name in ("proprio_frames", "privileged_frames", "critic_frames", "disc_frames"):
+        if getattr(o, name) < 1:
+            raise ValueError(f"observations.{name} must be >= 1, got {getattr(o, name)}")
+    if o.noise.level < 0:
+        raise ValueError(f"observations.noise.level must be >= 0, got {o.noise.level}")
+    _positive("observations.clip", o.clip)
