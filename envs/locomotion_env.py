@@ -33,7 +33,6 @@ from cfg.casbot import EnvCfg
 from envs.checks import check_env_cfg
 from envs.mdp import gait
 from envs.mdp import randomization as dr
-from envs.mdp import rewards as R
 from envs.mdp.buffers import FrameStack, LagBuffer
 from envs.mdp.commands import VelocityCommands
 from envs.mdp.curriculum import TerrainCurriculum
@@ -46,6 +45,7 @@ from envs.mdp.math import (
     yaw_from_quat,
 )
 from envs.mdp.metrics import GRAVITY, HEALTH_NAMES, health
+from envs.mdp.reward_manager import RewardManager
 from envs.robots.actuators import actuator_table
 from envs.robots.base import build_model
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
@@ -232,10 +232,14 @@ class CasbotLocomotionEnv(VecEnv):
         """
         cfg = self.cfg
         n, dev = self.num_envs, self.device
-        self.reward_terms = cfg.rewards.terms()
-        for t in self.reward_terms.values():  # joint names in term params fail here, not at the first step
-            if t.params.get("joints") is not None:
-                R.joint_mask(self.dof_names, tuple(t.params["joints"]), str(self.device))
+        rm = RewardManager(cfg.rewards, self.dof_names, self.dt, n, dev)
+        self.reward_manager = rm
+        """The reward table, its clip and episode sums (``envs.mdp.reward_manager``)."""
+        self.reward_terms = rm.terms
+        # the manager's tensors under the env's names (tests, diagnostics and the rsl-rl setter read them)
+        self._episode_sums, self._last_episode_means = rm.sums, rm.last_means
+        self.episode_sums, self.last_episode_means = rm.episode_sums, rm.last_episode_means
+        self.has_finished_episode = rm.has_finished_episode
         filter_s = float(cfg.rewards.tracking_ang_vel.params.get("filter_s", 0.0))
         if filter_s < 0:
             raise ValueError(f"rewards.tracking_ang_vel.params.filter_s must be >= 0 (0 = off), got {filter_s}")
@@ -243,23 +247,7 @@ class CasbotLocomotionEnv(VecEnv):
         self.yaw_rate_filtered = torch.zeros(n, device=dev)
         """Exponential moving average of the body yaw rate [rad/s], ``(N,)``, time constant
         ``rewards.tracking_ang_vel.params.filter_s`` (updated only when that is > 0; 0 after a reset)."""
-        names = list(self.reward_terms)
-        self._episode_sums = torch.zeros(len(names), n, device=dev)
-        self._last_episode_means = torch.zeros(len(names), n, device=dev)
-        self.episode_sums = {k: self._episode_sums[i] for i, k in enumerate(names)}
-        self.last_episode_means = {k: self._last_episode_means[i] for i, k in enumerate(names)}
-        self.has_finished_episode = torch.zeros(n, dtype=torch.bool, device=dev)
-        scale = self.dt if cfg.rewards.scale_by_dt else 1.0
-        active = [(i, t) for i, t in enumerate(self.reward_terms.values()) if t.weight != 0.0]
-        self._active_terms = [t for _, t in active]
-        self._active_rows = torch.tensor([i for i, _ in active], dtype=torch.long, device=dev)
-        self._active_weights = torch.tensor([t.weight * scale for t in self._active_terms], device=dev)
-        after = [k for k, t in enumerate(self._active_terms) if t.after_clip]
-        self._after_clip_rows = torch.tensor(after, dtype=torch.long, device=dev) if after else None
-        """Rows of ``reward_breakdown`` summed after the ``only_positive`` clip (None: no such term)."""
-        self._before_clip_rows = torch.tensor(
-            [k for k in range(len(self._active_terms)) if k not in after], dtype=torch.long, device=dev
-        )
+        names = rm.names
         self._log_names = [f"/rew/{k}" for k in names]
         self._log_names += [
             "/terrain/level",
@@ -275,15 +263,6 @@ class CasbotLocomotionEnv(VecEnv):
         self._health = torch.zeros(len(HEALTH_NAMES), device=dev)
         self._health_quantiles = torch.tensor((0.5, 0.9), device=dev)  # made once: the step is captured
         """This step's ``envs.mdp.metrics.health`` scalars, taken before the resets."""
-        self._clipped_fraction = torch.zeros((), device=dev)
-        """Share of worlds whose summed reward was negative this step and clipped to 0 (``only_positive``)."""
-        self._clipped_by_contact = torch.zeros((), device=dev)
-        """Share of worlds clipped this step whose sum without the contact-force term is >= 0: the
-        steps that penalty alone sends to 0."""
-        self._active_names = [names[i] for i, _ in active]
-        self._contact_row = (
-            self._active_names.index("contact_forces") if "contact_forces" in self._active_names else None
-        )
 
     def _setup_gait(self) -> None:
         """The gait clock as a table over the episode step (it depends on nothing else): one gather
@@ -559,7 +538,7 @@ class CasbotLocomotionEnv(VecEnv):
     @property
     def active_reward_names(self) -> list[str]:
         """Names of the reward terms with a non-zero weight: the rows of ``reward_breakdown``."""
-        return list(self._active_names)
+        return list(self.reward_manager.active_names)
 
     def reward_breakdown(self) -> torch.Tensor:
         """Weighted reward terms of the current state ``(K, N)``, one row per ``active_reward_names``.
@@ -569,33 +548,12 @@ class CasbotLocomotionEnv(VecEnv):
         (``only_positive``). The step computes its reward with this; after ``step`` returns,
         worlds that reset hold their reset state.
         """
-        r = torch.stack([t.func(self, **t.params) for t in self._active_terms])  # (K, N)
-        return torch.nan_to_num(r * self._active_weights[:, None], nan=0.0, posinf=0.0, neginf=0.0)
+        return self.reward_manager.breakdown(self)
 
     def _compute_rewards(self, exclude: torch.Tensor | None = None) -> torch.Tensor:
-        """Weighted sum of the reward terms ``(N,)``; adds each term to its episode sum.
-
-        Worlds in ``exclude (N,)`` (physics faults) get 0 for every term. Terms with ``after_clip``
-        are added after the ``only_positive`` clip of the others' sum.
-        """
-        if not self._active_terms:
-            return torch.zeros(self.num_envs, device=self.device)
-        r = self.reward_breakdown()  # (K, N)
-        if exclude is not None:
-            r = r.masked_fill(exclude[None, :], 0.0)
-        self._episode_sums.index_add_(0, self._active_rows, r)
-        if self._after_clip_rows is None:
-            total, after = r.sum(dim=0), None
-        else:
-            total, after = r[self._before_clip_rows].sum(dim=0), r[self._after_clip_rows].sum(dim=0)
-        if self.cfg.rewards.only_positive:
-            clipped = total < 0.0
-            self._clipped_fraction.copy_(clipped.float().mean())
-            if self._contact_row is not None:
-                by_contact = clipped & (total - r[self._contact_row] >= 0.0)
-                self._clipped_by_contact.copy_(by_contact.float().mean())
-            total = total.clamp(min=0.0)
-        return total if after is None else total + after
+        """Weighted sum of the reward terms ``(N,)`` (``RewardManager.compute``); worlds in
+        ``exclude (N,)`` (physics faults) get 0 for every term."""
+        return self.reward_manager.compute(self, exclude)
 
     def _health_scalars(self) -> torch.Tensor:
         """``envs.mdp.metrics.health`` of this step's state (before resets), ``(5,)``."""
@@ -614,16 +572,12 @@ class CasbotLocomotionEnv(VecEnv):
 
     def _update_episode_logs(self, dones: torch.Tensor) -> None:
         secs = ((self.episode_length_buf - self._episode_start).float() * self.dt).clamp(min=self.dt)
-        self._last_episode_means.copy_(torch.where(dones, self._episode_sums / secs, self._last_episode_means))
-        self._episode_sums.masked_fill_(dones, 0.0)
-        self.has_finished_episode |= dones
+        self.reward_manager.end_episodes(dones, secs)
 
     def _log_dict(self) -> dict[str, torch.Tensor]:
         """Logged scalars as row views of one tensor (``step`` copies it once for ``extras``)."""
         # per-second episode sums of each term, averaged over envs that finished an episode
-        done = self.has_finished_episode.float()
-        count = done.sum().clamp(min=1.0)
-        per_term = (self._last_episode_means * done).sum(dim=1) / count
+        per_term = self.reward_manager.mean_of_finished()
         other = torch.stack(
             [
                 self.terrain_levels.float().mean(),
@@ -633,8 +587,8 @@ class CasbotLocomotionEnv(VecEnv):
                 self.overflow_count.float(),
                 self.non_finite_action_count.float(),
                 self.non_finite_obs_count.float(),
-                self._clipped_fraction,
-                self._clipped_by_contact,
+                self.reward_manager.clipped_fraction,
+                self.reward_manager.clipped_by_contact,
             ]
         )
         self._log_values = torch.cat([per_term, other, self._health])
@@ -755,8 +709,7 @@ class CasbotLocomotionEnv(VecEnv):
         """The largest per-second episode mean of the weighted term that gates the command curriculum
         (``commands.curriculum_term``; a perfect tracker's): it widens above
         ``curriculum_threshold`` times this."""
-        w = self.reward_terms[self.cfg.commands.curriculum_term].weight
-        return w * (self.dt if self.cfg.rewards.scale_by_dt else 1.0) / self.dt
+        return self.reward_manager.max_per_s(self.cfg.commands.curriculum_term, self.dt)
 
     def _update_command_curriculum(self, mask: torch.Tensor) -> None:
         """The command curriculum on the time-outs among the worlds in ``mask (N,)``, gated by the
