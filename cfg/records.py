@@ -56,6 +56,10 @@ TRAINED_BEFORE: dict[str, Any] = {
     "env.rewards.low_speed.weight": 0.0,
     "env.rewards.action_smoothness.params.first": 0.0,
     "env.rewards.action_smoothness.params.magnitude": 0.0,
+    # the command shares and the forward-axis curriculum came with the default recipe
+    "env.commands.standing_share": 0.0,
+    "env.commands.forward_share": 0.0,
+    "env.commands.curriculum_axes": "all",
 }
 """Config paths whose value in a record that predates them is not today's default, and that value.
 A path may lead into a field the record lacks (``env.rewards.low_speed.weight``: a record without

@@ -99,31 +99,44 @@ class PushSchedule:
 
 @dataclass(frozen=True)
 class CommandRange:
-    """The widest commands a policy met in training: ``|vx|, |vy| <= lin`` [m/s], ``|yaw rate| <= yaw`` [rad/s]."""
+    """The widest commands a policy met in training: ``-backward <= vx <= forward``,
+    ``|vy| <= lateral`` [m/s], ``|yaw rate| <= yaw`` [rad/s]."""
 
-    lin: float
+    forward: float
+    backward: float
+    lateral: float
     yaw: float
 
     @classmethod
     def from_training_env(cls, env: dict) -> CommandRange | None:
-        """The range of a recorded env config (``policy.json`` ``training.env``): the command
-        curriculum's limits (``commands.lin_vel_limit``, ``yaw_limit``; the initial ranges where
-        they are wider), the widest commands training draws; None where the record does not say."""
+        """The range of a recorded env config (``policy.json`` ``training.env``): the widest
+        commands training draws, the command curriculum's limits (``lin_vel_limit``,
+        ``yaw_limit``; the initial ranges where wider) on the axes it widens (all of them, or the
+        forward speed alone under ``curriculum_axes = "forward"``) and the initial ranges
+        elsewhere. (The exported record is the rollout env's, with the curriculum switched off, so
+        the limits are read whatever its ``curriculum``.) None where the record does not say."""
         c = env.get("commands") if isinstance(env, dict) else None
         if not isinstance(c, dict):
             return None
         try:
-            lin = max(float(c["init_lin_vel"]), float(c["lin_vel_limit"]))
-            return cls(lin, max(float(c["init_yaw"]), float(c["yaw_limit"])))
+            lin0, yaw0 = float(c["init_lin_vel"]), float(c["init_yaw"])
+            lin, yaw = max(lin0, float(c["lin_vel_limit"])), max(yaw0, float(c["yaw_limit"]))
+            if c.get("curriculum_axes", "all") == "forward":
+                return cls(lin, lin0, lin0, yaw0)
+            return cls(lin, lin, lin, yaw)
         except (KeyError, TypeError, ValueError):
             return None
 
     def outside(self, command: tuple[float, float, float]) -> list[str]:
-        """The components of ``command`` beyond the range, as ``"vx 99 > 1.5"`` strings."""
+        """The components of ``command`` beyond the range, as ``"vx 99 beyond 1.5"`` strings."""
         vx, vy, yaw = (float(v) for v in command)
-        out = [
-            f"{k} {v:g} beyond +-{lim:g}" for k, v, lim in (("vx", vx, self.lin), ("vy", vy, self.lin)) if abs(v) > lim
-        ]
+        out = []
+        if vx > self.forward:
+            out.append(f"vx {vx:g} beyond {self.forward:g} (forward)")
+        if vx < -self.backward:
+            out.append(f"vx {vx:g} beyond -{self.backward:g} (backward)")
+        if abs(vy) > self.lateral:
+            out.append(f"vy {vy:g} beyond +-{self.lateral:g}")
         if abs(yaw) > self.yaw:
             out.append(f"yaw rate {yaw:g} beyond +-{self.yaw:g}")
         return out
@@ -141,6 +154,7 @@ def range_warnings(schedule: CommandSchedule, trained: CommandRange | None) -> l
             c = " ".join(f"{v:g}" for v in s.command)
             lines.append(
                 f"warning: command {c} (from {s.start:g} s) lies outside the range the policy was trained on "
-                f"(|vx|, |vy| <= {trained.lin:g} m/s, |yaw rate| <= {trained.yaw:g} rad/s): {', '.join(bad)}"
+                f"(-{trained.backward:g} <= vx <= {trained.forward:g} m/s, |vy| <= {trained.lateral:g} m/s, "
+                f"|yaw rate| <= {trained.yaw:g} rad/s): {', '.join(bad)}"
             )
     return lines

@@ -68,10 +68,24 @@ def check_env_cfg(cfg: EnvCfg) -> None:
     if cfg.num_envs < 1:
         raise ValueError(f"num_envs must be >= 1, got {cfg.num_envs}")
     _positive("episode_length_s", cfg.episode_length_s)
-    if cfg.spawn_xy_range < 0:
+    if not cfg.spawn_xy_range >= 0:
         raise ValueError(f"spawn_xy_range must be >= 0 [m], got {cfg.spawn_xy_range}")
     check_commands_cfg(cfg.commands)
+    cc = cfg.commands
+    if cc.curriculum:
+        terms = cfg.rewards.terms()
+        if cc.curriculum_term not in terms:
+            raise ValueError(
+                f"commands.curriculum_term {cc.curriculum_term!r} is no reward term; the terms are {sorted(terms)}"
+            )
+        if not terms[cc.curriculum_term].weight > 0:
+            raise ValueError(
+                f"commands.curriculum_term {cc.curriculum_term!r} has weight {terms[cc.curriculum_term].weight}: "
+                "the command curriculum needs a term with a positive weight (or commands.curriculum=false)"
+            )
     check_terrain_curriculum_cfg(cfg.terrain)
+    _positive("terrain.block_size", cfg.terrain.block_size)
+    _positive("terrain.horizontal_scale", cfg.terrain.horizontal_scale)
     r = cfg.randomization
     for name in _RANGES:
         lo, hi = getattr(r, name)
@@ -89,12 +103,12 @@ def check_env_cfg(cfg: EnvCfg) -> None:
     _positive("control.natural_freq_hz", c.natural_freq_hz)
     _positive("control.damping_ratio", c.damping_ratio)
     _positive("control.clip_actions", c.clip_actions)
-    if c.contact_threshold < 0:
+    if not c.contact_threshold >= 0:
         raise ValueError(f"control.contact_threshold must be >= 0 [N], got {c.contact_threshold}")
     t = cfg.termination
     _positive("termination.max_tilt", t.max_tilt)
     _positive("termination.max_joint_vel", t.max_joint_vel)
-    if t.min_base_height < 0 or t.base_contact_force < 0:
+    if not (t.min_base_height >= 0 and t.base_contact_force >= 0):
         raise ValueError(
             "termination.min_base_height and base_contact_force must be >= 0, "
             f"got {t.min_base_height}, {t.base_contact_force}"

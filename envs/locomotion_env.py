@@ -33,7 +33,7 @@ from cfg.casbot import EnvCfg
 from envs.checks import check_env_cfg
 from envs.mdp import gait
 from envs.mdp import randomization as dr
-from envs.mdp.buffers import FrameStack, LagBuffer
+from envs.mdp.buffers import LagBuffer
 from envs.mdp.commands import VelocityCommands
 from envs.mdp.curriculum import TerrainCurriculum
 from envs.mdp.layout import ObsLayout, env_layout
@@ -41,10 +41,10 @@ from envs.mdp.math import (
     euler_xyz_from_quat,
     quat_from_yaw,
     quat_rotate_inverse,
-    rotate_xy_by_yaw,
     yaw_from_quat,
 )
 from envs.mdp.metrics import GRAVITY, HEALTH_NAMES, health
+from envs.mdp.observations import ObservationManager
 from envs.mdp.reward_manager import RewardManager
 from envs.robots.actuators import actuator_table
 from envs.robots.base import build_model
@@ -54,8 +54,6 @@ from envs.terrain import Terrain, TorchTerrain
 TERMINATION_CAUSES = ("low_base", "tilt", "base_contact")
 """Why a world terminates (``cfg.termination``): base below ``min_base_height`` above the terrain,
 |roll| or |pitch| above ``max_tilt``, base touch force above ``base_contact_force``."""
-
-OBSERVATION_GROUPS = ("policy", "privileged", "critic", "aux", "disc_state")
 
 
 class CasbotLocomotionEnv(VecEnv):
@@ -191,38 +189,14 @@ class CasbotLocomotionEnv(VecEnv):
         self.imu_hist = LagBuffer(snap_len, n, 7, dev)  # quat, ang vel
 
     def _setup_observations(self) -> None:
-        """Frame stacks of the groups, observation scales, sensor noise, the height-scan points."""
-        o = self.cfg.observations
-        n, dev = self.num_envs, self.device
-        lay = self.layout
-        self._groups = set(o.groups)
-        unknown = self._groups - set(OBSERVATION_GROUPS)
-        if unknown:
-            raise ValueError(f"unknown observation groups {sorted(unknown)} in cfg.observations.groups")
-        self.stack_policy = FrameStack(o.proprio_frames, n, lay.proprio_dim, dev)
-        self.stack_priv = FrameStack(o.privileged_frames, n, lay.privileged_dim, dev)
-        self.stack_critic = FrameStack(o.critic_frames, n, lay.state_dim, dev)
-        self.stack_disc = FrameStack(o.disc_frames, n, lay.state_dim, dev) if "disc_state" in self._groups else None
-        self._command_scale = torch.tensor(o.command_scale, dtype=torch.float32, device=dev)
-        # sensor noise std per proprioceptive entry in observation units (cfg.observations.noise, read here)
-        nz = o.noise
-        noise = torch.zeros(lay.proprio_dim)
-        for key, std in (
-            ("dof_pos", nz.dof_pos * o.dof_pos_scale),
-            ("dof_vel", nz.dof_vel * o.dof_vel_scale),
-            ("base_ang_vel", nz.ang_vel * o.ang_vel_scale),
-            ("euler", nz.euler),
-        ):
-            a, b = lay.proprio[key]
-            noise[a:b] = std * nz.level
-        self._proprio_noise_std = noise.to(dev)
-        gx = torch.linspace(*o.height_map_x[:2], o.height_map_x[2], device=dev)
-        gy = torch.linspace(*o.height_map_y[:2], o.height_map_y[2], device=dev)
-        mx, my = torch.meshgrid(gx, gy, indexing="ij")
-        self.height_points = torch.stack([mx.reshape(-1), my.reshape(-1)], dim=-1)  # (H, 2), x-major
-        offset = o.height_map_offset
-        self.height_map_offset = float(self.cfg.robot.base_height_target if offset is None else offset)
-        """Height-scan offset [m] (``observations.height_map_offset``, else the robot's base height target)."""
+        """The observation groups' builder (``envs.mdp.observations``): frame stacks, sensor noise,
+        height-scan points."""
+        om = ObservationManager(
+            self.cfg.observations, self.layout, self.num_envs, self.cfg.robot.base_height_target, self.device
+        )
+        self.obs_manager = om
+        self._groups = om.groups
+        self.height_points, self.height_map_offset = om.height_points, om.height_map_offset
 
     def _setup_rewards(self) -> None:
         """Reward terms (checked), their episode sums and means, the log's names, the yaw-rate filter.
@@ -454,7 +428,6 @@ class CasbotLocomotionEnv(VecEnv):
         The ``env/...`` ranges label the phases in a torch.profiler trace (``bench.py --profile_env``);
         they cost nothing in graph replay.
         """
-        c = self.cfg
         with record_function("env/state"):
             self._episode_length_buf += 1
             self._compute_state()
@@ -481,7 +454,7 @@ class CasbotLocomotionEnv(VecEnv):
             # commands due on the timer are drawn with the reset worlds' (one draw for both)
             self._reset(
                 dones,
-                curriculum=c.terrain.curriculum,
+                curriculum=True,
                 faults=faults,
                 resample=self.command_manager.due(self.episode_length_buf),
                 fell=terminated,
@@ -625,8 +598,10 @@ class CasbotLocomotionEnv(VecEnv):
         resample: torch.Tensor | None = None,
         fell: torch.Tensor | None = None,
     ) -> None:
-        """Reset the worlds in ``mask (N,)`` bool: curriculum, randomization, pose, buffers.
+        """Reset the worlds in ``mask (N,)`` bool: curricula, randomization, pose, buffers.
 
+        ``curriculum``: the resets end episodes, so the curricula judge them (the terrain's under
+        ``terrain.curriculum``, the commands' under ``commands.curriculum``); False for placements.
         ``faults (N,)``: worlds reset for a physics fault; they make no curriculum move (their
         displacement is a blow-up, not a walk) and keep their level and the command ranges.
         ``resample (N,)``: further worlds that draw new commands (the resampling timer).
@@ -635,10 +610,11 @@ class CasbotLocomotionEnv(VecEnv):
         n, dev = self.num_envs, self.device
         if curriculum:
             moved = mask if faults is None else mask & ~faults
-            # a partial episode (random initial length) is no verdict on its block
-            xy = self.sim.qpos[:, :2]
-            self.terrain_curriculum.update(moved & (self._episode_start == 0), xy, self.commands, fell)
-            self._update_command_curriculum(moved)
+            if self.cfg.terrain.curriculum:  # a partial episode (random initial length) is no verdict on its block
+                xy = self.sim.qpos[:, :2]
+                self.terrain_curriculum.update(moved & (self._episode_start == 0), xy, self.commands, fell)
+            if self.cfg.commands.curriculum:
+                self._update_command_curriculum(moved)
         self.terrain_curriculum.assign_blocks(mask)
         with record_function("env/reset/randomization"):
             dr.sample(self, mask)
@@ -742,97 +718,53 @@ class CasbotLocomotionEnv(VecEnv):
         self.sim.xfrc_applied[:, self.base_body_id] = self.push_wrench
 
     # ------------------------------------------------------------------ observations
-    def _height_map(self) -> torch.Tensor:
-        """The height scan around the base (yaw-aligned), ``(N, H)``."""
-        with record_function("env/observations/height_map"):
-            yaw = self.euler[:, 2]
-            pts = rotate_xy_by_yaw(self.height_points.expand(self.num_envs, -1, -1), yaw) + self.base_pos[:, None, :2]
-            h = self.tterrain.height_at(pts)
-            return (self.base_pos[:, 2:3] - h - self.height_map_offset).clamp(-1.0, 1.0)
-
     def _compute_observations(self, reset: torch.Tensor) -> TensorDict:
-        """Build every observation group; ``reset (N,)`` envs get their frame stacks refilled."""
+        """Every observation group from its named components (``envs.mdp.layout`` orders them);
+        ``reset (N,)`` envs get their frame stacks refilled, and envs whose frames were not finite
+        are flagged for a fault reset at the next step."""
         o = self.cfg.observations
-        nz = o.noise
-        n, dev = self.num_envs, self.device
         clock = self.gait_clock
-        cmd = self.commands * self._command_scale
+        cmd = self.commands * self.obs_manager.command_scale
         q0 = self.default_dof_pos
+
+        def proprio(q, qd, w, eul, a) -> dict[str, torch.Tensor]:
+            return {
+                "clock": clock,
+                "command": cmd,
+                "last_actions": a,
+                "dof_pos": (q - q0) * o.dof_pos_scale,
+                "dof_vel": qd * o.dof_vel_scale,
+                "base_ang_vel": w * o.ang_vel_scale,
+                "euler": eul,
+            }
 
         # lagged proprioception (what the robot's sensors would report)
         motor = self.motor_hist.get(self.obs_motor_lag)
         imu = self.imu_hist.get(self.obs_imu_lag)
         act_delay = (torch.div(self.obs_action_lag + self._dec - 1, self._dec, rounding_mode="floor") - 1).clamp(min=0)
-        last_act = self.obs_action_hist.get(act_delay)
         j = self.num_actions
-        q_lag, qd_lag = motor[:, :j], motor[:, j:]
-        euler_lag = euler_xyz_from_quat(imu[:, :4])
-        w_lag = imu[:, 4:7]
-
-        def proprio(q, qd, w, eul, a):
-            return torch.cat(
-                [clock, cmd, a, (q - q0) * o.dof_pos_scale, qd * o.dof_vel_scale, w * o.ang_vel_scale, eul], dim=-1
-            )
-
-        obs_policy = proprio(q_lag, qd_lag, w_lag, euler_lag, last_act)
-        if nz.enabled:  # sensor noise, in observation units (one draw for the whole frame)
-            obs_policy = obs_policy + torch.randn_like(obs_policy) * self._proprio_noise_std
-        obs_clean = proprio(self.dof_pos, self.dof_vel, self.base_ang_vel, self.euler, self.actions)
-
-        action_diff = self.actions - self.last_actions
-        lin = self.base_lin_vel * o.lin_vel_scale
-        contact = self.foot_contact.float() * (~reset)[:, None]
-        force = self.push_wrench[:, 0:2] * o.force_scale
-        torque = self.push_wrench[:, 3:6] * o.torque_scale
-        weight = (self.total_mass / self.cfg.robot.nominal_mass)[:, None]
-        priv = torch.cat(
-            [
-                action_diff,
-                lin,
-                self.friction[:, None],
-                contact,
-                force,
-                torque,
-                self.stance_mask,
-                weight,
-                self._height_map(),
-            ],
-            dim=-1,
+        sensed = proprio(
+            motor[:, :j],
+            motor[:, j:],
+            imu[:, 4:7],
+            euler_xyz_from_quat(imu[:, :4]),
+            self.obs_action_hist.get(act_delay),
         )
-        state = torch.cat([obs_clean, priv], dim=-1)
-
-        groups: dict[str, torch.Tensor] = {}
-        clip = o.clip
-
-        def clean(x: torch.Tensor) -> torch.Tensor:
-            return torch.nan_to_num(x, nan=0.0, posinf=clip, neginf=-clip).clamp(-clip, clip)
-
-        # a world whose observations are not finite is counted and reset at the next step
-        finite = torch.isfinite(obs_policy).all(dim=1) & torch.isfinite(priv).all(dim=1)
-        self._obs_fault.copy_(~(finite & torch.isfinite(state).all(dim=1)))
-        obs_policy, priv, state = clean(obs_policy), clean(priv), clean(state)
-        groups["policy"] = self.stack_policy.push(obs_policy, reset)
-        groups["privileged"] = self.stack_priv.push(priv, reset)
-        groups["critic"] = self.stack_critic.push(state, reset)
-        if "aux" in self._groups:
-            groups["aux"] = torch.cat(
-                [
-                    (self.dof_pos - q0) * o.dof_pos_scale,
-                    self.dof_vel * o.dof_vel_scale,
-                    self.base_ang_vel * o.ang_vel_scale,
-                    self.euler,
-                    action_diff,
-                    lin,
-                    self.friction[:, None],
-                    contact,
-                ],
-                dim=-1,
-            )
-            groups["aux"] = clean(groups["aux"])
-        if self.stack_disc is not None:
-            groups["disc_state"] = self.stack_disc.push(state, reset)
-        groups = {k: v for k, v in groups.items() if k in self._groups}
-        return TensorDict(groups, batch_size=[n], device=dev)
+        true = proprio(self.dof_pos, self.dof_vel, self.base_ang_vel, self.euler, self.actions)
+        privileged = {
+            "action_diff": self.actions - self.last_actions,
+            "base_lin_vel": self.base_lin_vel * o.lin_vel_scale,
+            "friction": self.friction[:, None],
+            "contact_phase": self.foot_contact.float() * (~reset)[:, None],
+            "disturbance_force": self.push_wrench[:, 0:2] * o.force_scale,
+            "disturbance_torque": self.push_wrench[:, 3:6] * o.torque_scale,
+            "gait_phase": self.stance_mask,
+            "body_weight": (self.total_mass / self.cfg.robot.nominal_mass)[:, None],
+            "height_map": self.obs_manager.height_scan(self.base_pos, self.euler[:, 2], self.tterrain),
+        }
+        obs, fault = self.obs_manager.build(sensed, true, privileged, reset)
+        self._obs_fault.copy_(fault)
+        return obs
 
     # ------------------------------------------------------------------ misc
     def place_envs(self, levels: torch.Tensor, cols: torch.Tensor) -> None:

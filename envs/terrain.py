@@ -109,8 +109,8 @@ class TerrainCfg:
     """Who the curriculum promotes on reset. ``"block"`` (legged_gym): robots that walked out of
     their block, more than ``block_size / 2`` from the block centre. ``"commanded"``: those, and
     robots that did not fall, were commanded at least ``promotion_min_path`` metres and walked at
-    least ``promotion_fraction`` of it (their displacement from the spawn point against the
-    commanded path's): a fixed half block is out of reach for slow commands (mjlab scales it with
+    least ``promotion_fraction`` of it (their displacement from the spawn point along the
+    commanded path): a fixed half block is out of reach for slow commands (mjlab scales it with
     the commanded distance)."""
     promotion_fraction: float = 0.8
     """``"commanded"`` promotion: share of the commanded path a robot must cover."""

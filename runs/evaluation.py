@@ -32,6 +32,8 @@ EVAL_OWNED = {
     "env.commands.init_yaw": "evaluation commands have no yaw",
     "env.commands.curriculum": "evaluation keeps its commands",
     "env.commands.resample_time_s": "evaluation keeps its commands",
+    "env.commands.standing_share": "evaluation commands are uniform",
+    "env.commands.forward_share": "evaluation commands are uniform",
     "env.terrain.curriculum": "--levels",
 }
 """Env keys that the evaluation sets itself, and where to change them instead (``--set`` refuses them)."""
@@ -168,6 +170,7 @@ def evaluate_rollout(
     from envs.mdp.metrics import RolloutMetrics
 
     env.cmd_lin_range.fill_(command_range)
+    env.cmd_forward_range.fill_(command_range)  # the same tensor unless commands.curriculum_axes is "forward"
     env.cmd_yaw_range.fill_(0.0)
     lv, cols, group, names = eval_placement(env, levels, groups)
     env.place_envs(lv, cols)
@@ -207,6 +210,8 @@ def eval_env_overrides(num_envs: int, seed: int, command_range: float = COMMAND_
         cfg.commands.resample_time_s = 1e9
         cfg.commands.init_lin_vel = command_range
         cfg.commands.init_yaw = 0.0
+        cfg.commands.standing_share = 0.0  # respawns draw the same uniform commands for every method
+        cfg.commands.forward_share = 0.0
 
     return apply
 

@@ -254,6 +254,8 @@ def apply_switches(opts: TrainOptions, task: Task, agent_cfg: RunnerCfg, recorde
             if f"agent.{field}" in this_sets:  # this command's --set item decides
                 continue
             value = recorded_agent.get(field)
+            if recorded_agent and field == "keep_checkpoints" and field not in recorded_agent:
+                value = 0  # a run recorded before pruning existed kept every checkpoint: it still does
             if not isinstance(value, int) or isinstance(value, bool):
                 continue  # a new run, or a record from before the setting: the config's
         setattr(agent_cfg, field, value)

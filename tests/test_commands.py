@@ -146,6 +146,10 @@ def test_commanded_promotion_scales_with_the_commanded_path():
     commands = torch.zeros(5, 3)
     up, down = tc.moves(xy, commands, fell)
     assert up.tolist() == [True, False, False, False, True]
+    # 2.5 m walked sideways of a 3 m path along x covers none of it: no promotion, and a demotion
+    side = tc.origins[:, :2] + torch.tensor([0.0, 2.5])
+    up_side, down_side = tc.moves(side, commands, torch.zeros(5, dtype=torch.bool))
+    assert not up_side[0] and not down_side[0]  # walked 2.5 m >= half the path: the demotion rule keeps it
     assert down.tolist() == [False, False, True, False, False]
     tc.update(torch.ones(5, dtype=torch.bool), xy, commands, fell)
     assert tc.levels.tolist() == [2, 1, 0, 1, 2]
@@ -159,6 +163,31 @@ def test_commanded_promotion_scales_with_the_commanded_path():
     assert up.tolist() == [False, False, False, False, True]
     with pytest.raises(ValueError, match="terrain.promotion must be one of"):
         _curriculum(promotion="faster")
+
+
+def test_flat_task_widens_its_commands_without_a_terrain_curriculum():
+    """``casbot_teacher_flat`` has no terrain curriculum; its command curriculum still runs."""
+    from cfg import flat_env_cfg
+
+    cfg = quiet(small(flat_env_cfg(), num_envs=2))
+    assert not cfg.terrain.curriculum and cfg.commands.curriculum
+    cfg.episode_length_s = 0.1  # 5 control steps
+    cfg.commands.curriculum_interval_s = 0.0
+    cfg.commands.curriculum_threshold = 0.0  # any tracking widens
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    for _ in range(env.max_episode_length):
+        env.step(torch.zeros(2, 12))
+    assert float(env.cmd_forward_range) == pytest.approx(0.6)
+
+
+def test_curriculum_term_must_be_a_term_with_a_positive_weight():
+    cfg = small(teacher_env_cfg(), num_envs=2)
+    cfg.commands.curriculum_term = "tracking_lin_velocity"
+    with pytest.raises(ValueError, match="is no reward term"):
+        CasbotLocomotionEnv(cfg, "cpu")
+    cfg.commands.curriculum_term = "base_height"  # weight 0 in the default recipe
+    with pytest.raises(ValueError, match="positive weight"):
+        CasbotLocomotionEnv(cfg, "cpu")
 
 
 def test_default_recipe_env_logs_both_command_ranges():

@@ -594,7 +594,9 @@ def test_bad_config_values_fail_clearly():
 
 
 def test_commands_resample_on_the_timer_and_on_reset_only():
-    env = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=4)), "cpu")
+    cfg = quiet(small(teacher_env_cfg(), num_envs=4))
+    cfg.commands.standing_share = cfg.commands.forward_share = 0.0  # every redraw is a new uniform command
+    env = CasbotLocomotionEnv(cfg, "cpu")
     every = round(env.cfg.commands.resample_time_s / env.dt)
     env.episode_length_buf = torch.tensor([every - 1, 5, every - 1, 7])  # worlds 0, 2 are due next step
     before = env.commands.clone()

@@ -124,6 +124,19 @@ def test_a_record_from_before_the_source_reward_terms_reads_without_them():
     assert full.rewards.low_speed.weight == 0.2 and full.rewards.action_smoothness.params["magnitude"] == 0.05
 
 
+def test_a_record_from_before_the_command_shares_reads_with_uniform_commands():
+    """A record without the command shares and ``curriculum_axes`` trained with uniform commands and
+    the curriculum that widens every axis (``TRAINED_BEFORE``), not today's recipe."""
+    rec = record_of(teacher_env_cfg())
+    for key in ("standing_share", "forward_share", "forward_min", "curriculum_axes", "curriculum_term"):
+        del rec["commands"][key]
+    with pytest.warns(RecordWarning, match="as trained"):
+        cfg = env_from_record(rec, teacher_env_cfg(), source="old/config.json")
+    c = cfg.commands
+    assert (c.standing_share, c.forward_share, c.curriculum_axes) == (0.0, 0.0, "all")
+    assert teacher_env_cfg().commands.curriculum_axes == "forward"
+
+
 def test_fields_the_record_lacks_take_the_defaults_with_one_warning():
     rec = record_of(teacher_env_cfg())
     del rec["randomization"]["lag_step_s"]

@@ -64,14 +64,18 @@ def run_checkpoints(run_dir: Path) -> list[Path]:
     return [p for it, p in sorted((it, p) for it, p in found if it is not None)]
 
 
-def prune_checkpoints(run_dir: Path, keep_last: int, keep_every: int = 0) -> list[Path]:
+def prune_checkpoints(run_dir: Path, keep_last: int, keep_every: int = 0, current: int | None = None) -> list[Path]:
     """Remove all but the ``keep_last`` newest ``model_<iteration>.pt`` files of ``run_dir``, and
     keep every one whose iteration is a multiple of ``keep_every`` too. ``keep_last`` 0 keeps all;
-    ``keep_every`` 0 keeps no extra ones. Files of other names are never touched. Returns the
+    ``keep_every`` 0 keeps no extra ones. Files of other names are never touched. ``current``: the
+    iteration just saved; checkpoints past it (a run resumed from an older checkpoint) are left
+    alone and do not count among the newest, so the resumed branch keeps its own. Returns the
     removed paths."""
     if keep_last <= 0:
         return []
     ckpts = run_checkpoints(run_dir)
+    if current is not None:
+        ckpts = [p for p in ckpts if checkpoint_iteration(p) <= current]
     removed = []
     for p in ckpts[:-keep_last]:
         it = checkpoint_iteration(p)

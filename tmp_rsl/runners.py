@@ -265,7 +265,10 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         self._log_weight_rms()
         if checkpoint_iteration(Path(path)) is not None:  # a run's own model_<it>.pt: prune its folder
             prune_checkpoints(
-                Path(path).parent, int(self.cfg.get("keep_checkpoints") or 0), int(self.cfg.get("keep_every") or 0)
+                Path(path).parent,
+                int(self.cfg.get("keep_checkpoints") or 0),
+                int(self.cfg.get("keep_every") or 0),
+                current=checkpoint_iteration(Path(path)),
             )
 
     def _log_weight_rms(self) -> None:

@@ -36,12 +36,20 @@ def check_commands_cfg(cc: CommandsCfg) -> None:
     """One ``ValueError`` naming the first field of ``cc`` outside its valid range."""
     if cc.curriculum_axes not in CURRICULUM_AXES:
         raise ValueError(f"commands.curriculum_axes must be one of {CURRICULUM_AXES}, got {cc.curriculum_axes!r}")
-    for name in ("lin_vel_limit", "yaw_limit", "init_lin_vel", "init_yaw", "curriculum_step", "zero_below"):
+    for name in (
+        "lin_vel_limit",
+        "yaw_limit",
+        "init_lin_vel",
+        "init_yaw",
+        "curriculum_step",
+        "zero_below",
+        "forward_min",
+    ):
         if not getattr(cc, name) >= 0:
             raise ValueError(f"commands.{name} must be >= 0, got {getattr(cc, name)}")
     if not cc.resample_time_s > 0:
         raise ValueError(f"commands.resample_time_s must be > 0, got {cc.resample_time_s}")
-    if cc.curriculum_interval_s < 0:
+    if not cc.curriculum_interval_s >= 0:
         raise ValueError(f"commands.curriculum_interval_s must be >= 0, got {cc.curriculum_interval_s}")
     for name in ("standing_share", "forward_share"):
         if not 0.0 <= getattr(cc, name) <= 1.0:
@@ -50,8 +58,8 @@ def check_commands_cfg(cc: CommandsCfg) -> None:
         raise ValueError(
             f"commands.standing_share + forward_share must be <= 1, got {cc.standing_share} + {cc.forward_share}"
         )
-    if cc.forward_min < 0:
-        raise ValueError(f"commands.forward_min must be >= 0, got {cc.forward_min}")
+    if not cc.heading_stiffness > 0:
+        raise ValueError(f"commands.heading_stiffness must be > 0, got {cc.heading_stiffness}")
 
 
 class VelocityCommands:
@@ -172,19 +180,22 @@ class VelocityCommands:
 
     def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
         """Restore :meth:`state_dict`. The config's initial ranges are a floor (a resume given wider
-        ones trains at them, never past the limits) and a curriculum that had widened further keeps
-        its range; with ``curriculum`` off the config's ranges are taken as they are. A state
-        without ``cmd_forward_range`` (a checkpoint of the ``"all"`` rule) takes ``cmd_lin_range``."""
+        ones trains at them) and a curriculum that had widened further keeps its range, up to the
+        limits (``lin_vel_limit``, ``yaw_limit``; the initial ranges where wider); with
+        ``curriculum`` off the config's ranges are taken as they are. A state without
+        ``cmd_forward_range`` (a checkpoint of the ``"all"`` rule) takes ``cmd_lin_range``."""
         cc = self.cfg
         if not cc.curriculum:
             self.lin_range.fill_(cc.init_lin_vel)
             self.forward_range.fill_(cc.init_lin_vel)
             self.yaw_range.fill_(cc.init_yaw)
             return
-        floor_lin = min(cc.init_lin_vel, cc.lin_vel_limit)
-        lin = state["cmd_lin_range"].to(self.device).clamp(min=floor_lin)
-        fwd = state.get("cmd_forward_range", state["cmd_lin_range"]).to(self.device).clamp(min=floor_lin)
-        yaw = state["cmd_yaw_range"].to(self.device).clamp(min=min(cc.init_yaw, cc.yaw_limit))
+        floor_lin, top_lin = min(cc.init_lin_vel, cc.lin_vel_limit), max(cc.init_lin_vel, cc.lin_vel_limit)
+        lin = state["cmd_lin_range"].to(self.device).clamp(floor_lin, top_lin)
+        fwd = state.get("cmd_forward_range", state["cmd_lin_range"]).to(self.device).clamp(floor_lin, top_lin)
+        yaw = (
+            state["cmd_yaw_range"].to(self.device).clamp(min(cc.init_yaw, cc.yaw_limit), max(cc.init_yaw, cc.yaw_limit))
+        )
         if cc.curriculum_axes == "all":  # one tensor
             fwd = torch.maximum(lin, fwd)
         self.lin_range.copy_(lin)

@@ -81,14 +81,17 @@ class TerrainCurriculum:
 
         ``xy (N, 2)``: the robots' positions; ``commands (N, 3)``: their last commands (the
         ``legged_gym`` demotion reads them); ``fell (N,)``: episodes that ended in a termination.
-        Up by ``TerrainCfg.promotion``, down by ``TerrainCfg.demotion`` (never both)."""
+        Up by ``TerrainCfg.promotion``, down by ``TerrainCfg.demotion`` (never both); the
+        ``"commanded"`` promotion measures the displacement from the spawn point along the
+        commanded path."""
         t = self.cfg
         dist = torch.linalg.vector_norm(xy - self.origins[:, :2], dim=1)
         up = dist > t.block_size / 2
         walked = torch.linalg.vector_norm(xy - self.spawn_xy, dim=1)
         path = torch.linalg.vector_norm(self.cmd_path, dim=1)
-        if t.promotion == "commanded":
-            covered = (path >= t.promotion_min_path) & (walked >= t.promotion_fraction * path)
+        if t.promotion == "commanded":  # the displacement along the commanded path, not any way
+            along = ((xy - self.spawn_xy) * self.cmd_path).sum(dim=1) / path.clamp(min=1e-6)
+            covered = (path >= t.promotion_min_path) & (along >= t.promotion_fraction * path)
             up = up | (covered if fell is None else covered & ~fell)
         if t.demotion == "legged_gym":
             commanded = torch.linalg.vector_norm(commands[:, :2], dim=1) * self.episode_length_s * 0.5

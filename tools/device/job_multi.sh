@@ -21,24 +21,28 @@ TABLE=(--set env.rewards.track_vel_hard.weight=0.0 --set env.rewards.low_speed.w
 STIFF=(--set env.control.actuator=stiff)
 # the paper's commands: U[-1.5, 1.5] m/s from the start, no command curriculum
 FULLCMD=(--set env.commands.curriculum=false --set env.commands.init_lin_vel=1.5 --set env.commands.init_yaw=1.0)
-# the command-sampling mechanisms of the default recipe's ladder (docs/results.md, "The default recipe")
-MIX=(--set env.commands.standing_share=0.1 --set env.commands.forward_share=0.2)
-FWDCUR=(--set env.commands.curriculum_axes=forward)
+# the rungs of the default recipe's ladder (docs/results.md, "The default recipe"): the recipe's rewards
+# with the paper's uniform commands and curriculum rule, then the command shares, then (the default) the
+# forward-axis curriculum; on the full curriculum with heading commands and the commanded promotion
+UNIFORM=(--set env.commands.standing_share=0.0 --set env.commands.forward_share=0.0)
+ALLAXES=(--set env.commands.curriculum_axes=all)
 ROUGHWALK=(--set env.commands.heading_command=true --set env.terrain.promotion=commanded)
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
-    walk_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                                  # the default recipe
-    walk_mix_flat) TASK=casbot_teacher; SETS=("${MIX[@]}" "${FLAT[@]}") ;;                  # + standing / forward shares
-    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${MIX[@]}" "${FWDCUR[@]}" "${FLAT[@]}") ;; # + forward-axis curriculum
-    walk_mix_rough) TASK=casbot_teacher; SETS=("${MIX[@]}" "${ROUGHWALK[@]}") ;;            # full curriculum, heading, commanded promotion
-    ab_stiff_flat) TASK=casbot_teacher; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
-    ab_table_flat) TASK=casbot_teacher; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
-    ab_default_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                            # train.py defaults
-    ab_stiff_rough) TASK=casbot_teacher; SETS=("${STIFF[@]}" "${TABLE[@]}") ;;
-    ab_table_rough) TASK=casbot_teacher; SETS=("${TABLE[@]}") ;;
-    ab_default_rough) TASK=casbot_teacher; SETS=() ;;
-    ab_stiff_src_rough) TASK=casbot_teacher; SETS=("${STIFF[@]}") ;;       # stiff servos, default rewards
-    ab_fullcmd_rough) TASK=casbot_teacher; SETS=("${FULLCMD[@]}") ;;       # defaults, the paper's commands
+    walk_flat) TASK=casbot_teacher; SETS=("${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
+    walk_mix_flat) TASK=casbot_teacher; SETS=("${ALLAXES[@]}" "${FLAT[@]}") ;;              # + command shares
+    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                           # the default recipe
+    walk_mix_rough) TASK=casbot_teacher; SETS=("${ALLAXES[@]}" "${ROUGHWALK[@]}") ;;        # shares, heading, commanded promotion
+    walk_rough) TASK=casbot_teacher; SETS=() ;;                                             # the default, full curriculum
+    # the actuator A/B under the paper's reward table (task casbot_teacher_paper: the table + source terms)
+    ab_stiff_flat) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
+    ab_table_flat) TASK=casbot_teacher_paper; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
+    ab_default_flat) TASK=casbot_teacher_paper; SETS=("${FLAT[@]}") ;;                            # table + source terms
+    ab_stiff_rough) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}" "${TABLE[@]}") ;;
+    ab_table_rough) TASK=casbot_teacher_paper; SETS=("${TABLE[@]}") ;;
+    ab_default_rough) TASK=casbot_teacher_paper; SETS=() ;;
+    ab_stiff_src_rough) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}") ;;  # stiff servos, table + source terms
+    ab_fullcmd_rough) TASK=casbot_teacher_paper; SETS=("${FULLCMD[@]}") ;;  # table + source terms, the paper's commands
     student) TASK=casbot_student; SETS=(--teacher "$TEACHER" --cuda_graph_update --mixed_precision) ;;
     *) echo "unknown run $1" >&2; exit 2 ;;
   esac

@@ -16,6 +16,7 @@ TAGS = [
     "/rew/contact_pattern",
     "/terrain/level",
     "/commands/lin_vel_range",
+    "/commands/forward_range",
     "/rew/clipped_fraction",
     "/rew/clipped_by_contact_forces",
     "/health/torque_at_limit",
