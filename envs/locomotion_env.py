@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from typing import TYPE_CHECKING
 
 import torch
 import warp as wp
@@ -29,7 +30,6 @@ from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 from torch.profiler import record_function
 
-from cfg.casbot import EnvCfg
 from envs.checks import check_env_cfg
 from envs.mdp import gait
 from envs.mdp import randomization as dr
@@ -50,6 +50,9 @@ from envs.robots.actuators import actuator_table
 from envs.robots.base import build_model
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
 from envs.terrain import Terrain, TorchTerrain
+
+if TYPE_CHECKING:  # the config is read, never imported at run time: no import goes back up to cfg
+    from cfg.casbot import EnvCfg
 
 TERMINATION_CAUSES = ("low_base", "tilt", "base_contact")
 """Why a world terminates (``cfg.termination``): base below ``min_base_height`` above the terrain,
