@@ -36,18 +36,9 @@ class NoiseCfg:
 
 @dataclass
 class ObservationsCfg:
-    """Observation table. Single-frame sizes for J leg joints (``envs.mdp.layout``; the CASBOT SE,
-    J = 12: proprio 47, privileged 213, auxiliary 48, state 260):
-
-    proprio (11 + 3J):    clock 2 | command 3 | last actions J | joint pos J | joint vel J |
-                          base ang vel 3 | euler 3
-    privileged (14 + J + H): action difference J | base lin vel 3 | friction 1 | contact phase I_d 2 |
-                          disturbance force xy 2 | disturbance torque 3 | gait phase I_p 2 |
-                          body weight 1 | height map H (17 x 11 = 187 points over 1.6 m x 1.0 m)
-    auxiliary (12 + 3J):  joint pos J | joint vel J | base ang vel 3 | euler 3 | action difference J |
-                          base lin vel 3 | friction 1 | contact phase 2   (noise- and lag-free targets)
-    state:                noise-free proprio | privileged
-    """
+    """Observation table: frame counts, scales, noise and the height scan. What one frame of each
+    group holds, in order, is ``envs.mdp.layout`` (the one table the env, ``policy.json`` and the
+    deploy side read; for the CASBOT SE proprio 47, privileged 213, auxiliary 48, state 260)."""
 
     proprio_frames: int = 15
     privileged_frames: int = 3
@@ -102,14 +93,14 @@ class RewardsCfg:
     tracking_lin_vel: RewardTerm = _term(R.tracking_lin_vel, 1.4, w=5.0, planar=False)
     tracking_ang_vel: RewardTerm = _term(R.tracking_ang_vel, 1.1, w=5.0, yaw_only=False, filter_s=0.0)
     # The table's max(F - 400, 0, 100) x -0.05 puts its threshold below this robot's weight (46 kg:
-    # 451 N) and stops growing at 500 N. The default is the paper's source codebases' (EngineAI)
-    # (F - 500).clip(0, 350) x -0.02, part of the recipe that won the GPU A/B (docs/actuators.md).
+    # 451 N) and stops growing at 500 N; this is the paper's source codebases' (EngineAI)
+    # (F - 500).clip(0, 350) x -0.02 (docs/actuators.md, "Reward terms").
     contact_forces: RewardTerm = _term(R.contact_forces, -0.02, threshold=500.0, max_excess=350.0)
     contact_pattern: RewardTerm = _term(R.contact_pattern, 1.4, w=float("inf"))
     feet_clearance: RewardTerm = _term(R.feet_clearance, 1.6, w=500.0)
     collision: RewardTerm = _term(R.collision, -0.5, threshold=0.1)
     # The table's second difference plus the source codebases' first difference and magnitude (the
-    # table is silent on them; part of the A/B winner, docs/actuators.md).
+    # table is silent on them; docs/actuators.md).
     action_smoothness: RewardTerm = _term(R.action_smoothness, -0.003, first=1.0, magnitude=0.05)
     joint_acceleration: RewardTerm = _term(R.joint_acceleration, -1e-9)
     joint_torque: RewardTerm = _term(R.joint_torque, -1e-9)
@@ -118,15 +109,14 @@ class RewardsCfg:
     # Not in the paper's table (off): humanoid-gym's reference-gait term, a shaping switch
     # (--set env.rewards.ref_joint_pos.weight=1.6). See envs.mdp.rewards.ref_joint_pos.
     ref_joint_pos: RewardTerm = _term(R.ref_joint_pos, 0.0, w=2.0, amplitude=0.33)
-    # Not in the paper's table (off): legged_gym's termination penalty, 1 on the step a robot falls
-    # or touches the ground with its base (not on time-outs), added after the clip
-    # (--set env.rewards.termination.weight=-200.0: -4 per fall at dt 0.02). See envs.mdp.rewards.termination.
+    # Not in the paper's table (off here, -200 in the default recipe: -4 per fall at dt 0.02):
+    # legged_gym's termination penalty, 1 on the step a robot falls or touches the ground with its
+    # base (not on time-outs), added after the clip. See envs.mdp.rewards.termination.
     termination: RewardTerm = _term(R.termination, 0.0, after_clip=True)
-    # Not in the paper's table, on by default: the source codebases' terms that pay for walking at the
-    # commanded speed (humanoid-gym / EngineAI weights 0.5 and 0.2). Under the table's terms alone the
-    # teacher learns to stand, which earns half the tracking reward at the first commands (|v| <= 0.5
-    # m/s): 0.00 of a held 0.5 m/s command after 1110 iterations, 0.68 with these terms (the GPU A/B
-    # of docs/actuators.md). See envs.mdp.rewards.track_vel_hard, low_speed.
+    # Not in the paper's table, on here (off in the default recipe): the source codebases' terms that
+    # pay for walking at the commanded speed (humanoid-gym / EngineAI weights 0.5 and 0.2); under the
+    # table's terms alone a teacher learns to stand (docs/results.md, "The actuator model and the
+    # reward terms"). See envs.mdp.rewards.track_vel_hard, low_speed.
     track_vel_hard: RewardTerm = _term(R.track_vel_hard, 0.5, w=10.0, linear=0.2)
     low_speed: RewardTerm = _term(R.low_speed, 0.2, low=0.5, high=1.2, min_command=0.1)
     scale_by_dt: bool = True
@@ -168,7 +158,7 @@ class RandomizationCfg:
     """Restitution lowers the contact's damping at the nominal stiffness (solref timeconst / zeta).
     False: the damping ratio alone changes at the MJCF's time constant, which also stiffens the
     contact (13x at e = 0.4) until a 1 m/s foot impact bounces back at 0.71 instead of 0.4
-    (``docs/scripts/restitution_bounce.py``); the shipped teacher was trained that way."""
+    (``docs/scripts/restitution_bounce.py``)."""
     push_robots: bool = True
     push_interval_s: float = 8.0
     push_duration_s: float = 0.1

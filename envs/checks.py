@@ -16,46 +16,29 @@ from envs.mdp.curriculum import check_terrain_curriculum_cfg
 if TYPE_CHECKING:
     from cfg.casbot import EnvCfg
 
-# randomization rows given as (low, high): low <= high; and those that must stay positive
-_RANGES = (
-    "friction",
-    "restitution",
-    "push_vel_xy",
-    "push_ang_vel",
-    "base_mass",
-    "com_displacement",
-    "stiffness",
-    "damping",
-    "torque",
-    "link_mass",
-    "motor_offset",
-    "joint_friction",
-    "joint_damping",
-    "joint_armature",
-    "action_lag",
-    "obs_motor_lag",
-    "obs_action_lag",
-    "obs_imu_lag",
-    "coulomb_friction",
-    "viscous_friction",
-)
-_NON_NEGATIVE = (
-    "friction",
-    "restitution",
-    "stiffness",
-    "damping",
-    "torque",
-    "link_mass",
-    "joint_friction",
-    "joint_damping",
-    "joint_armature",
-    "action_lag",
-    "obs_motor_lag",
-    "obs_action_lag",
-    "obs_imu_lag",
-    "coulomb_friction",
-    "viscous_friction",
-)
+# randomization rows given as (low, high), low <= high; True: the row's values must be >= 0 too
+_RANGES: dict[str, bool] = {
+    "friction": True,
+    "restitution": True,
+    "push_vel_xy": False,
+    "push_ang_vel": False,
+    "base_mass": False,
+    "com_displacement": False,
+    "stiffness": True,
+    "damping": True,
+    "torque": True,
+    "link_mass": True,
+    "motor_offset": False,
+    "joint_friction": True,
+    "joint_damping": True,
+    "joint_armature": True,
+    "action_lag": True,
+    "obs_motor_lag": True,
+    "obs_action_lag": True,
+    "obs_imu_lag": True,
+    "coulomb_friction": True,
+    "viscous_friction": True,
+}
 
 
 def _positive(name: str, value: float) -> None:
@@ -87,11 +70,11 @@ def check_env_cfg(cfg: EnvCfg) -> None:
     _positive("terrain.block_size", cfg.terrain.block_size)
     _positive("terrain.horizontal_scale", cfg.terrain.horizontal_scale)
     r = cfg.randomization
-    for name in _RANGES:
+    for name, non_negative in _RANGES.items():
         lo, hi = getattr(r, name)
         if not lo <= hi:
             raise ValueError(f"randomization.{name} must be (low, high) with low <= high, got {(lo, hi)}")
-        if name in _NON_NEGATIVE and lo < 0:
+        if non_negative and not lo >= 0:
             raise ValueError(f"randomization.{name} must be >= 0, got {(lo, hi)}")
     if r.restitution[1] >= 1.0:
         raise ValueError(f"randomization.restitution must stay below 1, got {r.restitution}")

@@ -6,16 +6,11 @@ resets, curriculum, randomization, observations) is captured once as one CUDA gr
 and MuJoCo-Warp kernels on the same stream) and replayed every step; on the CPU the same code
 runs eagerly. Resets, curriculum, randomization and fault recovery are masked tensor ops (no host
 syncs, no per-env Python loops), and all state that survives a step lives in persistent tensors
-updated in place (what graph replay needs). Observation groups (TensorDict, ``N`` envs; frame
-widths from ``envs.mdp.layout``, the CASBOT SE's in brackets):
-
-- ``policy``      ``(N, 15 x P)``  noisy, lagged proprioception, P = 11 + 3J  [47]  (actor input of teacher and student)
-- ``privileged``  ``(N, 3 x Q)``   privileged information, Q = 14 + J + H  [213]  (teacher actor)
-- ``critic``      ``(N, 3 x S)``   noise-free state = proprio + privileged, S = P + Q  [260]  (critic)
-- ``aux``         ``(N, A)``       auxiliary targets, A = 12 + 3J  [48]  (student aux head)  [student task]
-- ``disc_state``  ``(N, 10 x S)``  state history for the discriminator  [student task]
-
-with ``J`` leg joints and ``H`` height-scan points (17 x 11 = 187).
+updated in place (what graph replay needs). The step's parts have their owners: commands
+(``envs.mdp.commands``), the terrain curriculum (``envs.mdp.curriculum``), the reward table
+(``envs.mdp.reward_manager``) and the observation groups (``envs.mdp.observations``: ``policy``,
+``privileged``, ``critic``, and for the student ``aux`` and ``disc_state``, each a stack of frames
+whose components ``envs.mdp.layout`` orders).
 """
 
 from __future__ import annotations
@@ -47,7 +42,7 @@ from envs.mdp.metrics import GRAVITY, HEALTH_NAMES, health
 from envs.mdp.observations import ObservationManager
 from envs.mdp.reward_manager import RewardManager
 from envs.robots.actuators import actuator_table
-from envs.robots.base import build_model
+from envs.scene import build_model
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
 from envs.terrain import Terrain, TorchTerrain
 

@@ -15,7 +15,7 @@ import mujoco
 import mujoco_warp as mjw
 import torch
 import warp as wp
-from mujoco_warp._src.types import OverflowType
+from mujoco_warp import OverflowType
 
 wp.config.quiet = True
 

@@ -13,7 +13,7 @@ from envs.mdp import rewards as R
 from envs.mdp.metrics import HEALTH_NAMES, health, masked_quantiles
 from envs.robots import actuators as A
 from envs.robots import casbot_se as robot
-from envs.robots.base import build_model
+from envs.scene import build_model
 from envs.terrain import Terrain, TerrainCfg
 from tests.test_rewards import state
 

@@ -24,8 +24,9 @@ from cfg.records import env_from_record
 from envs.locomotion_env import CasbotLocomotionEnv
 from envs.mdp import symmetry as S
 from envs.robots import actuators as A
-from envs.robots.base import MotorCfg, RobotCfg, build_model, mirror_by_name, motors_by_class
+from envs.robots.base import MotorCfg, RobotCfg, mirror_by_name, motors_by_class
 from envs.robots.casbot_se import ROBOT_XML
+from envs.scene import build_model
 from envs.terrain import Terrain, TerrainCfg
 from tests.conftest import quiet, small
 

@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import torch
 
-from envs.robots.base import build_model
 from envs.robots.casbot_se import casbot_se_cfg
+from envs.scene import build_model
 from envs.terrain import Terrain, TerrainCfg, TerrainType, TorchTerrain, column_types
 
 

@@ -20,8 +20,6 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from envs.terrain import Terrain
-
 REPO_ROOT = Path(__file__).resolve().parents[2]
 """Relative ``RobotCfg.mjcf`` paths start here (the repository root)."""
 
@@ -213,56 +211,3 @@ def check_model(robot: RobotCfg, mjm: mujoco.MjModel) -> None:
             f"{who}: keyframe {robot.keyframe!r} holds the leg joints at {pose.tolist()}, "
             f"default_joint_pos is {list(robot.default_joint_pos)}"
         )
-
-
-def build_model(robot: RobotCfg, terrain: Terrain, static_friction: float = 0.6, actuators=None) -> mujoco.MjModel:
-    """The robot's MJCF plus the terrain (heightfield, or a plane for the flat variant), compiled.
-
-    ``static_friction`` is the nominal terrain friction (environment table: 0.6); the robot's
-    geoms carry friction 1.0 and MuJoCo takes the max of the pair, so the sampled robot friction
-    (domain randomization) sets the contact friction. ``actuators`` (an
-    ``envs.robots.actuators.ActuatorTable``; default: the derived table) sets the leg servos'
-    gains, torque limits and the joints' armature. The model is checked (:func:`check_model`).
-    """
-    from envs.robots.actuators import apply_actuators, derived_actuators
-
-    robot.validate()
-    path = robot.mjcf_path
-    if not path.is_file():
-        raise ValueError(f"robot {robot.name!r}: MJCF {path} not found (robot.mjcf)")
-    spec = mujoco.MjSpec.from_file(str(path))
-    apply_actuators(spec, robot, actuators if actuators is not None else derived_actuators(robot))
-    world = spec.worldbody
-    if terrain.cfg.kind == "flat":
-        g = world.add_geom()
-        g.name = "terrain"
-        g.type = mujoco.mjtGeom.mjGEOM_PLANE
-        g.size = [0, 0, 0.05]
-        g.pos = [terrain.size_x / 2, terrain.size_y / 2, 0.0]
-        _terrain_contact(g, static_friction)
-    else:
-        tiles = terrain.mujoco_hfields()  # see TerrainCfg.hfield_tile_blocks
-        for i, (data, size, pos, nrow, ncol) in enumerate(tiles):
-            name = "terrain" if len(tiles) == 1 else f"terrain_{i}"
-            hf = spec.add_hfield()
-            hf.name = name
-            hf.nrow, hf.ncol = nrow, ncol
-            hf.size = size
-            hf.userdata = data.astype(np.float32).tolist()
-            g = world.add_geom()
-            g.name = name
-            g.type = mujoco.mjtGeom.mjGEOM_HFIELD
-            g.hfieldname = name
-            g.pos = pos
-            _terrain_contact(g, static_friction)
-    mjm = spec.compile()
-    check_model(robot, mjm)
-    return mjm
-
-
-def _terrain_contact(g, static_friction: float) -> None:
-    g.contype = 0
-    g.conaffinity = 1
-    g.condim = 3
-    g.friction = [static_friction, 0.005, 0.0001]
-    g.rgba = [0.55, 0.6, 0.65, 1.0]
