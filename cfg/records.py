@@ -42,8 +42,10 @@ import json
 import types
 import typing
 import warnings
-from pathlib import Path
 from typing import Any, TypeVar
+
+# the run folder and its record file are tmp_rsl.run_folder's; this module reads the env section
+from tmp_rsl.run_folder import RecordError, read_record  # noqa: F401 (re-exported)
 
 T = TypeVar("T")
 
@@ -69,26 +71,8 @@ REMOVED: frozenset[str] = frozenset({"env.commands.curriculum_window"})
 """Keys that older records hold and this code ignores (the behaviour they selected is gone)."""
 
 
-class RecordError(ValueError):
-    """A run record (``config.json``) that cannot be read back into this code's config."""
-
-
 class RecordWarning(UserWarning):
     """A run record without some of this code's config fields: they take the current defaults."""
-
-
-def read_record(run_dir: Path | str) -> dict:
-    """The ``config.json`` of a run folder as a dict with an ``env`` section, or a ``RecordError``."""
-    path = Path(run_dir) / "config.json"
-    try:
-        record = json.loads(path.read_text())
-    except OSError as e:
-        raise RecordError(f"{path} cannot be read: {e.strerror or e}") from e
-    except ValueError as e:
-        raise RecordError(f"{path} is not valid JSON: {e}") from e
-    if not isinstance(record, dict) or not isinstance(record.get("env"), dict):
-        raise RecordError(f"{path} has no env section (not a run written by train.py?)")
-    return record
 
 
 @dataclasses.dataclass

@@ -12,7 +12,6 @@ of runs on the nominal robot at level 0 under held forward commands.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -73,19 +72,19 @@ def parse_runs(specs: list[str]) -> list[tuple[str, str, Path]]:
     """``[METHOD=]PATH`` -> ``[(method, task, path)]``; the task comes from the run's config.json,
     the method, where not given, from the task (``Task.method``)."""
     from cfg import TASKS
+    from tmp_rsl.run_folder import RECORD, RecordError, record_task
 
     out = []
     for spec in specs:
         method, _, path = spec.rpartition("=")
         p = Path(path)
         run_dir = p.parent if p.is_file() else p
-        cfg_file = run_dir / "config.json"
-        if not cfg_file.is_file():
-            raise RunError(f"--run {spec}: {run_dir} is not a run folder (no config.json)")
+        if not (run_dir / RECORD).is_file():
+            raise RunError(f"--run {spec}: {run_dir} is not a run folder (no {RECORD})")
         try:
-            task = json.loads(cfg_file.read_text())["task"]
-        except (json.JSONDecodeError, KeyError, TypeError) as e:
-            raise RunError(f"--run {spec}: unreadable {cfg_file}: {e}") from e
+            task = record_task(run_dir)
+        except RecordError as e:
+            raise RunError(f"--run {spec}: {e}") from e
         if task not in TASKS:
             raise RunError(f"--run {spec}: run of unknown task {task!r}")
         out.append((method or TASKS[task].method or task, task, p))

@@ -9,7 +9,6 @@ robots on a terrain type and level and may hold a command.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -36,20 +35,13 @@ class LoadedRun(NamedTuple):
 
 def task_of_run(run: str | Path) -> str:
     """The task named by the ``config.json`` of a run folder or checkpoint path (no task given)."""
-    p = Path(run)
-    record = (p if p.is_dir() else p.parent) / "config.json"
+    from tmp_rsl.run_folder import RecordError, record_task
+
     try:
-        text = record.read_text()
-    except OSError:
-        text = None
-    task = None
-    if text is not None:
-        try:
-            data = json.loads(text)
-        except ValueError as e:
-            raise RunError(f"{record} is not valid JSON: {e}") from e
-        task = data.get("task") if isinstance(data, dict) else None
-    if not isinstance(task, str):
+        task = record_task(run)
+    except RecordError as e:
+        raise RunError(str(e)) from e
+    if task is None:
         raise RunError(f"--task is needed: {run} is not a run folder (or checkpoint) whose config.json names one")
     return task
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import datetime as _dt
-import json
 import os
 import re
 import time
@@ -411,15 +410,6 @@ def run_record(
     }
 
 
-def write_record(log_dir: Path, config: dict, recorded: dict) -> None:
-    """Write ``config.json`` atomically, unless it equals the resumed run's record already."""
-    if recorded and json.loads(json.dumps(config, default=str)) == recorded:
-        return
-    tmp = log_dir / "config.json.tmp"
-    tmp.write_text(json.dumps(config, indent=2, default=str))
-    os.replace(tmp, log_dir / "config.json")
-
-
 def load_weights(runner: Any, init_ckpt: Path | None, resume_ckpt: Path | None, device: str) -> None:
     """``init_ckpt``: its networks only (a new run keeps its own iteration count, optimiser and
     curricula); ``resume_ckpt``: the whole state, env curricula included, and the next iteration."""
@@ -503,6 +493,8 @@ def build(opts: TrainOptions) -> Built:
     if rank == 0:  # once the weights fit: a resume that fails leaves the record as it was
         # a resume records the config it now trains with where that differs from the record (new
         # --set items, flags, env size, fields the record lacked)
+        from tmp_rsl.run_folder import write_record
+
         write_record(log_dir, run_record(task, device, train_cfg, env, env_cfg, items, world, tf32), recorded)
     if resume_ckpt is not None and opts.max_iterations is None:  # resume runs to the task's total, not total + more
         iterations = max(1, iterations - runner.current_learning_iteration)

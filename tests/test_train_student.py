@@ -684,11 +684,12 @@ def test_student_feature_reusing_forward_equals_the_actor_forward(student_env):
 
 
 def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_env, tmp_path):
-    """``python -m tmp_rsl.teacher RUN OUT [--half]``: actor-only folders that are valid --teacher
+    """``python -m tmp_rsl.run_folder RUN OUT [--half]``: actor-only folders that are valid --teacher
     arguments; float32 acts identically, float16 weights within half precision, normaliser kept."""
     from rsl_rl.utils import resolve_class
 
-    from tmp_rsl.teacher import load_teacher_spec, pack_actor, resolve_teacher
+    from tmp_rsl.run_folder import pack_actor
+    from tmp_rsl.teacher import load_teacher_spec, resolve_teacher
 
     root, run = teacher_run
     dims = env_dims(student_env)
@@ -731,7 +732,7 @@ def test_packed_student_plays_without_its_teachers_checkpoint(teacher_run, tmp_p
 
     from runs import RunError
     from runs.loading import load_run
-    from tmp_rsl.teacher import pack_actor
+    from tmp_rsl.run_folder import pack_actor
 
     root, run = teacher_run
     teacher = tmp_path / "teacher"
@@ -982,7 +983,8 @@ def test_a_crafted_pickle_is_refused_and_runs_no_code(teacher_run, tmp_path, cap
 
     import play
     from tests.conftest import load_script
-    from tmp_rsl.teacher import TeacherError, pack_actor
+    from tmp_rsl.checkpoints import CheckpointError
+    from tmp_rsl.run_folder import pack_actor
 
     root, run = teacher_run
     marker = tmp_path / "marker"
@@ -1004,7 +1006,7 @@ def test_a_crafted_pickle_is_refused_and_runs_no_code(teacher_run, tmp_path, cap
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error:") and "holds an object other than tensors" in err[0], err
         assert not marker.exists(), argv
-    with pytest.raises(TeacherError, match="could run code"):
+    with pytest.raises(CheckpointError, match="could run code"):
         pack_actor(evil, tmp_path / "pack")
     assert not marker.exists()
     assert not (tmp_path / "evil" / "casbot_teacher" / "n").exists()

@@ -1,20 +1,19 @@
 """Find, validate and load a teacher run for the student phase.
 
-A run folder (as written by ``train.py``) holds ``config.json`` (``{"agent": ..., "env": ...,
-"obs_dims": {group: dim}, "num_actions": A}``) and ``model_<it>.pt`` checkpoints. Every problem
-raises :class:`TeacherError` with one line that names what is wrong.
+A teacher is a run folder (``tmp_rsl.run_folder``: ``config.json`` and ``model_<it>.pt``) or an
+actor-only pack of one. Every problem raises :class:`TeacherError` with one line that names what
+is wrong.
 """
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
-import torch
 from rsl_rl.utils import resolve_class, resolve_obs_groups
 
-from tmp_rsl.checkpoints import CheckpointError, atomic_torch_save, load_checkpoint, run_checkpoints
+from tmp_rsl.checkpoints import CheckpointError, load_checkpoint
+from tmp_rsl.run_folder import RECORD, RecordError, read_record
+from tmp_rsl.run_folder import latest_checkpoint as _latest
 
 
 class TeacherError(ValueError):
@@ -24,10 +23,10 @@ class TeacherError(ValueError):
 def latest_checkpoint(run_dir: Path) -> Path:
     """The ``model_<iteration>.pt`` of ``run_dir`` with the highest iteration (other names, such as
     a ``model_best.pt``, are not checkpoints of the run's own)."""
-    ckpts = run_checkpoints(run_dir)
-    if not ckpts:
+    ckpt = _latest(run_dir)
+    if ckpt is None:
         raise TeacherError(f"teacher run {run_dir} has no checkpoint (model_<iteration>.pt)")
-    return ckpts[-1]
+    return ckpt
 
 
 def resolve_teacher(spec: str, log_root: Path, checkpoint: str | None = None) -> tuple[Path, Path]:
@@ -48,8 +47,8 @@ def resolve_teacher(spec: str, log_root: Path, checkpoint: str | None = None) ->
                 raise TeacherError(f"teacher checkpoint {ckpt} not found")
         else:
             ckpt = latest_checkpoint(run_dir)
-    if not (run_dir / "config.json").is_file():
-        raise TeacherError(f"teacher run {run_dir} has no config.json (not written by train.py?)")
+    if not (run_dir / RECORD).is_file():
+        raise TeacherError(f"teacher run {run_dir} has no {RECORD} (not written by train.py?)")
     return run_dir, ckpt
 
 
@@ -59,14 +58,14 @@ def load_teacher_spec(run_dir: Path, ckpt: Path, obs_dims: dict[str, int], num_a
     Returns the dict ``TMPStudent.construct_algorithm`` expects in ``cfg["teacher"]``.
     """
     try:
-        cfg = json.loads((run_dir / "config.json").read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise TeacherError(f"teacher config {run_dir / 'config.json'} unreadable: {e}") from e
-    agent = cfg.get("agent", {})
-    groups = agent.get("obs_groups", {}).get("actor")
+        cfg = read_record(run_dir, sections=("agent",))
+    except RecordError as e:
+        raise TeacherError(f"teacher config unusable: {e}") from e
+    agent = cfg["agent"]
+    groups = (agent.get("obs_groups") or {}).get("actor")
     actor_cfg = agent.get("actor")
     if not groups or not actor_cfg:
-        raise TeacherError(f"teacher config {run_dir / 'config.json'} lacks agent.actor / agent.obs_groups.actor")
+        raise TeacherError(f"teacher config {run_dir / RECORD} lacks agent.actor / agent.obs_groups.actor")
     if cfg.get("num_actions") != num_actions:
         raise TeacherError(f"teacher acts in {cfg.get('num_actions')} dims, the env has {num_actions} actions")
     saved_dims = cfg.get("obs_dims", {})
@@ -124,75 +123,3 @@ def state_dict_mismatch(want: dict, got: dict) -> str:
         k = shaped[0]
         parts.append(f"{len(shaped)} of other shapes, e.g. {k}: {tuple(got[k].shape)} for {tuple(want[k].shape)}")
     return "; ".join(parts) or "load_state_dict refused it"
-
-
-def half_weights(state_dict: dict) -> dict:
-    """A network state dict with its floating tensors in float16, except the normalisers'
-    statistics (keys with ``normalizer.``: a float16 mean can be off by a large fraction of a small
-    std, a float16 count overflows). ``load_state_dict`` casts float16 back into a float32 model."""
-    return {
-        k: v.half() if torch.is_tensor(v) and v.is_floating_point() and "normalizer." not in k else v
-        for k, v in state_dict.items()
-    }
-
-
-def pack_actor(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half: bool = False) -> Path:
-    """Copy a run's ``config.json`` and an actor-only checkpoint into ``out_dir``.
-
-    A packed teacher is a valid ``--teacher`` argument (the student needs only the actor; the
-    critic and optimiser state are dropped, ~4x smaller); a packed student plays, evaluates and
-    exports without its teacher's checkpoint: a record that names a teacher gets its
-    ``teacher_spec`` (actor class and observation groups, read from the teacher's own record where
-    the run's lacks it). ``half`` stores the network weights as float16 (half the size again;
-    ``load_state_dict`` casts them back into the float32 model) and keeps the observation
-    normaliser's statistics in float32 (a float16 mean can be off by a large fraction of a small
-    std). Returns the written checkpoint path.
-    """
-    run_dir, ckpt = resolve_teacher(str(run_dir), run_dir.parent, checkpoint)
-    try:
-        data = load_checkpoint(ckpt, map_location="cpu")
-    except CheckpointError as e:
-        raise TeacherError(str(e)) from e
-    if not isinstance(data, dict) or "actor_state_dict" not in data:
-        raise TeacherError(f"checkpoint {ckpt} has no actor_state_dict")
-    try:
-        record = json.loads((run_dir / "config.json").read_text())
-    except (OSError, ValueError) as e:
-        raise TeacherError(f"run record {run_dir / 'config.json'} unreadable: {e}") from e
-    if record.get("teacher") and not record.get("teacher_spec"):
-        t_record = Path(record["teacher"]).parent / "config.json"
-        try:
-            agent = json.loads(t_record.read_text())["agent"]
-            record["teacher_spec"] = {"actor": agent["actor"], "obs_groups": agent["obs_groups"]["actor"]}
-        except (OSError, ValueError, KeyError, TypeError) as e:
-            raise TeacherError(
-                f"student run {run_dir} records no teacher_spec and its teacher's record {t_record} is unreadable ({e})"
-            ) from e
-    out_dir.mkdir(parents=True, exist_ok=True)
-    actor = data["actor_state_dict"]
-    if half:
-        actor = half_weights(actor)
-    slim = {"actor_state_dict": actor, "iter": data.get("iter"), "infos": data.get("infos")}
-    dst = out_dir / ckpt.name
-    atomic_torch_save(slim, dst)
-    cfg_tmp = out_dir / "config.json.tmp"
-    cfg_tmp.write_text(json.dumps(record, indent=2))
-    os.replace(cfg_tmp, out_dir / "config.json")
-    return dst
-
-
-if __name__ == "__main__":
-    import argparse
-    import sys
-
-    ap = argparse.ArgumentParser(description="pack a run (config.json + actor-only checkpoint)")
-    ap.add_argument("run_dir", type=Path)
-    ap.add_argument("out_dir", type=Path)
-    ap.add_argument("--checkpoint", default=None)
-    ap.add_argument("--half", action="store_true", help="float16 network weights (normaliser stays float32)")
-    a = ap.parse_args()
-    try:
-        print(pack_actor(a.run_dir, a.out_dir, a.checkpoint, a.half))
-    except TeacherError as e:
-        print(f"error: {e}", file=sys.stderr)
-        sys.exit(2)

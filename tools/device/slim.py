@@ -1,5 +1,5 @@
 """Slim a training checkpoint to bring it back from the GPU machine (< 16 MiB): every network
-state dict through ``tmp_rsl.teacher.half_weights`` (float16, normaliser statistics float32),
+state dict through ``tmp_rsl.run_folder.half_weights`` (float16, normaliser statistics float32),
 every optimiser state dropped (the runner then loads the networks and starts the optimisers fresh).
 
 usage: python tools/device/slim.py IN.pt OUT.pt
@@ -8,7 +8,7 @@ usage: python tools/device/slim.py IN.pt OUT.pt
 import sys
 
 from tmp_rsl.checkpoints import CheckpointError, atomic_torch_save, load_checkpoint
-from tmp_rsl.teacher import half_weights
+from tmp_rsl.run_folder import half_weights
 
 
 def main(argv: list[str]) -> int:
