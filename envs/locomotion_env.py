@@ -31,6 +31,7 @@ from envs.mdp import randomization as dr
 from envs.mdp.buffers import LagBuffer
 from envs.mdp.commands import VelocityCommands
 from envs.mdp.curriculum import TerrainCurriculum
+from envs.mdp.events import Pushes
 from envs.mdp.layout import ObsLayout, env_layout
 from envs.mdp.math import (
     euler_xyz_from_quat,
@@ -41,6 +42,7 @@ from envs.mdp.math import (
 from envs.mdp.metrics import GRAVITY, HEALTH_NAMES, health
 from envs.mdp.observations import ObservationManager
 from envs.mdp.reward_manager import RewardManager
+from envs.mdp.terminations import TERMINATION_CAUSES, diverged, termination_causes
 from envs.robots.actuators import actuator_table
 from envs.scene import build_model
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
@@ -48,10 +50,6 @@ from envs.terrain import Terrain, TorchTerrain
 
 if TYPE_CHECKING:  # the config is read, never imported at run time: no import goes back up to cfg
     from cfg.casbot import EnvCfg
-
-TERMINATION_CAUSES = ("low_base", "tilt", "base_contact")
-"""Why a world terminates (``cfg.termination``): base below ``min_base_height`` above the terrain,
-|roll| or |pitch| above ``max_tilt``, base touch force above ``base_contact_force``."""
 
 
 class CasbotLocomotionEnv(VecEnv):
@@ -124,9 +122,9 @@ class CasbotLocomotionEnv(VecEnv):
         self.obs_motor_lag = torch.zeros_like(self.action_lag)
         self.obs_action_lag = torch.zeros_like(self.action_lag)
         self.obs_imu_lag = torch.zeros_like(self.action_lag)
-        self.push_timer = torch.zeros(n, device=dev)
-        self.push_wrench = torch.zeros(n, 6, device=dev)
-        self.push_remaining = torch.zeros(n, device=dev)
+        self.pushes = Pushes(cfg.randomization, n, self.dt, dev)
+        """The pushes of the randomization table (``envs.mdp.events``); ``push_wrench`` is its wrench."""
+        self.push_wrench = self.pushes.wrench
         self.fault_count = torch.zeros((), dtype=torch.long, device=dev)
         self._action_fault = torch.zeros(n, dtype=torch.bool, device=dev)
         """``(N,)`` worlds whose actions this step held NaN or inf (they act with zeros, then reset)."""
@@ -567,21 +565,18 @@ class CasbotLocomotionEnv(VecEnv):
 
     # ------------------------------------------------------------------ terminations
     def _check_termination(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """This step's ``(terminated, time_outs, faults)``, each ``(N,)`` bool (``envs.mdp.terminations``);
+        counts the faults. A faulted world is neither terminated nor timed out."""
         tc = self.cfg.termination
         s = self.sim
-        finite = torch.isfinite(s.qpos).all(dim=1) & torch.isfinite(s.qvel).all(dim=1)
-        big = (s.qvel.abs() > tc.max_joint_vel).any(dim=1)
         overflow = (s.overflow & FAULT_OVERFLOWS) != 0
-        faults = ~finite | big | overflow | self._action_fault | self._obs_fault
+        faults = diverged(s.qpos, s.qvel, tc.max_joint_vel) | overflow | self._action_fault | self._obs_fault
         self.fault_count += faults.sum()
         self.non_finite_action_count += self._action_fault.sum()
         self.non_finite_obs_count += self._obs_fault.sum()
         self.overflow_count += overflow.sum()
         self._overflow_bit_counts += ((s.overflow[:, None] & self._overflow_bit_values) != 0).sum(dim=0)
-        low = self.base_height < tc.min_base_height
-        tilt = (self.euler[:, :2].abs() > tc.max_tilt).any(dim=1)
-        base_contact = self.base_contact_force > tc.base_contact_force
-        causes = torch.stack([low, tilt, base_contact], dim=-1) & ~faults[:, None]  # order: TERMINATION_CAUSES
+        causes = termination_causes(self.base_height, self.euler, self.base_contact_force, tc) & ~faults[:, None]
         self.termination_causes.copy_(causes)
         terminated = causes.any(dim=-1)
         time_outs = (self.episode_length_buf >= self.max_episode_length) & ~terminated & ~faults
@@ -642,9 +637,7 @@ class CasbotLocomotionEnv(VecEnv):
         self._episode_start.masked_fill_(mask, 0)
         for b in (self.actions, self.last_actions, self.last_last_actions, self.last_dof_vel):
             b.masked_fill_(m1, 0.0)
-        self.push_timer.masked_fill_(mask, 0.0)
-        self.push_remaining.masked_fill_(mask, 0.0)
-        self.push_wrench.masked_fill_(m1, 0.0)
+        self.pushes.reset(mask)
         self.command_manager.resample(mask if resample is None else mask | resample)
         if self.cfg.commands.heading_command:  # every world, every step (_reset runs once per step)
             self.command_manager.update_heading(yaw_from_quat(self.sim.qpos[:, 3:7]))
@@ -694,26 +687,9 @@ class CasbotLocomotionEnv(VecEnv):
         self.command_manager.update_curriculum(timed_out, per_sec, self.curriculum_max_per_s)
 
     def _apply_pushes(self) -> None:
-        """Pushes as a base wrench held for ``push_duration_s`` (velocity change / duration)."""
-        r = self.cfg.randomization
-        if not (r.enabled and r.push_robots):
-            return
-        n, dev = self.num_envs, self.device
-        self.push_timer += self.dt
-        start = self.push_timer >= r.push_interval_s
-        dur = r.push_duration_s
-        dv = dr.uniform(-r.push_vel_xy[1], r.push_vel_xy[1], (n, 2), dev)
-        dw = dr.uniform(-r.push_ang_vel[1], r.push_ang_vel[1], (n, 3), dev)
-        force = torch.cat([self.total_mass[:, None] * dv / dur, torch.zeros(n, 1, device=dev)], dim=-1)
-        torque = self.base_inertia * dw / dur
-        wrench = torch.cat([force, torque], dim=-1)
-        self.push_wrench.copy_(torch.where(start[:, None], wrench, self.push_wrench))
-        self.push_remaining.masked_fill_(start, dur)
-        self.push_timer.masked_fill_(start, 0.0)
-        self.push_wrench.mul_((self.push_remaining > 0)[:, None])
-        self.push_remaining.sub_(self.dt).clamp_(min=0.0)
-        # xfrc_applied is (force, torque) in the world frame at the body COM
-        self.sim.xfrc_applied[:, self.base_body_id] = self.push_wrench
+        """This step's push wrench onto the base (``xfrc_applied``: world-frame force and torque at the COM)."""
+        if self.pushes.enabled:
+            self.sim.xfrc_applied[:, self.base_body_id] = self.pushes.step(self.total_mass, self.base_inertia)
 
     # ------------------------------------------------------------------ observations
     def _compute_observations(self, reset: torch.Tensor) -> TensorDict:
