@@ -210,13 +210,12 @@ class CasbotLocomotionEnv(VecEnv):
         self._episode_sums, self._last_episode_means = rm.sums, rm.last_means
         self.episode_sums, self.last_episode_means = rm.episode_sums, rm.last_episode_means
         self.has_finished_episode = rm.has_finished_episode
-        filter_s = float(cfg.rewards.tracking_ang_vel.params.get("filter_s", 0.0))
-        if filter_s < 0:
-            raise ValueError(f"rewards.tracking_ang_vel.params.filter_s must be >= 0 (0 = off), got {filter_s}")
+        filter_s = rm.yaw_filter_s()  # a term that reads the filtered yaw rate says so (its ``needs``)
         self._yaw_filter_alpha = min(1.0, self.dt / filter_s) if filter_s > 0 else 0.0
         self.yaw_rate_filtered = torch.zeros(n, device=dev)
-        """Exponential moving average of the body yaw rate [rad/s], ``(N,)``, time constant
-        ``rewards.tracking_ang_vel.params.filter_s`` (updated only when that is > 0; 0 after a reset)."""
+        """Exponential moving average of the body yaw rate [rad/s], ``(N,)``, with the time constant
+        the reward terms ask for (``RewardManager.yaw_filter_s``; updated only when that is > 0; 0
+        after a reset)."""
         names = rm.names
         self._log_names = [f"/rew/{k}" for k in names]
         self._log_names += [

@@ -197,3 +197,33 @@ def test_ref_joint_pos_default_amplitude_lifts_the_foot_to_the_swing_height():
     assert abs((d.xpos[foot, 2] - z0) - GaitCfg().swing_height) < 0.01
     assert abs(d.xpos[foot, 0] - x0) < 0.01
     assert abs(d.xmat[foot].reshape(3, 3)[2, 2] - 1.0) < 1e-6  # sole level
+
+
+def test_reward_manager_weights_clip_and_episode_means_by_hand():
+    """``RewardManager``: weight x dt per active term, the clip at zero of the terms before
+    ``after_clip`` ones, the per-term episode sums and their per-second means; the filtered yaw rate's
+    time constant comes from the terms that declare they read it (``needs``)."""
+    from cfg.casbot import RewardsCfg, RewardTerm
+    from envs.mdp.reward_manager import RewardManager
+
+    cfg = RewardsCfg()
+    for t in cfg.terms().values():
+        t.weight = 0.0
+    cfg.tracking_lin_vel = RewardTerm(R.tracking_lin_vel, 2.0, {"w": 4.0, "planar": True})
+    cfg.joint_acceleration = RewardTerm(R.joint_acceleration, -1.0, {})
+    cfg.termination = RewardTerm(R.termination, -10.0, {}, after_clip=True)
+    dt = 0.02
+    rm = RewardManager(cfg, state().dof_names, dt, 2, torch.device("cpu"))
+    assert rm.active_names == ["tracking_lin_vel", "joint_acceleration", "termination"]
+    env = state(dof_acc=torch.tensor([[0.0] * 12, [1.0] * 12]), terminated=torch.tensor([False, True]))
+    # world 0: 2.0 dt (perfect tracking, nothing else); world 1: 2.0 dt - 12 dt < 0 -> clipped, then -10 dt
+    total = rm.compute(env)
+    torch.testing.assert_close(total, torch.tensor([2.0 * dt, -10.0 * dt]))
+    assert float(rm.clipped_fraction) == 0.5
+    rm.end_episodes(torch.tensor([True, False]), torch.tensor([dt, dt]))
+    means = rm.last_episode_means
+    torch.testing.assert_close(means["tracking_lin_vel"], torch.tensor([2.0, 0.0]))
+    assert float(rm.episode_sums["joint_acceleration"][1]) == pytest.approx(-12.0 * dt)  # still running
+    assert rm.yaw_filter_s() == 0.0
+    cfg.tracking_ang_vel = RewardTerm(R.tracking_ang_vel, 1.0, {"w": 4.0, "yaw_only": True, "filter_s": 0.25})
+    assert RewardManager(cfg, state().dof_names, dt, 2, torch.device("cpu")).yaw_filter_s() == 0.25

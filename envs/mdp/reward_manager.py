@@ -69,6 +69,20 @@ class RewardManager:
         steps that penalty alone sends to 0."""
         self._contact_row = self.active_names.index(CLIP_SHARE_TERM) if CLIP_SHARE_TERM in self.active_names else None
 
+    def yaw_filter_s(self) -> float:
+        """Time constant [s] of the filtered yaw rate the active terms read (their ``needs``
+        declaration names the parameter; the largest of them), 0 when none does."""
+        out = 0.0
+        for name, t in zip(self.active_names, self.active_terms, strict=True):
+            param = getattr(t.func, "needs", {}).get("yaw_rate_filtered")
+            if param is None:
+                continue
+            value = float(t.params.get(param, 0.0))
+            if not value >= 0:
+                raise ValueError(f"rewards.{name}.params.{param} must be >= 0 (0 = off), got {value}")
+            out = max(out, value)
+        return out
+
     def max_per_s(self, name: str, dt: float) -> float:
         """The largest per-second episode mean of term ``name`` (a kernel term at its maximum 1)."""
         return self.terms[name].weight * self.step_scale / dt

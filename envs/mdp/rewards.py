@@ -9,7 +9,9 @@ Terms read the per-step quantities the env computes once (all ``(N, ...)`` tenso
 ``terminated (N,)``.
 The weights live in ``cfg.casbot.RewardsCfg``.
 
-``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel.
+``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel. A term that reads state the env
+keeps only on request declares it in a ``needs`` attribute (``{state: param}``: the state and the
+parameter that configures it), so the env finds it by what it needs, not by the term's name.
 """
 
 from __future__ import annotations
@@ -131,6 +133,11 @@ def tracking_ang_vel(env, w: float = 5.0, yaw_only: bool = False, filter_s: floa
         return phi((wz - env.commands[:, 2]).unsqueeze(-1), w)
     err = torch.cat([env.base_ang_vel[:, :2], (wz - env.commands[:, 2]).unsqueeze(-1)], dim=-1)
     return phi(err, w)
+
+
+tracking_ang_vel.needs = {"yaw_rate_filtered": "filter_s"}
+"""What the term reads beyond the per-step state: the env's filtered yaw rate, whose time constant
+is the term's ``filter_s`` parameter (``envs.mdp.reward_manager.RewardManager.yaw_filter_s``)."""
 
 
 def contact_forces(env, threshold: float = 400.0, max_excess: float = 100.0) -> torch.Tensor:
