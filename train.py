@@ -52,7 +52,7 @@ def parse_args(argv: list[str] | None = None) -> TrainOptions:
         "--init_from",
         default=None,
         help="start a new run from the weights of a run folder or checkpoint (full, or actor-only from "
-        "python -m tmp_rsl.teacher); iteration count, optimiser and curriculum start fresh",
+        "python -m tmp_rsl.run_folder); iteration count, optimiser and curriculum start fresh",
     )
     p.add_argument(
         "--critic_warmup",

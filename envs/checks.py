@@ -104,6 +104,14 @@ def check_env_cfg(cfg: EnvCfg) -> None:
     for name in ("proprio_frames", "privileged_frames", "critic_frames", "disc_frames"):
         if getattr(o, name) < 1:
             raise ValueError(f"observations.{name} must be >= 1, got {getattr(o, name)}")
-    if o.noise.level < 0:
-        raise ValueError(f"observations.noise.level must be >= 0, got {o.noise.level}")
+    for name in ("level", "dof_pos", "dof_vel", "ang_vel", "euler"):
+        if not getattr(o.noise, name) >= 0:
+            raise ValueError(f"observations.noise.{name} must be >= 0, got {getattr(o.noise, name)}")
+    for name in ("lin_vel_scale", "ang_vel_scale", "dof_pos_scale", "dof_vel_scale", "force_scale", "torque_scale"):
+        if not math.isfinite(getattr(o, name)):
+            raise ValueError(f"observations.{name} must be a finite number, got {getattr(o, name)}")
     _positive("observations.clip", o.clip)
+    if not cfg.static_friction >= 0:
+        raise ValueError(f"static_friction must be >= 0, got {cfg.static_friction}")
+    if not 0 <= cc.curriculum_threshold:
+        raise ValueError(f"commands.curriculum_threshold must be >= 0, got {cc.curriculum_threshold}")

@@ -85,6 +85,8 @@ def parse_runs(specs: list[str]) -> list[tuple[str, str, Path]]:
             task = record_task(run_dir)
         except RecordError as e:
             raise RunError(f"--run {spec}: {e}") from e
+        if task is None:
+            raise RunError(f"--run {spec}: {run_dir / RECORD} names no task")
         if task not in TASKS:
             raise RunError(f"--run {spec}: run of unknown task {task!r}")
         out.append((method or TASKS[task].method or task, task, p))

@@ -1118,3 +1118,26 @@ def test_teacher_must_be_a_teacher_run_that_fits_its_record(teacher_run, tmp_pat
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "does not fit the actor its config.json describes" in err[0], err
     assert not (tmp_path / "casbot_student").exists()
+
+
+def test_pack_takes_a_checkpoint_file_and_finds_a_pruned_teachers_record(tmp_path):
+    """``pack_actor`` packs from a run folder or one of its checkpoint files; a student record
+    without ``teacher_spec`` takes it from its teacher's ``config.json`` even when the teacher's
+    checkpoint it names is gone (pruned, or from another machine)."""
+    import shutil
+
+    from tests.conftest import ROOT
+    from tmp_rsl.run_folder import pack_actor, read_record
+
+    teacher = tmp_path / "teacher"
+    teacher.mkdir()
+    shutil.copy(ROOT / "resources/teachers/casbot_teacher/config.json", teacher / "config.json")
+    student = tmp_path / "student"
+    shutil.copytree(ROOT / "resources/students/casbot_student", student)
+    record = json.loads((student / "config.json").read_text())
+    spec = record.pop("teacher_spec")
+    record["teacher"] = str(teacher / "model_1110.pt")  # no such file any more
+    (student / "config.json").write_text(json.dumps(record))
+    ckpt = next(student.glob("model_*.pt"))
+    out = pack_actor(ckpt, tmp_path / "pack")
+    assert out.name == ckpt.name and read_record(tmp_path / "pack", sections=())["teacher_spec"] == spec

@@ -10,7 +10,8 @@ packs read it, all through this module:
 - ``model_<iteration>.pt`` checkpoints (``tmp_rsl.checkpoints``: safe loading, pruning;
   :func:`latest_checkpoint` here);
 - :func:`pack_actor`: the record plus an actor-only checkpoint in another folder, a valid run
-  folder for ``--teacher``, ``play.py`` and ``evaluate.py`` (``python -m tmp_rsl.run_folder RUN OUT``).
+  folder for ``--teacher``, ``play.py`` and ``evaluate.py`` (``python -m tmp_rsl.run_folder RUN OUT``;
+  RUN is a run folder or one of its checkpoint files).
 
 Turning the record's ``env`` section back into config objects is ``cfg.records``'s job.
 """
@@ -108,21 +109,27 @@ def pack_actor(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half
     ``RecordError`` / ``CheckpointError`` for what cannot be read.
     """
     run_dir = Path(run_dir)
+    if run_dir.is_file():  # a checkpoint file of a run
+        run_dir, checkpoint = run_dir.parent, run_dir.name
+    if not run_dir.is_dir():
+        raise RecordError(f"run {run_dir} not found")
+    record = read_record(run_dir, sections=())
     ckpt = run_dir / checkpoint if checkpoint else latest_checkpoint(run_dir)
     if ckpt is None or not ckpt.is_file():
         raise RecordError(f"run {run_dir} has no checkpoint {checkpoint or 'model_<iteration>.pt'}")
     data = load_checkpoint(ckpt, map_location="cpu")
     if not isinstance(data, dict) or "actor_state_dict" not in data:
         raise CheckpointError(f"checkpoint {ckpt} has no actor_state_dict")
-    record = read_record(run_dir, sections=())
     if record.get("teacher") and not record.get("teacher_spec"):
-        t_record = record_path(Path(record["teacher"]))
+        t_record = Path(record["teacher"]).parent / RECORD  # the teacher's checkpoint itself may be gone
         try:
             agent: Any = read_record(t_record.parent, sections=("agent",))["agent"]
             record["teacher_spec"] = {"actor": agent["actor"], "obs_groups": agent["obs_groups"]["actor"]}
-        except (RecordError, KeyError, TypeError) as e:
+        except RecordError as e:
+            raise RecordError(f"student run {run_dir} records no teacher_spec, and {e}") from e
+        except (KeyError, TypeError) as e:
             raise RecordError(
-                f"student run {run_dir} records no teacher_spec and its teacher's record {t_record} is unreadable ({e})"
+                f"student run {run_dir} records no teacher_spec and {t_record} lacks the actor ({e})"
             ) from e
     out_dir.mkdir(parents=True, exist_ok=True)
     actor = data["actor_state_dict"]

@@ -220,7 +220,7 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         map_location: str | None = None,
         restore_env: bool = False,
     ):
-        """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.teacher.pack_actor``) loads the actor
+        """rsl-rl's load; an actor-only checkpoint (``tmp_rsl.run_folder.pack_actor``) loads the actor
         alone (by default, or with ``load_cfg``'s other entries for what it lacks turned off); a slim
         checkpoint without ``optimizer_state_dict`` loads its networks and warns that the optimiser
         starts fresh.

@@ -62,7 +62,8 @@ def load_teacher_spec(run_dir: Path, ckpt: Path, obs_dims: dict[str, int], num_a
     except RecordError as e:
         raise TeacherError(f"teacher config unusable: {e}") from e
     agent = cfg["agent"]
-    groups = (agent.get("obs_groups") or {}).get("actor")
+    obs_groups = agent.get("obs_groups")
+    groups = obs_groups.get("actor") if isinstance(obs_groups, dict) else None
     actor_cfg = agent.get("actor")
     if not groups or not actor_cfg:
         raise TeacherError(f"teacher config {run_dir / RECORD} lacks agent.actor / agent.obs_groups.actor")
