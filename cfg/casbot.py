@@ -106,9 +106,6 @@ class RewardsCfg:
     joint_torque: RewardTerm = _term(R.joint_torque, -1e-9)
     # The table prints +2e-5 for joint power, a regularisation term; a penalty needs a negative weight.
     joint_power: RewardTerm = _term(R.joint_power, -2e-5)
-    # Not in the paper's table (off): humanoid-gym's reference-gait term, a shaping switch
-    # (--set env.rewards.ref_joint_pos.weight=1.6). See envs.mdp.rewards.ref_joint_pos.
-    ref_joint_pos: RewardTerm = _term(R.ref_joint_pos, 0.0, w=2.0, amplitude=0.33)
     # Not in the paper's table (off here, -200 in the default recipe: -4 per fall at dt 0.02):
     # legged_gym's termination penalty, 1 on the step a robot falls or touches the ground with its
     # base (not on time-outs), added after the clip. See envs.mdp.rewards.termination.

@@ -67,7 +67,7 @@ TRAINED_BEFORE: dict[str, Any] = {
 A path may lead into a field the record lacks (``env.rewards.low_speed.weight``: a record without
 ``low_speed`` gets today's term at that weight) or name a dict key (a reward term's ``params``)."""
 
-REMOVED: frozenset[str] = frozenset({"env.commands.curriculum_window"})
+REMOVED: frozenset[str] = frozenset({"env.commands.curriculum_window", "env.rewards.ref_joint_pos"})
 """Keys that older records hold and this code ignores (the behaviour they selected is gone)."""
 
 

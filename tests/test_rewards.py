@@ -92,25 +92,6 @@ def test_orientation_height_default_pose():
         R.default_joint_pos(s, joints=["elbow"])
 
 
-def test_ref_joint_pos_folds_the_swing_leg():
-    from envs.robots.casbot_se import LEG_JOINTS, casbot_se_cfg
-
-    s = state(
-        dof_names=LEG_JOINTS,
-        default_dof_pos=torch.linspace(-0.3, 0.3, 12),
-        swing_target=torch.tensor([[0.0, 0.05], [0.0, 0.0]]),  # world 0: right foot halfway up
-        cfg=SimpleNamespace(gait=SimpleNamespace(swing_height=0.1), robot=casbot_se_cfg()),
-    )
-    s.dof_pos = s.default_dof_pos.expand(2, 12).clone()
-    # both worlds stand at the default pose: world 1 matches its (stance) reference exactly; world 0's
-    # reference folds the right leg by 0.25 * 0.5 = 0.125: hip pitch -0.125, knee +0.25, ankle -0.125
-    want0 = math.exp(-2.0 * (0.125**2 + 0.25**2 + 0.125**2))
-    assert torch.allclose(R.ref_joint_pos(s, w=2.0, amplitude=0.25), torch.tensor([want0, 1.0]))
-    right = [LEG_JOINTS.index(f"right_{j}") for j in ("hip_pitch", "knee", "ankle_pitch")]
-    s.dof_pos[0, right] += torch.tensor([-0.125, 0.25, -0.125])  # world 0 now follows it
-    assert torch.allclose(R.ref_joint_pos(s, w=2.0, amplitude=0.25), torch.tensor([1.0, 1.0]))
-
-
 def test_contact_pattern_is_exact_match():
     s = state(
         stance_mask=torch.tensor([[1.0, 0.0], [1.0, 1.0]]),
@@ -174,29 +155,6 @@ def test_reward_signs_in_config():
     for name, t in terms.items():
         assert (t.weight < 0) == (name in penalties), name
     assert terms["tracking_lin_vel"].weight == 1.4 and terms["feet_clearance"].weight == 1.6
-
-
-def test_ref_joint_pos_default_amplitude_lifts_the_foot_to_the_swing_height():
-    """Forward kinematics of the model: the fold at the apex (s = 1) with the default amplitude
-    lifts the foot by GaitCfg.swing_height (0.10 m) and keeps the sole level (docs: README)."""
-    import mujoco
-
-    from cfg.casbot import GaitCfg, RewardsCfg
-    from envs.robots import casbot_se as robot
-
-    amp = RewardsCfg().ref_joint_pos.params["amplitude"]
-    m = mujoco.MjModel.from_xml_path(str(robot.ROBOT_XML))
-    d = mujoco.MjData(m)
-    d.qpos[:] = m.key_qpos[m.key("stand").id]
-    mujoco.mj_kinematics(m, d)
-    foot = m.body("right_foot").id
-    z0, x0 = d.xpos[foot, 2], d.xpos[foot, 0]
-    for joint, k in (("hip_pitch", -1.0), ("knee", 2.0), ("ankle_pitch", -1.0)):
-        d.qpos[m.jnt_qposadr[m.joint(f"right_{joint}").id]] += amp * k
-    mujoco.mj_kinematics(m, d)
-    assert abs((d.xpos[foot, 2] - z0) - GaitCfg().swing_height) < 0.01
-    assert abs(d.xpos[foot, 0] - x0) < 0.01
-    assert abs(d.xmat[foot].reshape(3, 3)[2, 2] - 1.0) < 1e-6  # sole level
 
 
 def test_reward_manager_weights_clip_and_episode_means_by_hand():

@@ -55,40 +55,6 @@ def joint_mask(names: tuple[str, ...], joints: tuple[str, ...], device: str) -> 
     return torch.tensor([float(any(k in n for k in joints)) for n in names], device=device)
 
 
-def ref_joint_pos(env, w: float = 2.0, amplitude: float = 0.33) -> torch.Tensor:
-    """phi(theta_t - theta_ref(t), w): a reference-gait term (humanoid-gym's ``joint_pos``).
-
-    Not in the paper's table (weight 0 by default); a shaping switch for teachers that shuffle in
-    place. ``theta_ref = theta_0 + amplitude * s_i(t) * (-1, +2, -1)`` on the hip pitch, knee and
-    ankle pitch of leg ``i``, with ``s_i = swing_target_i / gait.swing_height`` in [0, 1] the leg's
-    normalised swing-height reference (0 in stance). The leg folds as its foot should lift: hip
-    flexes, knee bends twice as far, ankle keeps the sole parallel to the ground. On the CASBOT SE
-    model, 0.33 rad at the apex lifts the foot 0.10 m (= ``GaitCfg.swing_height``; 0.25: 0.07 m).
-    """
-    return phi(env.dof_pos - ref_joint_targets(env, amplitude), w)
-
-
-def ref_joint_targets(env, amplitude: float = 0.33) -> torch.Tensor:
-    """``(N, J)`` theta_ref of ``ref_joint_pos``: the default pose plus each leg's fold
-    ``amplitude * s_i(t) * (-1, +2, -1)`` on hip pitch / knee / ankle pitch, s_i in [0, 1]."""
-    s = env.swing_target / env.cfg.gait.swing_height  # (N, 2)
-    fold = _fold_matrix(tuple(env.dof_names), tuple(env.cfg.robot.leg_prefixes), str(s.device))
-    return env.default_dof_pos + amplitude * (s @ fold)
-
-
-@functools.lru_cache(maxsize=8)
-def _fold_matrix(names: tuple[str, ...], prefixes: tuple[str, str], device: str) -> torch.Tensor:
-    """``(2, J)``: row ``i`` (left, right) is -1 / +2 / -1 at that leg's hip pitch / knee / ankle pitch
-    (the joints ``prefixes[i] + "hip_pitch"``, ``"knee"``, ``"ankle_pitch"``)."""
-    m = torch.zeros(2, len(names))
-    for leg, side in enumerate(prefixes):
-        for joint, k in (("hip_pitch", -1.0), ("knee", 2.0), ("ankle_pitch", -1.0)):
-            if side + joint not in names:
-                raise ValueError(f"ref_joint_pos folds the joint {side + joint!r}, which is not a leg joint")
-            m[leg, names.index(side + joint)] = k
-    return m.to(device)
-
-
 def base_height(env, target: float | None = None, w: float = 100.0) -> torch.Tensor:
     """phi(P^b_z - target, w) with the base height measured above the terrain below it;
     ``target`` None: the robot's ``base_height_target``."""

@@ -84,7 +84,7 @@ class RobotCfg:
     stiff_armature: float = 0.02
     """Armature of every leg joint under the stiff-servo ablation [kg m^2]."""
     leg_prefixes: tuple[str, str] = ("left_", "right_")
-    """Name prefixes of the left and the right leg's joints (``ref_joint_pos`` finds each leg's
+    """Name prefixes of the left and the right leg's joints (a term can find each leg's
     hip pitch, knee and ankle pitch as ``prefix + "hip_pitch"`` and so on)."""
     mirror_joints: tuple[str, ...] = ()
     """Mirror partner of each joint of ``joints`` (the same joint of the other leg), in action order."""
