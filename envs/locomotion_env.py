@@ -15,6 +15,7 @@ whose components ``envs.mdp.layout`` orders).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from typing import TYPE_CHECKING
@@ -31,11 +32,10 @@ from envs.mdp import randomization as dr
 from envs.mdp.buffers import LagBuffer
 from envs.mdp.commands import VelocityCommands
 from envs.mdp.curriculum import TerrainCurriculum
-from envs.mdp.events import Pushes
+from envs.mdp.events import Pushes, spawn_qpos
 from envs.mdp.layout import ObsLayout, env_layout
 from envs.mdp.math import (
     euler_xyz_from_quat,
-    quat_from_yaw,
     quat_rotate_inverse,
     yaw_from_quat,
 )
@@ -44,7 +44,7 @@ from envs.mdp.observations import ObservationManager
 from envs.mdp.reward_manager import RewardManager
 from envs.mdp.terminations import TERMINATION_CAUSES, diverged, termination_causes
 from envs.robots.actuators import actuator_table
-from envs.scene import build_model
+from envs.scene import build_model, scene_index
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
 from envs.terrain import Terrain, TorchTerrain
 
@@ -234,49 +234,18 @@ class CasbotLocomotionEnv(VecEnv):
         """This step's ``envs.mdp.metrics.health`` scalars, taken before the resets."""
 
     def _setup_gait(self) -> None:
-        """The gait clock as a table over the episode step (it depends on nothing else): one gather
-        per state update instead of ~40 small kernels; columns [phase, stance (2), swing target (2),
-        clock (2)]."""
+        """The gait clock as a table over the episode step (``envs.mdp.gait.gait_table``)."""
         g = self.cfg.gait
-        steps = torch.arange(self.max_episode_length + 1, device=self.device)
-        phase = gait.step_phase(steps, self.dt, g.cycle_time)
-        self._gait_table = torch.cat(
-            [
-                phase[:, None],
-                gait.stance_mask(phase, g.ds_fraction),
-                gait.swing_height_target(phase, g.ds_fraction, g.swing_height),
-                gait.clock(phase),
-            ],
-            dim=-1,
+        self._gait_table = gait.gait_table(
+            self.max_episode_length + 1, self.dt, g.cycle_time, g.ds_fraction, g.swing_height, self.device
         )  # (max_episode_length + 1, 7)
 
     def _resolve_ids(self) -> None:
-        """Model indices of the robot's parts (``cfg.robot``), its default pose and base inertia."""
-        m = self.mjm
-        dev = self.device
-        robot = self.cfg.robot
-        qadr = [m.jnt_qposadr[m.joint(j).id] for j in robot.joints]
-        vadr = [m.jnt_dofadr[m.joint(j).id] for j in robot.joints]
-        self.leg_qpos_ids = torch.tensor(qadr, device=dev)
-        self.leg_dof_ids = torch.tensor(vadr, device=dev)
-        contiguous = [int(v) for v in vadr] == list(range(int(vadr[0]), int(vadr[0]) + len(vadr)))
-        self.leg_dof_slice = slice(int(vadr[0]), int(vadr[0]) + len(vadr)) if contiguous else None
-        """The leg dofs as a slice when they are contiguous (views instead of gathers)."""
-        self.base_body_id = m.body(robot.base_body).id
-        self.foot_site_ids = torch.tensor([m.site(s).id for s in robot.foot_sites], device=dev)
-        adr = lambda name: int(m.sensor_adr[m.sensor(name).id])  # noqa: E731
-        self.foot_touch_adr = torch.tensor([adr(s) for s in robot.foot_touch], device=dev)
-        self.collision_touch_adr = torch.tensor([adr(s) for s in robot.collision_touch], device=dev)
-        self.termination_touch_adr = torch.tensor([adr(s) for s in robot.termination_touch], device=dev)
-        col = [i for i in range(m.ngeom) if m.geom_contype[i] or m.geom_conaffinity[i]]
-        self.contact_geom_ids = torch.tensor(col, device=dev)
-        self.default_dof_pos = torch.tensor(robot.default_joint_pos, dtype=torch.float32, device=dev)
-        """Default pose of the leg joints [rad], ``(J,)``."""
-        self.action_scale = torch.as_tensor(self.actuators.action_scale, dtype=torch.float32, device=dev)
-        """Joint-target offset per action unit [rad], ``(J,)``."""
-        key = m.key(robot.keyframe).id
-        self.default_qpos = torch.as_tensor(m.key_qpos[key], dtype=torch.float32, device=dev)
-        self.base_inertia = torch.as_tensor(m.body_inertia[self.base_body_id], dtype=torch.float32, device=dev)
+        """Model indices of the robot's parts, its default pose and base inertia (``envs.scene.SceneIndex``);
+        the env carries each of the index's fields as an attribute of its own name."""
+        self.scene_index = scene_index(self.mjm, self.cfg.robot, self.actuators.action_scale, self.device)
+        for f in dataclasses.fields(self.scene_index):
+            setattr(self, f.name, getattr(self.scene_index, f.name))
 
     # ------------------------------------------------------------------ VecEnv API
     @property
@@ -617,12 +586,7 @@ class CasbotLocomotionEnv(VecEnv):
                 self.sim.reset_worlds(mask)
 
         # pose: block centre + random xy offset, random yaw, default joints
-        r = self.cfg.spawn_xy_range
-        qpos = self.default_qpos.expand(n, -1).clone()
-        qpos[:, 0:2] = self.env_origins[:, :2] + dr.uniform(-r, r, (n, 2), dev)
-        ground = self.tterrain.height_at(qpos[:, 0:2])
-        qpos[:, 2] = ground + self.default_qpos[2] + 0.02
-        qpos[:, 3:7] = quat_from_yaw(dr.uniform(-math.pi, math.pi, (n,), dev))
+        qpos = spawn_qpos(self.default_qpos, self.env_origins[:, :2], self.cfg.spawn_xy_range, self.tterrain.height_at)
         m1 = mask[:, None]
         self.sim.qpos.copy_(torch.where(m1, qpos, self.sim.qpos))
         self.terrain_curriculum.start_episodes(mask, qpos[:, 0:2])

@@ -6,8 +6,11 @@ module puts them into one ``mujoco.MjModel`` for ``envs.sim.Simulation``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import mujoco
 import numpy as np
+import torch
 
 from envs.robots.actuators import apply_actuators, derived_actuators
 from envs.robots.base import RobotCfg, check_model
@@ -64,3 +67,61 @@ def _terrain_contact(g, static_friction: float) -> None:
     g.condim = 3
     g.friction = [static_friction, 0.005, 0.0001]
     g.rgba = [0.55, 0.6, 0.65, 1.0]
+
+
+@dataclass
+class SceneIndex:
+    """Model indices of the robot's parts in a compiled scene, as tensors on the env's device."""
+
+    leg_qpos_ids: torch.Tensor
+    """``(J,)`` qpos addresses of the leg joints, in action order."""
+    leg_dof_ids: torch.Tensor
+    """``(J,)`` dof addresses of the leg joints."""
+    leg_dof_slice: slice | None
+    """The leg dofs as a slice when they are contiguous (views instead of gathers)."""
+    base_body_id: int
+    foot_site_ids: torch.Tensor
+    foot_touch_adr: torch.Tensor
+    """``(2,)`` sensordata addresses of the foot touch sensors."""
+    collision_touch_adr: torch.Tensor
+    termination_touch_adr: torch.Tensor
+    contact_geom_ids: torch.Tensor
+    """Every geom that collides (friction randomization writes them all)."""
+    default_dof_pos: torch.Tensor
+    """Default pose of the leg joints [rad], ``(J,)``."""
+    action_scale: torch.Tensor
+    """Joint-target offset per action unit [rad], ``(J,)``."""
+    default_qpos: torch.Tensor
+    """The standing keyframe's ``qpos``."""
+    base_inertia: torch.Tensor
+    """``(3,)`` principal inertia of the base body [kg m^2]."""
+
+
+def scene_index(m: mujoco.MjModel, robot: RobotCfg, action_scale, device) -> SceneIndex:
+    """The :class:`SceneIndex` of ``robot`` in the compiled model ``m``; ``action_scale`` per joint."""
+    qadr = [m.jnt_qposadr[m.joint(j).id] for j in robot.joints]
+    vadr = [int(m.jnt_dofadr[m.joint(j).id]) for j in robot.joints]
+    contiguous = vadr == list(range(vadr[0], vadr[0] + len(vadr)))
+
+    def adr(names) -> torch.Tensor:
+        return torch.tensor([int(m.sensor_adr[m.sensor(s).id]) for s in names], device=device)
+
+    base = m.body(robot.base_body).id
+    f32 = dict(dtype=torch.float32, device=device)
+    return SceneIndex(
+        leg_qpos_ids=torch.tensor(qadr, device=device),
+        leg_dof_ids=torch.tensor(vadr, device=device),
+        leg_dof_slice=slice(vadr[0], vadr[0] + len(vadr)) if contiguous else None,
+        base_body_id=base,
+        foot_site_ids=torch.tensor([m.site(s).id for s in robot.foot_sites], device=device),
+        foot_touch_adr=adr(robot.foot_touch),
+        collision_touch_adr=adr(robot.collision_touch),
+        termination_touch_adr=adr(robot.termination_touch),
+        contact_geom_ids=torch.tensor(
+            [i for i in range(m.ngeom) if m.geom_contype[i] or m.geom_conaffinity[i]], device=device
+        ),
+        default_dof_pos=torch.tensor(robot.default_joint_pos, **f32),
+        action_scale=torch.as_tensor(action_scale, **f32),
+        default_qpos=torch.as_tensor(m.key_qpos[m.key(robot.keyframe).id], **f32),
+        base_inertia=torch.as_tensor(m.body_inertia[base], **f32),
+    )

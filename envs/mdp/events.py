@@ -1,4 +1,5 @@
-"""Pushes: the randomization table's disturbance as a base wrench held for a short time.
+"""Events on the worlds: pushes (the randomization table's disturbance, a base wrench held for a
+short time) and spawn poses.
 
 ``Pushes`` owns each world's push timer, the wrench being applied and how long it still lasts.
 Every ``push_interval_s`` a world draws a velocity change U[-v, v] (x, y) and an angular one
@@ -9,11 +10,13 @@ U[-w, w] (3 axes) and applies them as a base force (mass x dv / duration) and to
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import torch
 
 from envs.mdp import randomization as dr
+from envs.mdp.math import quat_from_yaw
 
 if TYPE_CHECKING:
     from cfg.casbot import RandomizationCfg
@@ -60,3 +63,20 @@ class Pushes:
         self.timer.masked_fill_(mask, 0.0)
         self.remaining.masked_fill_(mask, 0.0)
         self.wrench.masked_fill_(mask[:, None], 0.0)
+
+
+SPAWN_LIFT = 0.02
+"""Height [m] of a spawned base above the keyframe's height over the ground below it."""
+
+
+def spawn_qpos(default_qpos: torch.Tensor, origins_xy: torch.Tensor, spawn_xy_range: float, height_at) -> torch.Tensor:
+    """``(N, nq)`` spawn poses: the standing keyframe at each block centre ``origins_xy (N, 2)`` plus
+    a uniform offset of up to ``spawn_xy_range`` per axis, ``SPAWN_LIFT`` above the keyframe's
+    height over the ground there (``height_at``: ``(N, 2) -> (N,)``), at a uniform random yaw."""
+    n, dev = origins_xy.shape[0], origins_xy.device
+    r = spawn_xy_range
+    qpos = default_qpos.expand(n, -1).clone()
+    qpos[:, 0:2] = origins_xy + dr.uniform(-r, r, (n, 2), dev)
+    qpos[:, 2] = height_at(qpos[:, 0:2]) + default_qpos[2] + SPAWN_LIFT
+    qpos[:, 3:7] = quat_from_yaw(dr.uniform(-math.pi, math.pi, (n,), dev))
+    return qpos

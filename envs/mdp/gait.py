@@ -84,3 +84,22 @@ def swing_height_target(phase: torch.Tensor, ds_fraction: float, swing_height: f
     right_swing = one(h)  # right foot swings while the left stands: p in [h, 0.5 - h]
     left_swing = one(0.5 + h)
     return torch.stack([left_swing, right_swing], dim=-1)
+
+
+def gait_table(
+    num_steps: int, dt: float, cycle_time: float, ds_fraction: float, swing_height: float, device
+) -> torch.Tensor:
+    """The gait clock over the episode step ``(num_steps, 7)``: columns phase, stance mask (2),
+    swing-height target (2), clock (2). It depends on the step alone, so the env gathers one row per
+    state update instead of recomputing ~40 small kernels."""
+    steps = torch.arange(num_steps, device=device)
+    phase = step_phase(steps, dt, cycle_time)
+    return torch.cat(
+        [
+            phase[:, None],
+            stance_mask(phase, ds_fraction),
+            swing_height_target(phase, ds_fraction, swing_height),
+            clock(phase),
+        ],
+        dim=-1,
+    )
