@@ -174,8 +174,6 @@ class CasbotLocomotionEnv(VecEnv):
         dec = cfg.sim.decimation
         self._dec = dec
         self._substeps = torch.arange(dec, device=dev)
-        if not r.lag_step_s > 0:
-            raise ValueError(f"randomization.lag_step_s must be > 0 [s per table step], got {r.lag_step_s!r}")
         # longest lags in physics steps (the table counts in steps of r.lag_step_s)
         lag_max = {k: dr.lag_physics_steps(getattr(r, k)[1], r.lag_step_s, cfg.sim.dt) for k in dr.LAG_ROWS}
         self.action_hist = LagBuffer(math.ceil(lag_max["action_lag"] / dec) + 2, n, self.num_actions, dev)
