@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import torch
@@ -214,18 +215,19 @@ class CasbotLocomotionEnv(VecEnv):
         """Exponential moving average of the body yaw rate [rad/s], ``(N,)``, with the time constant
         the reward terms ask for (``RewardManager.yaw_filter_s``; updated only when that is > 0; 0
         after a reset)."""
-        names = rm.names
-        self._log_names = [f"/rew/{k}" for k in names]
-        self._log_names += [
-            "/terrain/level",
-            "/commands/lin_vel_range",
-            "/commands/forward_range",
-            "/faults/count",
-            "/faults/overflow",
-            "/faults/non_finite_actions",
-            "/faults/non_finite_obs",
+        # the logged scalars besides the per-term means and the health rows: name and value, one table
+        self._log_scalars: list[tuple[str, Callable[[], torch.Tensor]]] = [
+            ("/terrain/level", lambda: self.terrain_levels.float().mean()),
+            ("/commands/lin_vel_range", lambda: self.cmd_lin_range.float()),
+            ("/commands/forward_range", lambda: self.cmd_forward_range.float()),
+            ("/faults/count", lambda: self.fault_count.float()),
+            ("/faults/overflow", lambda: self.overflow_count.float()),
+            ("/faults/non_finite_actions", lambda: self.non_finite_action_count.float()),
+            ("/faults/non_finite_obs", lambda: self.non_finite_obs_count.float()),
+            ("/rew/clipped_fraction", lambda: rm.clipped_fraction),
+            ("/rew/clipped_by_contact_forces", lambda: rm.clipped_by_contact),
         ]
-        self._log_names += ["/rew/clipped_fraction", "/rew/clipped_by_contact_forces"]
+        self._log_names = [f"/rew/{k}" for k in rm.names] + [k for k, _ in self._log_scalars]
         self._log_names += [f"/health/{k}" for k in HEALTH_NAMES]
         self._health = torch.zeros(len(HEALTH_NAMES), device=dev)
         self._health_quantiles = torch.tensor((0.5, 0.9), device=dev)  # made once: the step is captured
@@ -513,19 +515,7 @@ class CasbotLocomotionEnv(VecEnv):
         """Logged scalars as row views of one tensor (``step`` copies it once for ``extras``)."""
         # per-second episode sums of each term, averaged over envs that finished an episode
         per_term = self.reward_manager.mean_of_finished()
-        other = torch.stack(
-            [
-                self.terrain_levels.float().mean(),
-                self.cmd_lin_range.float(),
-                self.cmd_forward_range.float(),
-                self.fault_count.float(),
-                self.overflow_count.float(),
-                self.non_finite_action_count.float(),
-                self.non_finite_obs_count.float(),
-                self.reward_manager.clipped_fraction,
-                self.reward_manager.clipped_by_contact,
-            ]
-        )
+        other = torch.stack([value() for _, value in self._log_scalars])
         self._log_values = torch.cat([per_term, other, self._health])
         return dict(zip(self._log_names, self._log_values.unbind(0), strict=True))
 
