@@ -6,6 +6,7 @@
 #   git worktree add --detach .bench_ref REF && rm -rf .bench_ref/docs .bench_ref/resources/{teachers,students}
 #   echo /.bench_ref/ >> .git/info/exclude
 # then carry [".devbundle/p2", ".bench_ref"] with:  bash .devbundle/p2/recv.sh && bash tools/device/job_bench_ab.sh
+# NEW_DIR=.bench_new (a carried copy of another tree, prepared the same way) benches that tree instead of this one.
 set -u
 export PYTHONUNBUFFERED=1
 NE=${NE:-8192}
@@ -14,7 +15,7 @@ nvidia-smi --query-gpu=name --format=csv,noheader
 [[ -d .bench_ref ]] && rm -rf /tmp/bench_ref && cp -r .bench_ref /tmp/bench_ref
 [[ -d /tmp/bench_ref ]] || { echo "no reference tree (.bench_ref)" >&2; exit 2; }
 for side in ref new; do
-  dir=$([[ $side == ref ]] && echo /tmp/bench_ref || pwd)
+  dir=$([[ $side == ref ]] && echo /tmp/bench_ref || realpath "${NEW_DIR:-.}")
   echo "== $side: $(git -C "$dir" rev-parse --short HEAD 2>/dev/null || echo "$dir")"
   (cd "$dir" && PYTHONPATH=/tmp/site:. timeout "${SIDE_S:-270}" python bench.py "${ARGS[@]}" --out "$OUT/bench_$side.json") \
     > "$OUT/bench_$side.log" 2>&1
