@@ -20,17 +20,18 @@ from cfg.agents import (
     ts_student_runner_cfg,
     ts_teacher_runner_cfg,
 )
-from cfg.casbot import EnvCfg, commanded_walking
+from cfg.casbot import casbot_se_env_cfg, commanded_walking
+from envs.config import EnvCfg
 
 
 def teacher_env_cfg() -> EnvCfg:
     """The CASBOT SE env under the default recipe (``cfg.casbot.commanded_walking``)."""
-    return commanded_walking(EnvCfg())
+    return commanded_walking(casbot_se_env_cfg())
 
 
 def paper_teacher_env_cfg() -> EnvCfg:
     """The CASBOT SE env with the paper's reward table (the ``EnvCfg`` defaults)."""
-    return EnvCfg()
+    return casbot_se_env_cfg()
 
 
 def student_env_cfg() -> EnvCfg:

@@ -275,13 +275,13 @@ def from_record(record: dict, default: T, root: str = "env", source: str = "the 
 
 
 def env_from_record(record: dict, default: Any = None, source: str = "the record") -> Any:
-    """The ``cfg.casbot.EnvCfg`` a run recorded (its ``config.json`` ``env`` section).
+    """The ``envs.config.EnvCfg`` a run recorded (its ``config.json`` ``env`` section).
 
-    ``default`` (the task's ``env_cfg()``; ``EnvCfg()`` when not given) supplies the fields the
-    record lacks. See the module docstring for the rules.
+    ``default`` (the task's ``env_cfg()``; the CASBOT SE's paper tables, ``cfg.casbot.casbot_se_env_cfg()``,
+    when not given) supplies the fields the record lacks. See the module docstring for the rules.
     """
     if default is None:
-        from cfg.casbot import EnvCfg
+        from cfg.casbot import casbot_se_env_cfg
 
-        default = EnvCfg()
+        default = casbot_se_env_cfg()
     return from_record(record, default, "env", source)

@@ -8,13 +8,10 @@ checks its own section (``envs.mdp.commands``, ``envs.mdp.curriculum``); the res
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
+from envs.config import EnvCfg
 from envs.mdp.commands import check_commands_cfg
 from envs.mdp.curriculum import check_terrain_curriculum_cfg
-
-if TYPE_CHECKING:
-    from cfg.casbot import EnvCfg
 
 # randomization rows given as (low, high), low <= high; True: the row's values must be >= 0 too
 _RANGES: dict[str, bool] = {

@@ -1,6 +1,6 @@
 """Rough-terrain humanoid locomotion env on MuJoCo-Warp, serving rsl-rl's ``VecEnv`` contract.
 
-The robot is ``cfg.robot`` (``envs.robots.RobotCfg``; default the CASBOT SE). Hot path: on CUDA
+The robot is ``cfg.robot`` (``envs.robots.RobotCfg``, given by the task). Hot path: on CUDA
 the whole control step (action lag, pushes, physics substeps, state, rewards, terminations,
 resets, curriculum, randomization, observations) is captured once as one CUDA graph (torch ops
 and MuJoCo-Warp kernels on the same stream) and replayed every step; on the CPU the same code
@@ -19,7 +19,6 @@ import dataclasses
 import math
 import warnings
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import torch
 import warp as wp
@@ -28,6 +27,7 @@ from tensordict import TensorDict
 from torch.profiler import record_function
 
 from envs.checks import check_env_cfg
+from envs.config import EnvCfg
 from envs.mdp import gait
 from envs.mdp import randomization as dr
 from envs.mdp.buffers import LagBuffer
@@ -48,9 +48,6 @@ from envs.robots.actuators import actuator_table
 from envs.scene import build_model, scene_index
 from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
 from envs.terrain import Terrain, TorchTerrain
-
-if TYPE_CHECKING:  # the config is read, never imported at run time: no import goes back up to cfg
-    from cfg.casbot import EnvCfg
 
 
 class CasbotLocomotionEnv(VecEnv):

@@ -20,7 +20,7 @@ from runs import LOG_ROOT, RunError
 from runs.loading import load_run, place
 
 if TYPE_CHECKING:
-    from cfg.casbot import EnvCfg
+    from envs.config import EnvCfg
 
 COMMAND_RANGE = 1.5
 """The paper's evaluation commands: vx and vy uniform in [-1.5, 1.5] m/s (``--command_range``)."""

@@ -18,7 +18,7 @@ from runs.make import env_dims, make_env, make_runner, pick_device, task_named
 
 if TYPE_CHECKING:
     from cfg import Task
-    from cfg.casbot import EnvCfg
+    from envs.config import EnvCfg
 
 TERRAIN_CHOICES = ("any", "rough", "discrete", "slope_up", "slope_down", "stairs_up", "stairs_down")
 """``place``'s terrain types (``any``: the columns the env assigned)."""

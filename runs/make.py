@@ -13,7 +13,7 @@ from runs import RunError
 
 if TYPE_CHECKING:
     from cfg import Task
-    from cfg.casbot import EnvCfg
+    from envs.config import EnvCfg
 
 
 def task_named(name: str) -> Task:

@@ -28,7 +28,7 @@ from runs.make import env_dims, make_env, make_runner, pick_device, task_named
 if TYPE_CHECKING:
     from cfg import Task
     from cfg.agents import RunnerCfg
-    from cfg.casbot import EnvCfg
+    from envs.config import EnvCfg
 
 GPU_DEFAULTS = {"num_envs": 4096, "max_iterations": None, "levels": 20}
 """Full scale on CUDA (``max_iterations`` None: the agent config's)."""

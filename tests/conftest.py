@@ -16,7 +16,7 @@ HEADLESS_GL = headless_gl()  # EGL / OSMesa where present (before mujoco is impo
 import pytest  # noqa: E402
 
 from cfg import student_env_cfg, teacher_env_cfg  # noqa: E402
-from cfg.casbot import EnvCfg  # noqa: E402
+from envs.config import EnvCfg  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from cfg import teacher_env_cfg
-from cfg.casbot import CommandsCfg
+from envs.config import CommandsCfg
 from envs.locomotion_env import CasbotLocomotionEnv
 from envs.mdp.commands import FORWARD, STANDING, UNIFORM, VelocityCommands
 from envs.mdp.curriculum import TerrainCurriculum

@@ -7,7 +7,6 @@ import pytest
 import torch
 
 from cfg import paper_teacher_env_cfg, teacher_env_cfg
-from cfg.casbot import EnvCfg
 from envs.locomotion_env import CasbotLocomotionEnv
 from envs.mdp.layout import env_layout
 from envs.mdp.randomization import lag_physics_steps as dr_lag
@@ -583,7 +582,7 @@ def test_bad_config_values_fail_clearly():
     cfg.observations.groups = ("policy", "nope")
     with pytest.raises(ValueError, match="nope"):
         CasbotLocomotionEnv(cfg, "cpu")
-    cfg = EnvCfg()
+    cfg = paper_teacher_env_cfg()
     cfg.terrain.kind = "lava"
     with pytest.raises(ValueError, match="lava"):
         CasbotLocomotionEnv(cfg, "cpu")

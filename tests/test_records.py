@@ -154,7 +154,7 @@ def test_fields_the_record_lacks_take_the_defaults_with_one_warning():
     ):
         assert key in msg
     assert msg.startswith("run/config.json")
-    default = paper_teacher_env_cfg()  # EnvCfg(), what env_from_record fills in without a task's default
+    default = paper_teacher_env_cfg()  # what env_from_record fills in without a task's default
     assert cfg.randomization.lag_step_s == default.randomization.lag_step_s
     assert cfg.rewards.termination == default.rewards.termination
     assert cfg.rewards.tracking_ang_vel.params["filter_s"] == default.rewards.tracking_ang_vel.params["filter_s"]

@@ -141,7 +141,7 @@ def test_smoothness_acc_torque_power():
 
 
 def test_reward_signs_in_config():
-    from cfg.casbot import RewardsCfg
+    from envs.config import RewardsCfg
 
     terms = RewardsCfg().terms()
     penalties = {
@@ -161,7 +161,7 @@ def test_reward_manager_weights_clip_and_episode_means_by_hand():
     """``RewardManager``: weight x dt per active term, the clip at zero of the terms before
     ``after_clip`` ones, the per-term episode sums and their per-second means; the filtered yaw rate's
     time constant comes from the terms that declare they read it (``needs``)."""
-    from cfg.casbot import RewardsCfg, RewardTerm
+    from envs.config import RewardsCfg, RewardTerm
     from envs.mdp.reward_manager import RewardManager
 
     cfg = RewardsCfg()

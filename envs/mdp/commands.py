@@ -18,12 +18,10 @@ the yaw rate.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import torch
 
-if TYPE_CHECKING:
-    from cfg.casbot import CommandsCfg
+from envs.config import CommandsCfg
 
 CURRICULUM_AXES = ("all", "forward")
 

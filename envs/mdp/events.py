@@ -11,19 +11,16 @@ U[-w, w] (3 axes) and applies them as a base force (mass x dv / duration) and to
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
 
 import torch
 
+from envs.config import RandomizationCfg
 from envs.mdp import randomization as dr
 from envs.mdp.math import quat_from_yaw
 
-if TYPE_CHECKING:
-    from cfg.casbot import RandomizationCfg
-
 
 class Pushes:
-    """Push state of ``num_envs`` worlds (``cfg``: ``cfg.casbot.RandomizationCfg``), control step ``dt``."""
+    """Push state of ``num_envs`` worlds (``cfg``: ``envs.config.RandomizationCfg``), control step ``dt``."""
 
     def __init__(self, cfg: RandomizationCfg, num_envs: int, dt: float, device: torch.device):
         self.cfg = cfg

@@ -86,6 +86,6 @@ def observation_layout(num_joints: int, height_points: int) -> ObsLayout:
 
 
 def env_layout(cfg) -> ObsLayout:
-    """The layout of an env config (``cfg.casbot.EnvCfg``): its robot's joints and its height scan."""
+    """The layout of an env config (``envs.config.EnvCfg``): its robot's joints and its height scan."""
     o = cfg.observations
     return observation_layout(cfg.robot.num_joints, int(o.height_map_x[2]) * int(o.height_map_y[2]))

@@ -20,12 +20,12 @@ import torch
 from tensordict import TensorDict
 from torch.profiler import record_function
 
+from envs.config import ObservationsCfg
 from envs.mdp.buffers import FrameStack
 from envs.mdp.layout import ObsLayout
 from envs.mdp.math import rotate_xy_by_yaw
 
 if TYPE_CHECKING:
-    from cfg.casbot import ObservationsCfg
     from envs.terrain import TorchTerrain
 
 OBSERVATION_GROUPS = ("policy", "privileged", "critic", "aux", "disc_state")
@@ -49,7 +49,7 @@ def frame(spans: dict[str, tuple[int, int]], parts: Parts) -> torch.Tensor:
 
 
 class ObservationManager:
-    """The observation groups of ``num_envs`` worlds (``cfg``: ``cfg.casbot.ObservationsCfg``)."""
+    """The observation groups of ``num_envs`` worlds (``cfg``: ``envs.config.ObservationsCfg``)."""
 
     def __init__(
         self, cfg: ObservationsCfg, layout: ObsLayout, num_envs: int, base_height_target: float, device: torch.device

@@ -10,21 +10,19 @@ masked (the env's step is one CUDA graph).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import torch
 
+from envs.config import RewardsCfg, RewardTerm
 from envs.mdp import rewards as R
-
-if TYPE_CHECKING:
-    from cfg.casbot import RewardsCfg, RewardTerm
 
 CLIP_SHARE_TERM = "contact_forces"
 """The term whose share of the clipped steps is logged (``/rew/clipped_by_contact_forces``)."""
 
 
 class RewardManager:
-    """Reward terms of ``cfg`` (``cfg.casbot.RewardsCfg``) for ``num_envs`` worlds, control step ``dt``.
+    """Reward terms of ``cfg`` (``envs.config.RewardsCfg``) for ``num_envs`` worlds, control step ``dt``.
 
     ``dof_names``: the leg joints in action order (term params that name joints are checked here,
     not at the first step)."""

@@ -7,7 +7,7 @@ Terms read the per-step quantities the env computes once (all ``(N, ...)`` tenso
 ``last_actions``, ``last_last_actions``, ``foot_forces (N,2)``, ``foot_contact (N,2)``,
 ``stance_mask (N,2)``, ``foot_height (N,2)``, ``swing_target (N,2)``, ``collision_forces (N,K)``,
 ``terminated (N,)``.
-The weights live in ``cfg.casbot.RewardsCfg``.
+The weights live in ``envs.config.RewardsCfg``.
 
 ``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel. A term that reads state the env
 keeps only on request declares it in a ``needs`` attribute (``{state: param}``: the state and the

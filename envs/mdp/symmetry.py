@@ -19,9 +19,9 @@ frame's signed permutation is tiled across the frames. All maps are ``x[..., per
 A ``Mirror`` holds the maps of one env config (its robot and its height scan); ``mirror_augment``
 uses the mirror of the env it is given. The module-level functions (``mirror_group``,
 ``mirror_actions``, ``mirror_obs``; the names ``agent.symmetric_actor`` gives its networks) are
-the default config's, the CASBOT SE's. For the symmetric actor on another robot, point
-``agent.symmetric_actor.obs_mirror_func`` / ``action_mirror_func`` at functions of that robot's
-``Mirror`` (``docs/robots.md``).
+the default config's: the ``EnvCfg`` defaults on the CASBOT SE. For the symmetric actor on
+another robot, point ``agent.symmetric_actor.obs_mirror_func`` / ``action_mirror_func`` at
+functions of that robot's ``Mirror`` (``docs/robots.md``).
 """
 
 from __future__ import annotations
@@ -32,7 +32,9 @@ import weakref
 import torch
 from tensordict import TensorDict
 
+from envs.config import EnvCfg
 from envs.mdp.layout import env_layout
+from envs.robots.casbot_se import casbot_se_cfg
 
 Map = tuple[list[int], list[float]]
 """A signed permutation ``(perm, sign)``: ``mirrored[i] = sign[i] * x[perm[i]]``."""
@@ -95,7 +97,7 @@ def frame_mirror(layout: dict[str, tuple[int, int]], components: dict[str, Map])
 
 
 class Mirror:
-    """The left-right mirror of the observations and actions of one env config (``cfg.casbot.EnvCfg``):
+    """The left-right mirror of the observations and actions of one env config (``envs.config.EnvCfg``):
     its robot's joint map and its observation layout."""
 
     def __init__(self, cfg) -> None:
@@ -161,10 +163,8 @@ class Mirror:
 
 @functools.cache
 def default_mirror() -> Mirror:
-    """The mirror of the default env config (``cfg.casbot.EnvCfg()``: the CASBOT SE)."""
-    from cfg.casbot import EnvCfg  # lazily: cfg.casbot imports envs.mdp
-
-    return Mirror(EnvCfg())
+    """The mirror of the default config: the ``EnvCfg`` defaults on the CASBOT SE (the default robot)."""
+    return Mirror(EnvCfg(robot=casbot_se_cfg()))
 
 
 _MIRRORS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

@@ -5,12 +5,9 @@ Pure functions of the per-step state, all ``(N, ...)`` tensors, no host syncs.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import torch
 
-if TYPE_CHECKING:
-    from cfg.casbot import TerminationCfg
+from envs.config import TerminationCfg
 
 TERMINATION_CAUSES = ("low_base", "tilt", "base_contact")
 """Why a world terminates (``cfg.termination``): base below ``min_base_height`` above the terrain,
