@@ -3,12 +3,14 @@
 The robot is ``cfg.robot`` (``envs.robots.RobotCfg``; default the CASBOT SE). Hot path: on CUDA
 the whole control step (action lag, pushes, physics substeps, state, rewards, terminations,
 resets, curriculum, randomization, observations) is captured once as one CUDA graph (torch ops
-and MuJoCo-Warp kernels on the same stream) and replayed every step; on the CPU the same code
-runs eagerly. Resets, curriculum, randomization and fault recovery are masked tensor ops (no host
-syncs, no per-env Python loops), and all state that survives a step lives in persistent tensors
-updated in place (what graph replay needs). The step's parts have their owners: commands
-(``envs.mdp.commands``), the terrain curriculum (``envs.mdp.curriculum``), the reward table
-(``envs.mdp.reward_manager``) and the observation groups (``envs.mdp.observations``: ``policy``,
+and MuJoCo-Warp kernels on the same stream) and replayed every step (``envs.graph.StepGraph``);
+on the CPU the same code runs eagerly. Resets, curriculum, randomization and fault recovery are
+masked tensor ops (no host syncs, no per-env Python loops), and all state that survives a step
+lives in persistent tensors updated in place (what graph replay needs). The step's parts have
+their owners: commands (``envs.mdp.commands``), the terrain curriculum (``envs.mdp.curriculum``),
+the lags (``envs.mdp.lags``), the pushes (``envs.mdp.events``), the faults
+(``envs.mdp.terminations``), the reward table (``envs.mdp.reward_manager``), the logged scalars
+(``envs.mdp.metrics.StepLog``) and the observation groups (``envs.mdp.observations``: ``policy``,
 ``privileged``, ``critic``, and for the student ``aux`` and ``disc_state``, each a stack of frames
 whose components ``envs.mdp.layout`` orders).
 """
@@ -17,36 +19,30 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
-from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import torch
-import warp as wp
 from rsl_rl.env import VecEnv
 from tensordict import TensorDict
 from torch.profiler import record_function
 
 from envs.checks import check_env_cfg
+from envs.graph import StepGraph
 from envs.mdp import gait
 from envs.mdp import randomization as dr
-from envs.mdp.buffers import LagBuffer
 from envs.mdp.commands import VelocityCommands
 from envs.mdp.curriculum import TerrainCurriculum
 from envs.mdp.events import Pushes, spawn_qpos
+from envs.mdp.lags import Lags
 from envs.mdp.layout import ObsLayout, env_layout
-from envs.mdp.math import (
-    euler_xyz_from_quat,
-    quat_rotate_inverse,
-    yaw_from_quat,
-)
-from envs.mdp.metrics import GRAVITY, HEALTH_NAMES, health
+from envs.mdp.math import euler_xyz_from_quat, quat_rotate_inverse, yaw_from_quat
+from envs.mdp.metrics import StepLog
 from envs.mdp.observations import ObservationManager
 from envs.mdp.reward_manager import RewardManager
-from envs.mdp.terminations import TERMINATION_CAUSES, diverged, termination_causes
+from envs.mdp.terminations import TERMINATION_CAUSES, Faults, termination_causes
 from envs.robots.actuators import actuator_table
 from envs.scene import build_model, scene_index
-from envs.sim import FAULT_OVERFLOWS, OVERFLOW_BITS, Simulation
+from envs.sim import Simulation
 from envs.terrain import Terrain, TorchTerrain
 
 if TYPE_CHECKING:  # the config is read, never imported at run time: no import goes back up to cfg
@@ -75,16 +71,13 @@ class CasbotLocomotionEnv(VecEnv):
         self._setup_model()
         self._setup_state()
         self._setup_terrain_curriculum()
-        self._setup_lags()
         self._setup_observations()
         self._setup_rewards()
         self._setup_gait()
-        # reset everything and build the first observation
+        self.step_graph = StepGraph(self, self._pre_physics, self.sim, self._post_physics)
+        """The control step, eager or as captured CUDA graphs (``envs.graph``)."""
         self.extras: dict = {}
-        all_envs = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
-        self._reset(all_envs, curriculum=False)
-        self._compute_state()
-        self.obs = self._compute_observations(all_envs)
+        self._reset_all()
 
     # ------------------------------------------------------------------ setup
     def _setup_model(self) -> None:
@@ -119,23 +112,13 @@ class CasbotLocomotionEnv(VecEnv):
         self.friction = torch.full((n,), cfg.static_friction, device=dev)
         self.total_mass = torch.zeros(n, device=dev)
         self.motor_offset = torch.zeros(n, self.num_actions, device=dev)
-        self.action_lag = torch.zeros(n, dtype=torch.long, device=dev)
-        self.obs_motor_lag = torch.zeros_like(self.action_lag)
-        self.obs_action_lag = torch.zeros_like(self.action_lag)
-        self.obs_imu_lag = torch.zeros_like(self.action_lag)
+        self.lags = Lags(cfg.randomization, cfg.sim.dt, cfg.sim.decimation, self.leg_qpos_ids, self.leg_dof_ids, n, dev)
+        """The lags of the randomization table and their histories (``envs.mdp.lags``)."""
         self.pushes = Pushes(cfg.randomization, n, self.dt, dev)
         """The pushes of the randomization table (``envs.mdp.events``); ``push_wrench`` is its wrench."""
         self.push_wrench = self.pushes.wrench
-        self.fault_count = torch.zeros((), dtype=torch.long, device=dev)
-        self._action_fault = torch.zeros(n, dtype=torch.bool, device=dev)
-        """``(N,)`` worlds whose actions this step held NaN or inf (they act with zeros, then reset)."""
-        self._obs_fault = torch.zeros(n, dtype=torch.bool, device=dev)
-        """``(N,)`` worlds whose last observations held NaN or inf before cleaning (reset next step)."""
-        self.non_finite_action_count = torch.zeros((), dtype=torch.long, device=dev)
-        self.non_finite_obs_count = torch.zeros((), dtype=torch.long, device=dev)
-        self.overflow_count = torch.zeros((), dtype=torch.long, device=dev)
-        self._overflow_bit_values = torch.tensor(list(OVERFLOW_BITS.values()), dtype=torch.int32, device=dev)
-        self._overflow_bit_counts = torch.zeros(len(OVERFLOW_BITS), dtype=torch.long, device=dev)
+        self.faults = Faults(n, dev)
+        """Fault flags and counts (``envs.mdp.terminations``)."""
         # step inputs/outputs (persistent: the captured graph reads and writes these)
         self._actions_in = torch.zeros(n, self.num_actions, device=dev)
         self._rewards = torch.zeros(n, device=dev)
@@ -148,12 +131,6 @@ class CasbotLocomotionEnv(VecEnv):
         """``(N, 3)`` which of ``TERMINATION_CAUSES`` held this step (several may; none for a fault)."""
         self._log: dict[str, torch.Tensor] = {}
         self._log_values = torch.zeros(0, device=dev)
-        self._graphs: list = []
-        self._graph_streams: list = []
-        self._graph_attrs: dict = {}
-        self._eager_steps = 0
-        self.graph_scope = cfg.sim.graph_scope
-        self.graph_mode = cfg.sim.use_cuda_graph and self.device.type == "cuda" and self.graph_scope in ("env", "split")
 
     def _setup_terrain_curriculum(self) -> None:
         """Each world's terrain block and the curriculum that moves it (``envs.mdp.curriculum``); the
@@ -167,22 +144,6 @@ class CasbotLocomotionEnv(VecEnv):
         self.terrain_levels, self.terrain_cols, self.env_origins = tc.levels, tc.cols, tc.origins
         self.spawn_xy, self.cmd_path = tc.spawn_xy, tc.cmd_path
 
-    def _setup_lags(self) -> None:
-        """Lag histories at control rate (actions) and physics rate (motor, IMU snapshots)."""
-        cfg = self.cfg
-        n, dev = self.num_envs, self.device
-        r = cfg.randomization
-        dec = cfg.sim.decimation
-        self._dec = dec
-        self._substeps = torch.arange(dec, device=dev)
-        # longest lags in physics steps (the table counts in steps of r.lag_step_s)
-        lag_max = {k: dr.lag_physics_steps(getattr(r, k)[1], r.lag_step_s, cfg.sim.dt) for k in dr.LAG_ROWS}
-        self.action_hist = LagBuffer(math.ceil(lag_max["action_lag"] / dec) + 2, n, self.num_actions, dev)
-        self.obs_action_hist = LagBuffer(math.ceil(lag_max["obs_action_lag"] / dec) + 2, n, self.num_actions, dev)
-        snap_len = max(lag_max["obs_motor_lag"], lag_max["obs_imu_lag"]) + dec + 1
-        self.motor_hist = LagBuffer(snap_len, n, 2 * self.num_actions, dev)  # q, qd
-        self.imu_hist = LagBuffer(snap_len, n, 7, dev)  # quat, ang vel
-
     def _setup_observations(self) -> None:
         """The observation groups' builder (``envs.mdp.observations``): frame stacks, sensor noise,
         height-scan points."""
@@ -190,15 +151,11 @@ class CasbotLocomotionEnv(VecEnv):
             self.cfg.observations, self.layout, self.num_envs, self.cfg.robot.base_height_target, self.device
         )
         self.obs_manager = om
-        self._groups = om.groups
         self.height_points, self.height_map_offset = om.height_points, om.height_map_offset
 
     def _setup_rewards(self) -> None:
-        """Reward terms (checked), their episode sums and means, the log's names, the yaw-rate filter.
-
-        One ``(terms, N)`` tensor each for the episode sums and the last episodes' means (a few
-        kernels per step for all terms); the dicts hold row views of them by term name.
-        """
+        """The reward table (``envs.mdp.reward_manager``: terms, episode sums and means), the yaw-rate
+        filter its terms read, and the step's log."""
         cfg = self.cfg
         n, dev = self.num_envs, self.device
         rm = RewardManager(cfg.rewards, self.dof_names, self.dt, n, dev)
@@ -215,23 +172,8 @@ class CasbotLocomotionEnv(VecEnv):
         """Exponential moving average of the body yaw rate [rad/s], ``(N,)``, with the time constant
         the reward terms ask for (``RewardManager.yaw_filter_s``; updated only when that is > 0; 0
         after a reset)."""
-        # the logged scalars besides the per-term means and the health rows: name and value, one table
-        self._log_scalars: list[tuple[str, Callable[[], torch.Tensor]]] = [
-            ("/terrain/level", lambda: self.terrain_levels.float().mean()),
-            ("/commands/lin_vel_range", lambda: self.cmd_lin_range.float()),
-            ("/commands/forward_range", lambda: self.cmd_forward_range.float()),
-            ("/faults/count", lambda: self.fault_count.float()),
-            ("/faults/overflow", lambda: self.overflow_count.float()),
-            ("/faults/non_finite_actions", lambda: self.non_finite_action_count.float()),
-            ("/faults/non_finite_obs", lambda: self.non_finite_obs_count.float()),
-            ("/rew/clipped_fraction", lambda: rm.clipped_fraction),
-            ("/rew/clipped_by_contact_forces", lambda: rm.clipped_by_contact),
-        ]
-        self._log_names = [f"/rew/{k}" for k in rm.names] + [k for k, _ in self._log_scalars]
-        self._log_names += [f"/health/{k}" for k in HEALTH_NAMES]
-        self._health = torch.zeros(len(HEALTH_NAMES), device=dev)
-        self._health_quantiles = torch.tensor((0.5, 0.9), device=dev)  # made once: the step is captured
-        """This step's ``envs.mdp.metrics.health`` scalars, taken before the resets."""
+        self.step_log = StepLog(rm.names, dev)
+        """What ``step`` logs (``envs.mdp.metrics``)."""
 
     def _setup_gait(self) -> None:
         """The gait clock as a table over the episode step (``envs.mdp.gait.gait_table``)."""
@@ -277,33 +219,7 @@ class CasbotLocomotionEnv(VecEnv):
         The returned tensors are copies, safe to keep across steps (rsl-rl keeps ``obs``).
         """
         self._actions_in.copy_(actions)
-        if self._graphs:
-            if self.graph_scope == "env":
-                self._graphs[0].replay()
-            else:  # split: torch graph, warp physics graph, torch(+warp resets) graph
-                self._graphs[0].replay()
-                self.sim.step()
-                self._graphs[1].replay()
-            self.__dict__.update(self._graph_attrs)  # views of the graphs' outputs (no device work)
-        else:
-            inline = self.graph_mode and self.graph_scope == "env"
-            self._pre_physics()
-            with record_function("env/physics"):
-                self.sim.step(inline=inline)
-            self._post_physics()
-            self._eager_steps += 1
-            if self.graph_mode and self._eager_steps >= self.GRAPH_WARMUP_STEPS:
-                try:
-                    self._capture_step()
-                except Exception as e:  # keep training: split graphs, else eager torch + warp-graph physics
-                    fallback = "split" if self.graph_scope == "env" else None
-                    warnings.warn(
-                        f"CUDA graph capture ({self.graph_scope}) failed ({e}); using {fallback or 'eager torch'}",
-                        stacklevel=2,
-                    )
-                    self.graph_scope = fallback or self.graph_scope
-                    self.graph_mode = fallback is not None
-                    self._eager_steps = 0
+        self.step_graph.step()
         extras = {
             "time_outs": self._time_outs.clone(),
             "log": dict(zip(self._log, self._log_values.clone().unbind(0), strict=True)),
@@ -311,80 +227,19 @@ class CasbotLocomotionEnv(VecEnv):
         self.extras = extras
         return self.obs.clone(), self._rewards.clone(), self._dones.clone(), extras
 
-    GRAPH_WARMUP_STEPS = 3
-    """Eager steps before capture (kernel compilation, allocator warm-up)."""
-
-    def _capture(self, fn) -> torch.cuda.CUDAGraph:
-        """Capture ``fn()`` (torch and warp kernels on one stream) as a CUDA graph."""
-        stream = torch.cuda.Stream(self.device)
-        stream.wait_stream(torch.cuda.current_stream(self.device))
-        graph = torch.cuda.CUDAGraph()
-        ws = wp.stream_from_torch(stream)
-        with torch.cuda.graph(graph, stream=stream, capture_error_mode="thread_local"):
-            with wp.ScopedDevice(self.sim.wp_device), wp.ScopedStream(ws, sync_enter=False):
-                wp.capture_begin(stream=ws, external=True, capture_mode=wp.CaptureMode.THREAD_LOCAL)
-                try:
-                    fn()
-                finally:
-                    wp.capture_end(stream=ws)
-        torch.cuda.current_stream(self.device).wait_stream(stream)
-        self._graph_streams.append(stream)
-        return graph
-
-    def _capture_step(self) -> None:
-        """Capture the step: one graph (``graph_scope="env"``) or pre/post graphs around the physics.
-
-        Capture records work without running it, so the state is untouched. Every attribute the
-        step assigns (derived state such as ``base_lin_vel``, the observation TensorDict, the log)
-        then points into the graph's memory; they are remembered and restored after each replay so
-        eager code in between (``place_envs``) cannot leave stale references behind.
-        """
-        torch.cuda.synchronize(self.device)
-        before = dict(self.__dict__)
-        try:
-            if self.graph_scope == "env":
-
-                def full() -> None:
-                    self._pre_physics()
-                    self.sim.step(inline=True)
-                    self._post_physics()
-
-                graphs = [self._capture(full)]
-            else:
-                graphs = [self._capture(self._pre_physics), self._capture(self._post_physics)]
-        except Exception:
-            self.__dict__.clear()
-            self.__dict__.update(before)  # drop references into the aborted capture
-            raise
-        skip = {"_graphs", "_graph_streams", "_graph_attrs"}
-        self._graph_attrs = {
-            k: v for k, v in self.__dict__.items() if k not in skip and (k not in before or before[k] is not v)
-        }
-        self._graphs = graphs
-
     def _pre_physics(self) -> None:
         """Actions in, action lag resolved per physics substep, pushes."""
         with record_function("env/actions_lag_pushes"):
-            c = self.cfg
-            clip = c.control.clip_actions
+            clip = self.cfg.control.clip_actions
             self.last_last_actions.copy_(self.last_actions)
             self.last_actions.copy_(self.actions)
-            # a non-finite action would pass the clamp and slam the joints to their limits: that
-            # world acts with zeros this step and is reset as a fault (``_check_termination``)
-            finite = torch.isfinite(self._actions_in).all(dim=1)
-            self._action_fault.copy_(~finite)
-            self.actions.copy_(torch.where(finite[:, None], self._actions_in, 0.0).clamp(-clip, clip))
+            # a world with a non-finite action acts with zeros and is reset as a fault (``_check_termination``)
+            self.actions.copy_(self.faults.screen_actions(self._actions_in).clamp(-clip, clip))
             self.last_dof_vel.copy_(self.sim.qvel[:, self.leg_dof_ids])
-
-            # action lag at physics resolution: substep k uses the action issued ceil((L - k) / dec) steps ago
-            self.action_hist.push(self.actions)
-            self.obs_action_hist.push(self.actions)
-            # all substeps at once: delays (dec, N), actions (dec, N, J)
-            lag = self.action_lag[None, :] - self._substeps[:, None] + self._dec - 1
-            delay = torch.div(lag, self._dec, rounding_mode="floor").clamp(min=0)
-            a = self.action_hist.get_many(delay)
+            a = self.lags.push_actions(self.actions)  # the lagged action of each physics substep (dec, N, J)
             self.sim.ctrl_sub.copy_(self.default_dof_pos + self.action_scale * a + self.motor_offset)
-            self._apply_pushes()
+            if self.pushes.enabled:  # the push wrench onto the base (world-frame force and torque at the COM)
+                self.sim.xfrc_applied[:, self.base_body_id] = self.pushes.step(self.total_mass, self.base_inertia)
 
     def _post_physics(self) -> None:
         """State, rewards, terminations, resets, observations into the persistent outputs.
@@ -399,12 +254,7 @@ class CasbotLocomotionEnv(VecEnv):
                 self.yaw_rate_filtered.lerp_(self.base_ang_vel[:, 2], self._yaw_filter_alpha)
             if self.terrain_curriculum.tracks_path:  # the step's command, turned by the robot's own yaw
                 self.terrain_curriculum.integrate(self.commands, self.euler[:, 2], self.dt)
-            self.motor_hist.push(
-                torch.cat(
-                    [self.sim.snap_qpos[:, :, self.leg_qpos_ids], self.sim.snap_qvel[:, :, self.leg_dof_ids]], dim=-1
-                )
-            )
-            self.imu_hist.push(torch.cat([self.sim.snap_qpos[:, :, 3:7], self.sim.snap_qvel[:, :, 3:6]], dim=-1))
+            self.lags.push_snapshots(self.sim.snap_qpos, self.sim.snap_qvel)
         with record_function("env/terminations"):
             terminated, time_outs, faults = self._check_termination()
             dones = terminated | time_outs | faults
@@ -413,7 +263,7 @@ class CasbotLocomotionEnv(VecEnv):
             # a faulted world's state is garbage: no reward and no contribution to the term logs
             rewards = self._compute_rewards(exclude=faults)
             self._update_episode_logs(dones)
-            self._health.copy_(self._health_scalars())
+            self.step_log.take_health(self)
         with record_function("env/reset"):
             # commands due on the timer are drawn with the reset worlds' (one draw for both)
             self._reset(
@@ -430,11 +280,6 @@ class CasbotLocomotionEnv(VecEnv):
         self._dones.copy_(dones)
         self._time_outs.copy_(time_outs)
         self._log = self._log_dict()
-
-    @property
-    def overflow_bit_counts(self) -> dict[str, int]:
-        """Worlds flagged per MuJoCo-Warp overflow bit since construction (host sync: diagnostics only)."""
-        return dict(zip(OVERFLOW_BITS, self._overflow_bit_counts.tolist(), strict=True))
 
     # ------------------------------------------------------------------ state
     def _compute_state(self, only: torch.Tensor | None = None) -> None:
@@ -492,32 +337,16 @@ class CasbotLocomotionEnv(VecEnv):
         ``exclude (N,)`` (physics faults) get 0 for every term."""
         return self.reward_manager.compute(self, exclude)
 
-    def _health_scalars(self) -> torch.Tensor:
-        """``envs.mdp.metrics.health`` of this step's state (before resets), ``(5,)``."""
-        return health(
-            self.torques,
-            self.sim.model_fields["actuator_forcerange"][..., 1],
-            self.foot_forces,
-            self.foot_contact,
-            self.total_mass * GRAVITY,
-            self.actions,
-            self.last_actions,
-            self.commands[:, :2],
-            self.base_lin_vel[:, :2],
-            quantiles=self._health_quantiles,
-        )
-
     def _update_episode_logs(self, dones: torch.Tensor) -> None:
+        """The worlds in ``dones (N,)`` store their episodes' per-second term means (counted steps only)."""
         secs = ((self.episode_length_buf - self._episode_start).float() * self.dt).clamp(min=self.dt)
         self.reward_manager.end_episodes(dones, secs)
 
     def _log_dict(self) -> dict[str, torch.Tensor]:
-        """Logged scalars as row views of one tensor (``step`` copies it once for ``extras``)."""
-        # per-second episode sums of each term, averaged over envs that finished an episode
-        per_term = self.reward_manager.mean_of_finished()
-        other = torch.stack([value() for _, value in self._log_scalars])
-        self._log_values = torch.cat([per_term, other, self._health])
-        return dict(zip(self._log_names, self._log_values.unbind(0), strict=True))
+        """Logged scalars (``envs.mdp.metrics.StepLog``) as row views of one tensor (``step`` copies it
+        once for ``extras``)."""
+        self._log_values = self.step_log.values(self)
+        return dict(zip(self.step_log.names, self._log_values.unbind(0), strict=True))
 
     # ------------------------------------------------------------------ terminations
     def _check_termination(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -525,13 +354,7 @@ class CasbotLocomotionEnv(VecEnv):
         counts the faults. A faulted world is neither terminated nor timed out."""
         tc = self.cfg.termination
         s = self.sim
-        overflow = (s.overflow & FAULT_OVERFLOWS) != 0
-        faults = diverged(s.qpos, s.qvel, tc.max_joint_vel) | overflow | self._action_fault | self._obs_fault
-        self.fault_count += faults.sum()
-        self.non_finite_action_count += self._action_fault.sum()
-        self.non_finite_obs_count += self._obs_fault.sum()
-        self.overflow_count += overflow.sum()
-        self._overflow_bit_counts += ((s.overflow[:, None] & self._overflow_bit_values) != 0).sum(dim=0)
+        faults = self.faults.check(s.qpos, s.qvel, s.overflow, tc.max_joint_vel)
         causes = termination_causes(self.base_height, self.euler, self.base_contact_force, tc) & ~faults[:, None]
         self.termination_causes.copy_(causes)
         terminated = causes.any(dim=-1)
@@ -556,7 +379,6 @@ class CasbotLocomotionEnv(VecEnv):
         ``resample (N,)``: further worlds that draw new commands (the resampling timer).
         ``fell (N,)``: worlds whose episode ended in a termination (fall, base contact), not a time-out.
         """
-        n, dev = self.num_envs, self.device
         if curriculum:
             moved = mask if faults is None else mask & ~faults
             if self.cfg.terrain.curriculum:  # a partial episode (random initial length) is no verdict on its block
@@ -592,13 +414,14 @@ class CasbotLocomotionEnv(VecEnv):
         self.command_manager.resample(mask if resample is None else mask | resample)
         if self.cfg.commands.heading_command:  # every world, every step (_reset runs once per step)
             self.command_manager.update_heading(yaw_from_quat(self.sim.qpos[:, 3:7]))
-        zeros_a = torch.zeros(n, self.num_actions, device=dev)
-        self.action_hist.fill(mask, zeros_a)
-        self.obs_action_hist.fill(mask, zeros_a)
-        q = self.sim.qpos
-        v = self.sim.qvel
-        self.motor_hist.fill(mask, torch.cat([q[:, self.leg_qpos_ids], v[:, self.leg_dof_ids]], dim=-1))
-        self.imu_hist.fill(mask, torch.cat([q[:, 3:7], v[:, 3:6]], dim=-1))
+        self.lags.reset(mask, self.sim.qpos, self.sim.qvel)
+
+    def _reset_all(self) -> None:
+        """Reset every world (no curriculum move), its state and its first observation."""
+        all_envs = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
+        self._reset(all_envs, curriculum=False)
+        self._compute_state()
+        self.obs = self._compute_observations(all_envs)
 
     def terrain_moves(self, fell: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """The terrain curriculum's verdict on every world's episode so far, ``(up, down)``, both
@@ -637,68 +460,20 @@ class CasbotLocomotionEnv(VecEnv):
         timed_out = mask & (self.episode_length_buf >= self.max_episode_length)
         self.command_manager.update_curriculum(timed_out, per_sec, self.curriculum_max_per_s)
 
-    def _apply_pushes(self) -> None:
-        """This step's push wrench onto the base (``xfrc_applied``: world-frame force and torque at the COM)."""
-        if self.pushes.enabled:
-            self.sim.xfrc_applied[:, self.base_body_id] = self.pushes.step(self.total_mass, self.base_inertia)
-
     # ------------------------------------------------------------------ observations
     def _compute_observations(self, reset: torch.Tensor) -> TensorDict:
-        """Every observation group from its named components (``envs.mdp.layout`` orders them);
-        ``reset (N,)`` envs get their frame stacks refilled, and envs whose frames were not finite
-        are flagged for a fault reset at the next step."""
-        o = self.cfg.observations
-        clock = self.gait_clock
-        cmd = self.commands * self.obs_manager.command_scale
-        q0 = self.default_dof_pos
-
-        def proprio(q, qd, w, eul, a) -> dict[str, torch.Tensor]:
-            return {
-                "clock": clock,
-                "command": cmd,
-                "last_actions": a,
-                "dof_pos": (q - q0) * o.dof_pos_scale,
-                "dof_vel": qd * o.dof_vel_scale,
-                "base_ang_vel": w * o.ang_vel_scale,
-                "euler": eul,
-            }
-
-        # lagged proprioception (what the robot's sensors would report)
-        motor = self.motor_hist.get(self.obs_motor_lag)
-        imu = self.imu_hist.get(self.obs_imu_lag)
-        act_delay = (torch.div(self.obs_action_lag + self._dec - 1, self._dec, rounding_mode="floor") - 1).clamp(min=0)
-        j = self.num_actions
-        sensed = proprio(
-            motor[:, :j],
-            motor[:, j:],
-            imu[:, 4:7],
-            euler_xyz_from_quat(imu[:, :4]),
-            self.obs_action_hist.get(act_delay),
-        )
-        true = proprio(self.dof_pos, self.dof_vel, self.base_ang_vel, self.euler, self.actions)
-        privileged = {
-            "action_diff": self.actions - self.last_actions,
-            "base_lin_vel": self.base_lin_vel * o.lin_vel_scale,
-            "friction": self.friction[:, None],
-            "contact_phase": self.foot_contact.float() * (~reset)[:, None],
-            "disturbance_force": self.push_wrench[:, 0:2] * o.force_scale,
-            "disturbance_torque": self.push_wrench[:, 3:6] * o.torque_scale,
-            "gait_phase": self.stance_mask,
-            "body_weight": (self.total_mass / self.cfg.robot.nominal_mass)[:, None],
-            "height_map": self.obs_manager.height_scan(self.base_pos, self.euler[:, 2], self.tterrain),
-        }
-        obs, fault = self.obs_manager.build(sensed, true, privileged, reset)
-        self._obs_fault.copy_(fault)
+        """Every observation group (``envs.mdp.observations.ObservationManager.compute``); ``reset (N,)``
+        envs get their frame stacks refilled, and envs whose frames were not finite are flagged for a
+        fault reset at the next step."""
+        obs, fault = self.obs_manager.compute(self, reset)
+        self.faults.obs.copy_(fault)
         return obs
 
     # ------------------------------------------------------------------ misc
     def place_envs(self, levels: torch.Tensor, cols: torch.Tensor) -> None:
         """Pin envs to terrain blocks (evaluation) and reset them there."""
         self.terrain_curriculum.place(levels, cols)
-        all_envs = torch.ones(self.num_envs, dtype=torch.bool, device=self.device)
-        self._reset(all_envs, curriculum=False)
-        self._compute_state()
-        self.obs = self._compute_observations(all_envs)
+        self._reset_all()
 
     def curriculum_state(self) -> dict[str, torch.Tensor]:
         """The training state a checkpoint must carry to resume the curricula (CPU copies).

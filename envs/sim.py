@@ -32,7 +32,7 @@ FAULT_OVERFLOWS = int(
 (``ITERATIONS``, ``LS_ITERATIONS``) only mean an early stop and are not faults."""
 
 OVERFLOW_BITS: dict[str, int] = {b.name.lower(): int(b) for b in OverflowType if int(b) != 0}
-"""Every overflow flag by name (counted per flag in ``env.overflow_bit_counts``)."""
+"""Every overflow flag by name (counted per flag in ``envs.mdp.terminations.Faults.overflow_bit_counts``)."""
 
 # Model fields given one copy per world so domain randomization can write them.
 BATCHED_MODEL_FIELDS = (
@@ -78,12 +78,12 @@ class SimCfg:
     """Capture the physics substeps of a control step as one graph: a CUDA graph on CUDA, Warp's
     recorded C++ replay on the CPU (~12x faster than launching the kernels from Python there)."""
     graph_scope: str = "env"
-    """On CUDA with ``use_cuda_graph``: ``"env"`` captures the whole env step (action lag, pushes,
-    physics substeps, state, rewards, terminations, resets, randomization, observations) in one
-    CUDA graph; ``"split"`` captures the torch work before and after the physics as two graphs
-    around the physics' own warp graph (3 launches per step); ``"physics"`` captures only the
-    physics substeps and runs the torch work eagerly (the launch-bound first version, kept for
-    comparison)."""
+    """On CUDA with ``use_cuda_graph`` (``envs.graph.StepGraph``): ``"env"`` captures the whole env
+    step (action lag, pushes, physics substeps, state, rewards, terminations, resets,
+    randomization, observations) in one CUDA graph; ``"split"`` captures the torch work before
+    and after the physics as two graphs around the physics' own warp graph (3 launches per step);
+    ``"physics"`` captures only the physics substeps and runs the torch work eagerly (the
+    launch-bound first version, kept for comparison)."""
 
     def __post_init__(self) -> None:
         if self.graph_scope not in ("env", "split", "physics"):

@@ -55,7 +55,7 @@ def bench_env(
     del sim
 
     actions = torch.zeros(num_envs, env.num_actions, device=device)
-    for _ in range(env.GRAPH_WARMUP_STEPS + 2):
+    for _ in range(env.step_graph.WARMUP_STEPS + 2):
         env.step(actions)
     _sync(device)
     t0 = time.perf_counter()
@@ -66,7 +66,7 @@ def bench_env(
     env_steps = num_envs * steps / el
     out = {
         "num_envs": num_envs,
-        "graph_scope": env.graph_scope if (env._graphs or scope == "physics") else "eager",
+        "graph_scope": env.step_graph.scope if (env.step_graph.captured or scope == "physics") else "eager",
         "requested_scope": scope,
         "hfield_tile_blocks": cfg.terrain.hfield_tile_blocks,
         "hfield_tiles": env.mjm.nhfield,
@@ -74,8 +74,8 @@ def bench_env(
         "env_steps_per_s": env_steps,
         "env_physics_steps_per_s": env_steps * dec,
         "env_over_raw": env_steps * dec / raw,
-        "faults": int(env.fault_count),
-        "overflow_bits": {k: v for k, v in env.overflow_bit_counts.items() if v},
+        "faults": int(env.faults.count),
+        "overflow_bits": {k: v for k, v in env.faults.overflow_bit_counts.items() if v},
     }
     return out, env
 
@@ -121,7 +121,7 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
         for scope, e, (o1, r1, d1, v1, q1) in zip(scopes[:-1], envs[:-1], res[:-1], strict=True):
             alive = ~(d1 | d2)
             out[phase][scope] = {
-                "graph_captured": bool(e._graphs) or scope == "eager_twin",
+                "graph_captured": e.step_graph.captured or scope == "eager_twin",
                 "done_fraction": float((d1 | d2).float().mean()),
                 "max_abs_policy_obs": float((o1["policy"] - o2["policy"])[alive].abs().max()),
                 "max_abs_critic_obs": float((o1["critic"] - o2["critic"])[alive].abs().max()),
@@ -298,7 +298,7 @@ def profile_env(num_envs: int, device: str, levels: int, path: str, steps: int =
     cfg.sim.graph_scope = "physics"
     env = make_env(task, cfg, device)
     a = torch.zeros(num_envs, env.num_actions, device=device)
-    for _ in range(env.GRAPH_WARMUP_STEPS + 3):
+    for _ in range(env.step_graph.WARMUP_STEPS + 3):
         env.step(a)
     _sync(device)
     acts = [ProfilerActivity.CPU] + ([ProfilerActivity.CUDA] if device.startswith("cuda") else [])

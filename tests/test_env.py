@@ -123,7 +123,7 @@ def test_action_lag_and_motor_obs_lag_delay_by_sampled_steps():
     cfg = quiet(small(teacher_env_cfg(), num_envs=3))
     cfg.randomization.lag_step_s = cfg.sim.dt  # lags of up to 20 physics steps (buffers sized for them)
     env = CasbotLocomotionEnv(cfg, "cpu")
-    env.action_lag[:] = torch.tensor([0, 5, 8])
+    env.lags.action_lag[:] = torch.tensor([0, 5, 8])
     acts = [torch.full((3, 12), 0.1 * (i + 1)) for i in range(4)]
     for a in acts:
         env.step(a)
@@ -137,11 +137,11 @@ def test_action_lag_and_motor_obs_lag_delay_by_sampled_steps():
             assert torch.allclose(env.sim.ctrl_sub[k, e], expect, atol=1e-6), (k, e)
     # motor observation lag: joint positions delayed by L physics steps
     snaps = []
-    env.obs_motor_lag[:] = torch.tensor([0, 3, 9])
+    env.lags.obs_motor_lag[:] = torch.tensor([0, 3, 9])
     for _ in range(4):
         env.step(torch.zeros(3, 12))
         snaps.extend(env.sim.snap_qpos[:, :, env.leg_qpos_ids].clone().unbind(0))
-    got = env.motor_hist.get(env.obs_motor_lag)[:, :12]
+    got = env.lags.motor_hist.get(env.lags.obs_motor_lag)[:, :12]
     for e, lag in enumerate([0, 3, 9]):
         assert torch.allclose(got[e], snaps[-1 - lag][e], atol=1e-6)
 
@@ -203,7 +203,7 @@ def test_nan_in_one_world_is_reset_and_others_untouched():
     obs, rew, dones, _ = env.step(torch.zeros(3, 12))
     ref_obs, ref_rew, ref_dones, _ = ref.step(torch.zeros(3, 12))
     assert dones[1] and not dones[0] and not dones[2]
-    assert int(env.fault_count) == 1
+    assert int(env.faults.count) == 1
     for k in obs.keys():
         assert torch.isfinite(obs[k]).all()
     assert torch.allclose(env.sim.qpos[[0, 2]], ref.sim.qpos[[0, 2]], atol=1e-6)
@@ -469,7 +469,7 @@ def test_physics_faults_do_not_move_the_terrain_curriculum():
     env.sim.qpos[:, 0] = env.env_origins[:, 0] + 6.0
     env.sim.qvel[0, 6:] = 1e4
     _, _, dones, _ = env.step(torch.zeros(2, 12))
-    assert int(env.fault_count) == 1 and dones[0]
+    assert int(env.faults.count) == 1 and dones[0]
     assert int(env.terrain_levels[0]) == 1  # fault: no curriculum move
     if dones[1]:  # world 1 was teleported too; if that ended its episode it is a genuine move
         assert int(env.terrain_levels[1]) == 2
@@ -484,13 +484,14 @@ def test_lag_rows_count_milliseconds_rounded_to_physics_steps():
     r = cfg.randomization
     assert r.lag_step_s == 0.001 and cfg.sim.dt == 0.005
     env = CasbotLocomotionEnv(cfg, "cpu")
-    for lag, (lo, hi) in ((env.action_lag, (1, 4)), (env.obs_motor_lag, (1, 4)), (env.obs_imu_lag, (0, 2))):
+    lags = env.lags
+    for lag, (lo, hi) in ((lags.action_lag, (1, 4)), (lags.obs_motor_lag, (1, 4)), (lags.obs_imu_lag, (0, 2))):
         assert int(lag.min()) == lo and int(lag.max()) == hi
-    assert set(env.obs_action_lag.tolist()) <= {0, 1}
+    assert set(lags.obs_action_lag.tolist()) <= {0, 1}
     # the history buffers cover the longest lag: the worst case steps without indexing errors
-    env.action_lag[:] = 4
-    env.obs_motor_lag[:] = 4
-    env.obs_imu_lag[:] = 2
+    lags.action_lag[:] = 4
+    lags.obs_motor_lag[:] = 4
+    lags.obs_imu_lag[:] = 2
     for _ in range(3):
         obs, rew, _, _ = env.step(torch.zeros(64, 12))
     assert torch.isfinite(obs["policy"]).all() and torch.isfinite(rew).all()
@@ -525,10 +526,10 @@ def test_domain_randomization_ranges_and_spread():
     )
     check(env.motor_offset, *r.motor_offset)
     for lag, rng in (
-        (env.action_lag, r.action_lag),
-        (env.obs_motor_lag, r.obs_motor_lag),
-        (env.obs_action_lag, r.obs_action_lag),
-        (env.obs_imu_lag, r.obs_imu_lag),
+        (env.lags.action_lag, r.action_lag),
+        (env.lags.obs_motor_lag, r.obs_motor_lag),
+        (env.lags.obs_action_lag, r.obs_action_lag),
+        (env.lags.obs_imu_lag, r.obs_imu_lag),
     ):  # the table's steps of r.lag_step_s (1 ms), rounded to physics steps (5 ms)
         check(lag.float(), *(dr_lag(k, r.lag_step_s, cfg.sim.dt) for k in rng))
     zeta = f["geom_solref"][:, env.contact_geom_ids[0], 1]

@@ -125,10 +125,10 @@ def test_every_step_advances_the_physics_by_one_control_step_with_or_without_the
 
 
 def test_lag_buffer_head_lives_on_the_device(teacher_env):
-    assert isinstance(teacher_env.action_hist.head, torch.Tensor)
-    h = int(teacher_env.action_hist.head)
+    assert isinstance(teacher_env.lags.action_hist.head, torch.Tensor)
+    h = int(teacher_env.lags.action_hist.head)
     teacher_env.step(torch.zeros(teacher_env.num_envs, teacher_env.num_actions))
-    assert int(teacher_env.action_hist.head) == (h + 1) % teacher_env.action_hist.length
+    assert int(teacher_env.lags.action_hist.head) == (h + 1) % teacher_env.lags.action_hist.length
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graphs need a GPU")
@@ -161,5 +161,5 @@ def test_graph_env_trains_with_stock_runner(tmp_path):
     cfg["save_interval"] = 2
     runner = AtomicOnPolicyRunner(env, cfg, log_dir=str(tmp_path), device="cuda:0")
     assert runner.learn_for(3, init_at_random_ep_len=True) == 3
-    assert env._graphs
+    assert env.step_graph.captured
     assert (tmp_path / "model_2.pt").is_file()

@@ -105,4 +105,4 @@ def test_no_physics_blowups_at_the_grid_edge_under_random_actions():
     g = torch.Generator().manual_seed(0)
     for _ in range(120):
         env.step(torch.randn(48, 12, generator=g))
-    assert int(env.fault_count) <= 2, int(env.fault_count)
+    assert int(env.faults.count) <= 2, int(env.faults.count)

@@ -8,12 +8,19 @@
   which stays finite where single robots barely move.
 
 :class:`RolloutMetrics` accumulates them per env on the device (no host syncs) and reduces them
-per group of envs (terrain type) at the end.
+per group of envs (terrain type) at the end. :class:`StepLog` gathers what the env logs every
+step (``extras["log"]``), the health scalars among them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import torch
+
+if TYPE_CHECKING:
+    from envs.locomotion_env import CasbotLocomotionEnv
 
 GRAVITY = 9.81
 
@@ -88,6 +95,57 @@ def health(
     w = (c2 >= moving * moving).to(v_xy.dtype)
     ratio = (w * (v_xy * cmd_xy).sum(dim=-1)).sum() / (w * c2).sum().clamp(min=1e-6)
     return torch.stack([at_limit, p50, p90, rate, ratio])
+
+
+LOG_SCALARS: tuple[tuple[str, Callable[[CasbotLocomotionEnv], torch.Tensor]], ...] = (
+    ("/terrain/level", lambda env: env.terrain_levels.float().mean()),
+    ("/commands/lin_vel_range", lambda env: env.cmd_lin_range.float()),
+    ("/commands/forward_range", lambda env: env.cmd_forward_range.float()),
+    ("/faults/count", lambda env: env.faults.count.float()),
+    ("/faults/overflow", lambda env: env.faults.overflows.float()),
+    ("/faults/non_finite_actions", lambda env: env.faults.non_finite_actions.float()),
+    ("/faults/non_finite_obs", lambda env: env.faults.non_finite_obs.float()),
+    ("/rew/clipped_fraction", lambda env: env.reward_manager.clipped_fraction),
+    ("/rew/clipped_by_contact_forces", lambda env: env.reward_manager.clipped_by_contact),
+)
+"""The logged scalars besides the per-term means and the health rows: name and value (0-d) of an env."""
+
+
+class StepLog:
+    """The scalars an env logs every step, by ``names``: each reward term's per-second episode mean
+    over the worlds that finished an episode (``/rew/<term>``, ``reward_names`` in the reward
+    manager's order), ``LOG_SCALARS``, then the :func:`health` rows (``/health/<name>``)."""
+
+    def __init__(self, reward_names: list[str], device: torch.device):
+        self.names = [f"/rew/{k}" for k in reward_names] + [k for k, _ in LOG_SCALARS]
+        self.names += [f"/health/{k}" for k in HEALTH_NAMES]
+        self.health = torch.zeros(len(HEALTH_NAMES), device=device)
+        """This step's :func:`health` scalars, ``(5,)``, taken before the resets."""
+        self._quantiles = torch.tensor((0.5, 0.9), device=device)  # made once: the step is captured
+
+    def take_health(self, env: CasbotLocomotionEnv) -> None:
+        """:func:`health` of ``env``'s state this step into ``health``."""
+        limit = env.sim.model_fields["actuator_forcerange"][..., 1]
+        self.health.copy_(
+            health(
+                env.torques,
+                limit,
+                env.foot_forces,
+                env.foot_contact,
+                env.total_mass * GRAVITY,
+                env.actions,
+                env.last_actions,
+                env.commands[:, :2],
+                env.base_lin_vel[:, :2],
+                quantiles=self._quantiles,
+            )
+        )
+
+    def values(self, env: CasbotLocomotionEnv) -> torch.Tensor:
+        """Every logged scalar of ``env``, ``(len(names),)``, a new tensor."""
+        per_term = env.reward_manager.mean_of_finished()
+        other = torch.stack([value(env) for _, value in LOG_SCALARS])
+        return torch.cat([per_term, other, self.health])
 
 
 def held_command_health(env, policy, command: tuple[float, float, float], steps: int = 300, warmup: int = 50) -> dict:

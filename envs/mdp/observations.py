@@ -2,9 +2,9 @@
 
 ``ObservationManager`` owns the frame stacks of the groups, the sensor-noise std of each proprio
 entry, the height-scan points and the clean-up of every frame (NaN/inf to 0 or the clip, then the
-clip). The env hands it each frame's components by name (``envs.mdp.layout`` names and orders
-them: the one table that ``policy.json`` and the deploy side read too); the manager concatenates
-them in the layout's order, so no component's position is written down twice:
+clip). ``parts`` names each frame's components from the env's state (``envs.mdp.layout`` names
+and orders them: the one table that ``policy.json`` and the deploy side read too); ``build``
+concatenates them in the layout's order, so no component's position is written down twice:
 
 - ``policy``: the sensed proprio frame (lagged, plus sensor noise), ``proprio_frames`` stacked
 - ``privileged``: the privileged frame, ``privileged_frames`` stacked
@@ -22,10 +22,11 @@ from torch.profiler import record_function
 
 from envs.mdp.buffers import FrameStack
 from envs.mdp.layout import ObsLayout
-from envs.mdp.math import rotate_xy_by_yaw
+from envs.mdp.math import euler_xyz_from_quat, rotate_xy_by_yaw
 
 if TYPE_CHECKING:
     from cfg.casbot import ObservationsCfg
+    from envs.locomotion_env import CasbotLocomotionEnv
     from envs.terrain import TorchTerrain
 
 OBSERVATION_GROUPS = ("policy", "privileged", "critic", "aux", "disc_state")
@@ -96,6 +97,46 @@ class ObservationManager:
             pts = rotate_xy_by_yaw(self.height_points.expand(self.num_envs, -1, -1), yaw) + base_pos[:, None, :2]
             h = terrain.height_at(pts)
             return (base_pos[:, 2:3] - h - self.height_map_offset).clamp(-1.0, 1.0)
+
+    def parts(self, env: CasbotLocomotionEnv, reset: torch.Tensor) -> tuple[Parts, Parts, Parts]:
+        """The components of the sensed proprio frame (what the robot's sensors report, lagged:
+        ``env.lags``), of the true proprio frame and of the privileged frame, from ``env``'s state
+        this step; ``reset (N,)`` worlds report no contact phase."""
+        o = self.cfg
+        clock = env.gait_clock
+        cmd = env.commands * self.command_scale
+        q0 = env.default_dof_pos
+
+        def proprio(q, qd, w, eul, a) -> Parts:
+            return {
+                "clock": clock,
+                "command": cmd,
+                "last_actions": a,
+                "dof_pos": (q - q0) * o.dof_pos_scale,
+                "dof_vel": qd * o.dof_vel_scale,
+                "base_ang_vel": w * o.ang_vel_scale,
+                "euler": eul,
+            }
+
+        s = env.lags.sensed()
+        sensed = proprio(s.dof_pos, s.dof_vel, s.base_ang_vel, euler_xyz_from_quat(s.base_quat), s.last_actions)
+        true = proprio(env.dof_pos, env.dof_vel, env.base_ang_vel, env.euler, env.actions)
+        privileged = {
+            "action_diff": env.actions - env.last_actions,
+            "base_lin_vel": env.base_lin_vel * o.lin_vel_scale,
+            "friction": env.friction[:, None],
+            "contact_phase": env.foot_contact.float() * (~reset)[:, None],
+            "disturbance_force": env.push_wrench[:, 0:2] * o.force_scale,
+            "disturbance_torque": env.push_wrench[:, 3:6] * o.torque_scale,
+            "gait_phase": env.stance_mask,
+            "body_weight": (env.total_mass / env.cfg.robot.nominal_mass)[:, None],
+            "height_map": self.height_scan(env.base_pos, env.euler[:, 2], env.tterrain),
+        }
+        return sensed, true, privileged
+
+    def compute(self, env: CasbotLocomotionEnv, reset: torch.Tensor) -> tuple[TensorDict, torch.Tensor]:
+        """Every group of ``env``'s state this step: :meth:`build` of :meth:`parts`."""
+        return self.build(*self.parts(env, reset), reset)
 
     def _clean(self, x: torch.Tensor) -> torch.Tensor:
         clip = self.cfg.clip

@@ -45,7 +45,8 @@ def restitution_solref(
 
 
 LAG_ROWS = ("action_lag", "obs_motor_lag", "obs_action_lag", "obs_imu_lag")
-"""The four lag rows: ``RandomizationCfg`` range fields and the env's per-world lag tensors alike."""
+"""The four lag rows: ``RandomizationCfg`` range fields and the per-world lag tensors of
+``envs.mdp.lags.Lags`` alike."""
 
 
 def lag_physics_steps(k, step_s: float, dt: float):
@@ -189,8 +190,8 @@ def sample(env, mask: torch.Tensor) -> None:
                 full[:, env.leg_dof_ids] = val
                 _put(f[key], mask, full)
 
-    # --- motor offsets and lags (env-side buffers)
+    # --- motor offsets (the env's) and lags (``env.lags``: ``envs.mdp.lags.Lags``)
     _put(env.motor_offset, mask, d["motor_offset"])
     dt = env.cfg.sim.dt
     for k in LAG_ROWS:
-        _put(getattr(env, k), mask, lag_physics_steps(ui(getattr(cfg, k)), cfg.lag_step_s, dt))
+        _put(getattr(env.lags, k), mask, lag_physics_steps(ui(getattr(cfg, k)), cfg.lag_step_s, dt))
