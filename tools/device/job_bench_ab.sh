@@ -16,7 +16,7 @@ nvidia-smi --query-gpu=name --format=csv,noheader
 [[ -d /tmp/bench_ref ]] || { echo "no reference tree (.bench_ref)" >&2; exit 2; }
 for side in ref new; do
   dir=$([[ $side == ref ]] && echo /tmp/bench_ref || realpath "${NEW_DIR:-.}")
-  echo "== $side: $(git -C "$dir" rev-parse --short HEAD 2>/dev/null || echo "$dir")"
+  echo "== $side: $([[ -e $dir/.git ]] && git -C "$dir" rev-parse --short HEAD || echo "$dir")"
   (cd "$dir" && PYTHONPATH=/tmp/site:. timeout "${SIDE_S:-270}" python bench.py "${ARGS[@]}" --out "$OUT/bench_$side.json") \
     > "$OUT/bench_$side.log" 2>&1
   tail -25 "$OUT/bench_$side.log"
