@@ -7,7 +7,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 PAGES = sorted([ROOT / "README.md", ROOT / "CHANGELOG.md", *(ROOT / "docs").glob("*.md")])
-SOURCES = PAGES + sorted([*(ROOT / "docs" / "scripts").glob("*.py"), *(ROOT / "tools" / "device").glob("*")])
+SOURCES = PAGES + sorted(
+    [*(ROOT / "docs" / "scripts").glob("*.py"), *(p for p in (ROOT / "tools" / "device").glob("*") if p.is_file())]
+)
 DATA_REF = re.compile(r"docs/(?:bench|figures)/[A-Za-z0-9_.\-]+\.(?:json|png)")
 LINK = re.compile(r"\]\(([^)\s]+)\)")
 

@@ -6,6 +6,11 @@
 # runs from what the caller carried back in logs/carryK/ (copied to /tmp/carryK by an earlier
 # call on the same machine when the bundle parts fill a call's 64 MiB).
 # Needs T0 (epoch seconds at the call's start) and BUDGET (seconds this call may use).
+# Runs in progress between sessions: tools/device/carry/ (tracked) holds each one's newest
+# <run>__model_N.pt and <run>_run.tar.xz. With them the tree no longer fits a call beside a bundle
+# part, so park them first (mkdir -p logs/carry0 && mv tools/device/carry/* logs/carry0/), send
+# p1, then carry ["logs/carry0"] with: mkdir -p /tmp/carry0 && cp logs/carry0/* /tmp/carry0/
+# then send p2 with the job; afterwards put the newest files back into tools/device/carry/.
 set -u
 export PYTHONPATH=/tmp/site:.  # the carried packages, and this checkout's (not installed there)
 export PYTHONUNBUFFERED=1
