@@ -33,6 +33,7 @@ EVAL_OWNED = {
     "env.commands.resample_time_s": "evaluation keeps its commands",
     "env.commands.standing_share": "evaluation commands are uniform",
     "env.commands.forward_share": "evaluation commands are uniform",
+    "env.commands.turning_share": "evaluation commands are uniform",
     "env.terrain.curriculum": "--levels",
 }
 """Env keys that the evaluation sets itself, and where to change them instead (``--set`` refuses them)."""
@@ -213,6 +214,7 @@ def eval_env_overrides(num_envs: int, seed: int, command_range: float = COMMAND_
         cfg.commands.init_yaw = 0.0
         cfg.commands.standing_share = 0.0  # respawns draw the same uniform commands for every method
         cfg.commands.forward_share = 0.0
+        cfg.commands.turning_share = 0.0
 
     return apply
 
