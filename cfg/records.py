@@ -19,13 +19,8 @@ Reading rules:
 - A key the code's config does not have (a field since renamed or removed) is an error that names
   every such key: the record is from other code; rename or remove the key in ``config.json``.
 - A field the record lacks (added to the code after the run was recorded) takes the default of
-  the task's config, and one ``RecordWarning`` names every such field; except the fields of
-  ``TRAINED_BEFORE``, whose default changed when they were added: a record without one was trained
-  with the value given there (the stiff servos, the restitution mapping that kept the damping ratio
-  alone, the source codebases' reward terms at weight 0). Where a default is not how the run
-  trained, write the value into the run's ``config.json``.
-- A key of ``REMOVED`` (a switch that left the code after losing its A/B) is dropped with a
-  ``RecordWarning``.
+  the task's config, and one ``RecordWarning`` names every such field. Where that default is not
+  how the run trained, write the value into the run's ``config.json``.
 
     env_cfg = env_from_record(read_record(run_dir)["env"], get_task(task).env_cfg(), source=...)
 
@@ -50,27 +45,6 @@ from tmp_rsl.run_folder import RecordError, read_record  # noqa: F401 (re-export
 T = TypeVar("T")
 
 
-TRAINED_BEFORE: dict[str, Any] = {
-    "env.control.actuator": "stiff",
-    "env.randomization.restitution_keeps_stiffness": False,
-    # the source codebases' speed terms and smoothness items were added at weight 0
-    "env.rewards.track_vel_hard.weight": 0.0,
-    "env.rewards.low_speed.weight": 0.0,
-    "env.rewards.action_smoothness.params.first": 0.0,
-    "env.rewards.action_smoothness.params.magnitude": 0.0,
-    # the command shares and the forward-axis curriculum came with the default recipe
-    "env.commands.standing_share": 0.0,
-    "env.commands.forward_share": 0.0,
-    "env.commands.curriculum_axes": "all",
-}
-"""Config paths whose value in a record that predates them is not today's default, and that value.
-A path may lead into a field the record lacks (``env.rewards.low_speed.weight``: a record without
-``low_speed`` gets today's term at that weight) or name a dict key (a reward term's ``params``)."""
-
-REMOVED: frozenset[str] = frozenset({"env.commands.curriculum_window", "env.rewards.ref_joint_pos"})
-"""Keys that older records hold and this code ignores (the behaviour they selected is gone)."""
-
-
 class RecordWarning(UserWarning):
     """A run record without some of this code's config fields: they take the current defaults."""
 
@@ -79,7 +53,6 @@ class RecordWarning(UserWarning):
 class _Report:
     missing: list[str] = dataclasses.field(default_factory=list)
     unknown: list[str] = dataclasses.field(default_factory=list)
-    removed: list[str] = dataclasses.field(default_factory=list)
 
 
 def _show(value: Any) -> str:
@@ -190,31 +163,9 @@ def _dict(key: str, value: dict, default: dict | None, kind: Any, report: _Repor
             report.unknown.append(f"{key}.{k}")
     for k, v in default.items():
         if k not in value:
-            out[k] = _as_trained(f"{key}.{k}", copy.deepcopy(v), report)
+            out[k] = copy.deepcopy(v)
+            report.missing.append(f"{key}.{k}")
     return out
-
-
-def _as_trained(key: str, value: Any, report: _Report) -> Any:
-    """``value`` (a copy of today's default of the field or dict key ``key``, which the record lacks)
-    with every ``TRAINED_BEFORE`` entry at or under ``key`` applied; each gap goes into ``report``."""
-    hits = []
-    for path, v in TRAINED_BEFORE.items():
-        if path == key:
-            value = copy.deepcopy(v)
-        elif path.startswith(key + "."):
-            *parents, last = path[len(key) + 1 :].split(".")
-            obj = value
-            for part in parents:
-                obj = obj[part] if isinstance(obj, dict) else getattr(obj, part)
-            if isinstance(obj, dict):
-                obj[last] = copy.deepcopy(v)
-            else:
-                setattr(obj, last, copy.deepcopy(v))
-        else:
-            continue
-        hits.append(repr(v) if path == key else f"{path[len(key) + 1 :]} = {v!r}")
-    report.missing.append(f"{key} (as trained: {', '.join(hits)})" if hits else key)
-    return value
 
 
 def _dataclass(key: str, value: dict, default: Any, report: _Report) -> Any:
@@ -226,9 +177,7 @@ def _dataclass(key: str, value: dict, default: Any, report: _Report) -> Any:
         hints = {}
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for k in value:
-        if f"{key}.{k}" in REMOVED:
-            report.removed.append(f"{key}.{k}")
-        elif k not in fields:
+        if k not in fields:
             report.unknown.append(f"{key}.{k}")
     kwargs = {}
     for name, f in fields.items():
@@ -237,7 +186,8 @@ def _dataclass(key: str, value: dict, default: Any, report: _Report) -> Any:
         if name in value:
             kwargs[name] = _read(f"{key}.{name}", hints.get(name), value[name], getattr(default, name), report)
         else:
-            kwargs[name] = _as_trained(f"{key}.{name}", copy.deepcopy(getattr(default, name)), report)
+            kwargs[name] = copy.deepcopy(getattr(default, name))
+            report.missing.append(f"{key}.{name}")
     return cls(**kwargs)
 
 
@@ -262,9 +212,6 @@ def from_record(record: dict, default: T, root: str = "env", source: str = "the 
             f"{source}: {', '.join(report.unknown)}: not in this code's config (recorded by other code? "
             f"rename or remove {them} in the record)"
         )
-    if report.removed:
-        gone = ", ".join(report.removed)
-        warnings.warn(f"{source}: {gone}: no longer in the code, ignored", RecordWarning, stacklevel=2)
     if report.missing:
         warnings.warn(
             f"{source} has no value for {', '.join(report.missing)}: they take the current defaults",

@@ -215,7 +215,7 @@ def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):
         ("env.commands.lin_vel_limit=-1", "commands.lin_vel_limit must be >= 0"),
         ("env.randomization.friction=[1.3, 0.2]", "randomization.friction must be (low, high)"),
         ("env.episode_length_s=0", "episode_length_s must be > 0"),
-        ("env.commands.standing_share=0.9", "standing_share + forward_share must be <= 1"),
+        ("env.commands.standing_share=0.9", "standing_share + forward_share + turning_share must be <= 1"),
     ):
         assert train.main(base + ["--set", item]) == 2, item
         err = capsys.readouterr().err

@@ -83,60 +83,6 @@ def test_keys_the_code_lacks_are_one_error_naming_each():
     assert "\n" not in msg
 
 
-def test_a_record_from_before_a_default_changed_reads_as_trained():
-    """A record without ``control.actuator`` or ``restitution_keeps_stiffness`` predates them: it
-    trained with the stiff servos and the old restitution mapping (``TRAINED_BEFORE``), not with
-    today's defaults; a removed switch it still holds is dropped with a warning."""
-    rec = record_of(teacher_env_cfg())
-    del rec["control"]["actuator"]
-    del rec["randomization"]["restitution_keeps_stiffness"]
-    rec["commands"]["curriculum_window"] = False
-    with pytest.warns(RecordWarning) as got:
-        cfg = env_from_record(rec, source="old/config.json")
-    text = " ".join(str(w.message) for w in got)
-    assert "env.commands.curriculum_window" in text
-    assert "env.control.actuator (as trained: 'stiff')" in text
-    assert cfg.control.actuator == "stiff" and cfg.randomization.restitution_keeps_stiffness is False
-    assert teacher_env_cfg().control.actuator == "derived"
-
-
-def test_a_record_from_before_the_source_reward_terms_reads_without_them():
-    """A record without ``track_vel_hard`` / ``low_speed`` or the smoothness term's ``first`` /
-    ``magnitude`` params trained without them: they read at weight 0 and 0.0 (``TRAINED_BEFORE``
-    paths into a missing field and into a dict), not at today's defaults, and the warning says so."""
-    paper = paper_teacher_env_cfg().rewards
-    rec = record_of(paper_teacher_env_cfg())
-    del rec["rewards"]["track_vel_hard"], rec["rewards"]["low_speed"]
-    del rec["rewards"]["action_smoothness"]["params"]["first"]
-    del rec["rewards"]["action_smoothness"]["params"]["magnitude"]
-    with pytest.warns(RecordWarning) as got:
-        cfg = env_from_record(rec, source="old/config.json")
-    text = " ".join(str(w.message) for w in got)
-    assert "env.rewards.low_speed (as trained: weight = 0.0)" in text
-    assert "env.rewards.action_smoothness.params.first (as trained: 0.0)" in text
-    r, now = cfg.rewards, teacher_env_cfg().rewards
-    assert r.track_vel_hard.weight == 0.0 and r.low_speed.weight == 0.0
-    assert r.track_vel_hard.params == now.track_vel_hard.params and r.low_speed.func is now.low_speed.func
-    assert r.action_smoothness.params == {"first": 0.0, "magnitude": 0.0}
-    assert paper.track_vel_hard.weight == 0.5 and now.action_smoothness.params["first"] == 1.0
-    # a record that has them keeps its values
-    full = env_from_record(record_of(paper_teacher_env_cfg()))
-    assert full.rewards.low_speed.weight == 0.2 and full.rewards.action_smoothness.params["magnitude"] == 0.05
-
-
-def test_a_record_from_before_the_command_shares_reads_with_uniform_commands():
-    """A record without the command shares and ``curriculum_axes`` trained with uniform commands and
-    the curriculum that widens every axis (``TRAINED_BEFORE``), not today's recipe."""
-    rec = record_of(teacher_env_cfg())
-    for key in ("standing_share", "forward_share", "forward_min", "curriculum_axes", "curriculum_term"):
-        del rec["commands"][key]
-    with pytest.warns(RecordWarning, match="as trained"):
-        cfg = env_from_record(rec, teacher_env_cfg(), source="old/config.json")
-    c = cfg.commands
-    assert (c.standing_share, c.forward_share, c.curriculum_axes) == (0.0, 0.0, "all")
-    assert teacher_env_cfg().commands.curriculum_axes == "forward"
-
-
 def test_fields_the_record_lacks_take_the_defaults_with_one_warning():
     rec = record_of(teacher_env_cfg())
     del rec["randomization"]["lag_step_s"]
