@@ -6,6 +6,7 @@ as one ``error:`` line and exits 2).
 
 - ``runs.make``         the env and the runner of a task (the classes ``cfg.TASKS`` names), device choice
 - ``runs.training``     ``TrainOptions`` -> resolved configs, run folder, env and runner (``build``), ``learn``
+- ``runs.teacher``      a student run's teacher: its run checked, its servos (``ControlCfg``), its spec
 - ``runs.loading``      a trained run rebuilt for a rollout from its ``config.json`` (``load_run``), ``place``
 - ``runs.rollout``      tracking error and falls of a rollout, frames of env 0 for a video
 - ``runs.evaluation``   the paper's comparison rollout: placement over terrain types, metrics, held commands

@@ -772,7 +772,7 @@ def test_a_new_student_drives_its_teachers_servos(teacher_run, tmp_path):
     import shutil
 
     from cfg import get_task
-    from runs.training import teacher_control
+    from runs.teacher import teacher_control
 
     student = get_task("casbot_student")
     assert student.env_cfg().control.actuator == "derived"

@@ -44,11 +44,14 @@ softplus(l(s, a^s))``, which grows as the student looks teacher-like (the paper'
 ``softplus(-D(s))`` with D read as the *student* logit; switch: ``disc_reward``). ``a^s`` is the
 deterministic action (``disc_reward_action="mean"``) or the sampled, executed one ("sampled": each
 sample's own credit).
+
+The rollout storage with the teacher's actions is ``tmp_rsl.algorithms.storage.TMPStorage``; the
+update over static mini-batch buffers (``cuda_graph_update``: replayed as one CUDA graph) is
+``tmp_rsl.algorithms.graph_update.GraphUpdateMixin``.
 """
 
 from __future__ import annotations
 
-import warnings
 from itertools import chain
 
 import torch
@@ -57,71 +60,18 @@ import torch.nn.functional as F
 from rsl_rl.algorithms import PPO
 from rsl_rl.models import MLPModel
 from rsl_rl.modules import EmpiricalNormalization
-from rsl_rl.storage import RolloutStorage
 from rsl_rl.utils import resolve_class
 from tensordict import TensorDict
 
+from tmp_rsl.algorithms.graph_update import GraphUpdateMixin
 from tmp_rsl.algorithms.ppo_loss import adam, autocast, ppo_minibatch_losses
+from tmp_rsl.algorithms.storage import TMPStorage
 from tmp_rsl.models import SymmetricMLPModel
 from tmp_rsl.modules import AuxHead, Discriminator
 from tmp_rsl.teacher import build_teacher
 
 
-class TMPStorage(RolloutStorage):
-    """Rollout storage with the teacher's action at every stored step: ``teacher_actions (T, N, A)``."""
-
-    def __init__(self, num_envs, num_transitions_per_env, obs, actions_shape, device="cpu"):
-        super().__init__("rl", num_envs, num_transitions_per_env, obs, actions_shape, device)
-        self.teacher_actions = torch.zeros(num_transitions_per_env, num_envs, *actions_shape, device=device)
-
-    def add_transition(self, transition) -> None:
-        self.teacher_actions[self.step].copy_(transition.teacher_actions)
-        super().add_transition(transition)
-
-    def flat(self, keys: list[str] | None = None) -> tuple[TensorDict, dict[str, torch.Tensor], list[torch.Tensor]]:
-        """The rollout flattened to ``(T * N, ...)``: observations (the groups ``keys``, all when
-        None), the per-sample fields of ``RolloutStorage.Batch`` plus ``teacher_actions``, and the
-        old distribution parameters."""
-        obs = self.observations if keys is None else self.observations.select(*keys)
-        fields = {
-            "actions": self.actions.flatten(0, 1),
-            "values": self.values.flatten(0, 1),
-            "returns": self.returns.flatten(0, 1),
-            "old_actions_log_prob": self.actions_log_prob.flatten(0, 1),
-            "advantages": self.advantages.flatten(0, 1),
-            "teacher_actions": self.teacher_actions.flatten(0, 1),
-        }
-        return obs.flatten(0, 1), fields, [p.flatten(0, 1) for p in self.distribution_params]
-
-    def mini_batch_generator(self, num_mini_batches: int, num_epochs: int = 8, keys: list[str] | None = None):
-        """rsl-rl's flat mini-batches plus ``batch.teacher_actions``.
-
-        ``keys``: the observation groups to gather into ``batch.observations`` (all when None); the
-        update needs neither the teacher's privileged group nor any other group that only the
-        rollout reads, and gathering it costs a copy per mini-batch.
-        """
-        batch_size = self.num_envs * self.num_transitions_per_env
-        mini = batch_size // num_mini_batches
-        indices = torch.randperm(num_mini_batches * mini, device=self.device)
-        obs, fields, old_params = self.flat(keys)
-        for _ in range(num_epochs):
-            for i in range(num_mini_batches):
-                idx = indices[i * mini : (i + 1) * mini]
-                yield make_batch(obs[idx], {k: v[idx] for k, v in fields.items()}, [p[idx] for p in old_params])
-
-
-def make_batch(obs: TensorDict, fields: dict[str, torch.Tensor], old_params: list[torch.Tensor]):
-    """``RolloutStorage.Batch`` of ``TMPStorage.flat``-style pieces, with ``batch.teacher_actions``."""
-    batch = RolloutStorage.Batch(
-        observations=obs,
-        old_distribution_params=tuple(old_params),
-        **{k: v for k, v in fields.items() if k != "teacher_actions"},
-    )
-    batch.teacher_actions = fields["teacher_actions"]
-    return batch
-
-
-class TMPStudent(PPO):
+class TMPStudent(GraphUpdateMixin, PPO):
     """Teacher Motion Priors student algorithm (see the module docstring for the losses)."""
 
     def __init__(
@@ -179,12 +129,7 @@ class TMPStudent(PPO):
         # running mean/std of the aux targets (so no target dominates L_aux by its units alone)
         aux_dim = [m for m in self.aux_head.head.modules() if isinstance(m, nn.Linear)][-1].out_features
         self.aux_normalizer = EmpiricalNormalization(aux_dim).to(self.device) if aux_target_norm else nn.Identity()
-        self.cuda_graph_update = cuda_graph_update
-        self.cuda_graph_update_eager = False
-        """Tests: run the static-buffer update path eagerly (what ``cuda_graph_update`` captures)."""
-        self._static: dict | None = None
-        self._graph = None
-        self._graph_warm = 0
+        self._init_graph_update(cuda_graph_update)
         capturable = self.graph_update_active
         # one optimiser for the student (actor + critic + aux head), one for the discriminator
         self.optimizer = adam(
@@ -349,103 +294,6 @@ class TMPStudent(PPO):
         """Observation groups the update reads (the mini-batches gather only these)."""
         return sorted({*self.actor.obs_groups, *self.critic.obs_groups, self.aux_obs_group, self.disc_obs_group})
 
-    @property
-    def graph_update_active(self) -> bool:
-        """``cuda_graph_update`` applies: CUDA, one process, fixed learning rate."""
-        return (
-            self.cuda_graph_update
-            and torch.device(self.device).type == "cuda"
-            and not self.is_multi_gpu
-            and self.schedule != "adaptive"
-        )
-
-    GRAPH_WARMUP_STEPS = 3
-    """Eager mini-batch steps (on a side stream) before the update step is captured."""
-
-    def _update_static(self, keys: list[str], capture: bool) -> tuple[list[str], torch.Tensor]:
-        """The update over static mini-batch buffers: rsl-rl's shuffled mini-batches are gathered
-        into the same tensors every time, and ``_minibatch_step`` reads only those, so with
-        ``capture`` (CUDA) the step is recorded once as a CUDA graph and replayed (the host-side
-        cost of ~600 ops per mini-batch goes away); without it the same path runs eagerly.
-        Returns the names and the summed logged terms."""
-        st = self.storage
-        mini = (st.num_envs * st.num_transitions_per_env) // self.num_mini_batches
-        obs, src, old = st.flat(keys)
-        if self._static is None or self._static["mini"] != mini:
-
-            def like(t: torch.Tensor) -> torch.Tensor:
-                return torch.empty((mini, *t.shape[1:]), dtype=t.dtype, device=t.device)
-
-            self._static = {
-                "mini": mini,
-                "obs": {k: like(obs[k]) for k in keys},
-                "src": {k: like(v) for k, v in src.items()},
-                "old": [like(p) for p in old],
-            }
-            self._graph = None
-            self._graph_warm = 0
-        b = self._static
-
-        def step() -> tuple[list[str], torch.Tensor]:
-            static_obs = TensorDict(b["obs"], batch_size=[mini], device=self.device)
-            return self._minibatch_step(make_batch(static_obs, b["src"], b["old"]))
-
-        indices = torch.randperm(self.num_mini_batches * mini, device=self.device)
-        names: list[str] = []
-        sums: torch.Tensor | None = None
-        for _ in range(self.num_learning_epochs):
-            for i in range(self.num_mini_batches):
-                idx = indices[i * mini : (i + 1) * mini]
-                for k in keys:
-                    torch.index_select(obs[k], 0, idx, out=b["obs"][k])
-                for k, v in src.items():
-                    torch.index_select(v, 0, idx, out=b["src"][k])
-                for p, buf in zip(old, b["old"], strict=True):
-                    torch.index_select(p, 0, idx, out=buf)
-                warm = capture and self._graph is None and self._graph_warm < self.GRAPH_WARMUP_STEPS
-                if warm:
-                    self._warm_up(step)
-                elif capture and self._graph is None:
-                    try:
-                        self._capture_step(step)
-                    except Exception as e:  # keep training: the same static-buffer step, eagerly
-                        warnings.warn(
-                            f"TMPStudent: CUDA graph capture of the update failed ({type(e).__name__}: {e}); "
-                            "the update runs eagerly from now on (cuda_graph_update off)",
-                            stacklevel=2,
-                        )
-                        self.cuda_graph_update, capture = False, False
-                        self._graph, self._graph_warm = None, 0
-                        self.optimizer.zero_grad(set_to_none=True)  # drop gradients of the aborted capture
-                        self.disc_optimizer.zero_grad(set_to_none=True)
-                if not capture:
-                    names, out = step()
-                elif warm:
-                    names, out = self._warm_names, self._warm_out
-                else:
-                    self._graph.replay()
-                    names, out = self._graph_names, self._graph_out
-                sums = out.clone() if sums is None else sums + out
-        return names, sums
-
-    def _warm_up(self, step) -> None:
-        """One eager mini-batch step on a side stream before capture (outputs in ``_warm_*``)."""
-        side = torch.cuda.Stream(self.device)
-        side.wait_stream(torch.cuda.current_stream(self.device))
-        with torch.cuda.stream(side):
-            self._warm_names, self._warm_out = step()
-        torch.cuda.current_stream(self.device).wait_stream(side)
-        self._graph_warm += 1
-
-    def _capture_step(self, step) -> None:
-        """Record ``step`` as the update's CUDA graph (``_graph``); capture does not run it."""
-        self.optimizer.zero_grad(set_to_none=True)
-        self.disc_optimizer.zero_grad(set_to_none=True)
-        graph = torch.cuda.CUDAGraph()
-        with torch.cuda.graph(graph):
-            self._graph_names, self._graph_out = step()
-        self._graph = graph
-
     def _normalizers(self) -> list[nn.Module]:
         mods = [self.actor.obs_normalizer, self.critic.obs_normalizer, self.discriminator.state_normalizer]
         return [m for m in mods if hasattr(m, "_std")]
@@ -510,7 +358,7 @@ class TMPStudent(PPO):
         return d
 
     def load(self, loaded_dict: dict, load_cfg: dict | None, strict: bool) -> bool:
-        self._static, self._graph = None, None  # optimiser state tensors are replaced: capture again
+        self._release_graph()  # optimiser state tensors are replaced: capture again
         it = super().load(loaded_dict, load_cfg, strict)
         if "aux_head_state_dict" in loaded_dict and (load_cfg is None or load_cfg.get("aux", True)):
             self.aux_head.head.load_state_dict(loaded_dict["aux_head_state_dict"], strict=strict)
