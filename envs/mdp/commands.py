@@ -124,8 +124,9 @@ class VelocityCommands:
             )
             cmd = torch.where(forward[:, None], fwd, cmd)
             cmd = cmd * (~standing)[:, None]
-            turn = torch.stack([torch.zeros_like(vx), torch.zeros_like(vx), u[:, 2] * self.yaw_range], -1)
-            cmd = torch.where(turning[:, None], turn, cmd)
+            if cc.turning_share > 0:  # a config constant: the captured step holds this branch or not
+                turn = torch.stack([torch.zeros_like(vx), torch.zeros_like(vx), u[:, 2] * self.yaw_range], -1)
+                cmd = torch.where(turning[:, None], turn, cmd)
             kind = (
                 UNIFORM
                 + (STANDING - UNIFORM) * standing.long()

@@ -163,7 +163,7 @@ class Mirror:
 
 @functools.cache
 def default_mirror() -> Mirror:
-    """The mirror of the default config: the ``EnvCfg`` defaults on the CASBOT SE (the default robot)."""
+    """The mirror of the default config: the ``EnvCfg`` defaults on the CASBOT SE."""
     return Mirror(EnvCfg(robot=casbot_se_cfg()))
 
 
@@ -179,7 +179,7 @@ def mirror_of(env) -> Mirror:
 
 
 def joint_mirror() -> Map:
-    """Signed permutation of the default robot's leg joints: ``mirrored[i] = sign[i] * q[perm[i]]``."""
+    """Signed permutation of the CASBOT SE's leg joints: ``mirrored[i] = sign[i] * q[perm[i]]``."""
     return default_mirror().joint_map
 
 
@@ -194,7 +194,7 @@ def mirror_group(group: str, x: torch.Tensor) -> torch.Tensor:
 
 
 def mirror_actions(a: torch.Tensor) -> torch.Tensor:
-    """Mirror image of the default robot's joint-target actions ``a (..., J)``."""
+    """Mirror image of the CASBOT SE's joint-target actions ``a (..., J)``."""
     return default_mirror().mirror_actions(a)
 
 
