@@ -117,6 +117,9 @@ class RewardsCfg:
     # reward terms"). See envs.mdp.rewards.track_vel_hard, low_speed.
     track_vel_hard: RewardTerm = _term(R.track_vel_hard, 0.5, w=10.0, linear=0.2)
     low_speed: RewardTerm = _term(R.low_speed, 0.2, low=0.5, high=1.2, min_command=0.1)
+    # Not in the paper's table, off: Isaac Lab's biped air-time term (weight 0.25 for H1, threshold
+    # 0.4 s, paid only when a move is commanded). See envs.mdp.rewards.feet_air_time.
+    feet_air_time: RewardTerm = _term(R.feet_air_time, 0.0, threshold=0.4, min_command=0.1)
     scale_by_dt: bool = True
     """Multiply weights by the control dt (legged_gym convention)."""
     only_positive: bool = True

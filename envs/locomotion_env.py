@@ -169,6 +169,11 @@ class CasbotLocomotionEnv(VecEnv):
         """Exponential moving average of the body yaw rate [rad/s], ``(N,)``, with the time constant
         the reward terms ask for (``RewardManager.yaw_filter_s``; updated only when that is > 0; 0
         after a reset)."""
+        self._keep_mode_time = rm.needs("foot_mode_time")
+        self.foot_mode_time = torch.zeros(n, 2, device=dev)
+        """Time [s] each foot ``[left, right]`` has held its contact state, ``(N, 2)`` (kept only when
+        an active reward term needs it: ``feet_air_time``; 0 after a reset)."""
+        self._mode_contact = torch.zeros(n, 2, dtype=torch.bool, device=dev)
         self.step_log = StepLog(rm.names, dev)
         """What ``step`` logs (``envs.mdp.metrics``)."""
 
@@ -249,6 +254,8 @@ class CasbotLocomotionEnv(VecEnv):
             self._compute_state()
             if self._yaw_filter_alpha > 0:
                 self.yaw_rate_filtered.lerp_(self.base_ang_vel[:, 2], self._yaw_filter_alpha)
+            if self._keep_mode_time:
+                gait.update_mode_time(self.foot_mode_time, self._mode_contact, self.foot_contact, self.dt)
             if self.terrain_curriculum.tracks_path:  # the step's command, turned by the robot's own yaw
                 self.terrain_curriculum.integrate(self.commands, self.euler[:, 2], self.dt)
             self.lags.push_snapshots(self.sim.snap_qpos, self.sim.snap_qvel)
@@ -398,6 +405,8 @@ class CasbotLocomotionEnv(VecEnv):
         self.sim.qpos.copy_(torch.where(m1, qpos, self.sim.qpos))
         self.terrain_curriculum.start_episodes(mask, qpos[:, 0:2])
         self.yaw_rate_filtered.masked_fill_(mask, 0.0)  # the robot starts at rest
+        self.foot_mode_time.masked_fill_(mask[:, None], 0.0)
+        self._mode_contact.masked_fill_(mask[:, None], False)
         self.sim.qvel.masked_fill_(m1, 0.0)
         self.sim.qacc_warmstart.masked_fill_(m1, 0.0)
         self.sim.xfrc_applied.masked_fill_(mask[:, None, None], 0.0)

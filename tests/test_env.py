@@ -430,6 +430,29 @@ def test_filtered_yaw_rate_is_the_moving_average_of_the_body_yaw_rate():
         CasbotLocomotionEnv(cfg, "cpu")
 
 
+def test_foot_mode_time_is_kept_only_for_the_air_time_term_and_restarts_on_reset():
+    """With ``feet_air_time`` on, ``foot_mode_time`` follows the recorded contacts step by step (hand
+    computation with ``gait.update_mode_time``'s rule) and a reset sets it to 0; off, it stays 0."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    cfg.rewards.feet_air_time.weight = 0.25
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    expect, last = torch.zeros(2, 2), torch.zeros(2, 2, dtype=torch.bool)
+    actions = 0.5 * torch.randn(8, 2, 12, generator=torch.Generator().manual_seed(1))
+    for a in actions:
+        env.step(a)
+        c = env.foot_contact.clone()
+        expect = torch.where(c != last, env.dt, expect + env.dt)
+        last = c
+    assert env.episode_length_buf.tolist() == [8, 8]  # no reset in between
+    assert torch.allclose(env.foot_mode_time, expect, atol=1e-6) and expect.max() > env.dt
+    assert "feet_air_time" in env.active_reward_names
+    env._reset(torch.tensor([True, False]), curriculum=False)
+    assert env.foot_mode_time[0].abs().max() == 0 and torch.allclose(env.foot_mode_time[1], expect[1])
+    off = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=2, levels=2)), "cpu")
+    off.step(actions[0])
+    assert off.foot_mode_time.abs().max() == 0
+
+
 def test_heading_mode_turns_the_heading_error_into_a_clipped_yaw_rate_command():
     """``heading_command``: yaw-rate command = clip(0.5 * wrap(heading - yaw), +-yaw range), the
     error wrapped through +-pi, recomputed every step from the current pose; resamples draw headings."""

@@ -113,6 +113,32 @@ def test_feet_clearance_counts_swing_feet_only():
     assert R.feet_clearance(s, w=500.0)[0] > r[0]
 
 
+def test_feet_air_time_pays_the_shorter_mode_time_in_single_support_when_moving():
+    """In single support the shorter of the two mode times, capped at the threshold; 0 in double
+    support, in flight and under a planar command of norm <= min_command (hand computation)."""
+    contact = torch.tensor([[True, False], [True, False], [True, True], [False, False], [False, True]])
+    mode = torch.tensor([[0.3, 0.1], [0.9, 0.6], [0.5, 0.5], [0.2, 0.2], [0.3, 0.25]])
+    cmd = torch.tensor([[0.5, 0, 0], [0, 0.3, 0], [1.0, 0, 0], [1.0, 0, 0], [0.05, 0.05, 1.0]])
+    s = state(foot_contact=contact, foot_mode_time=mode, commands=cmd)
+    r = R.feet_air_time(s, threshold=0.4, min_command=0.1)
+    assert torch.allclose(r, torch.tensor([0.1, 0.4, 0.0, 0.0, 0.0]))  # world 4: |(0.05, 0.05)| < 0.1
+    assert R.feet_air_time.needs == {"foot_mode_time": None}
+
+
+def test_mode_time_restarts_at_each_contact_change():
+    """``gait.update_mode_time``: +dt while a foot keeps its contact state, dt on the step it changes."""
+    from envs.mdp.gait import update_mode_time
+
+    t, last = torch.zeros(1, 2), torch.zeros(1, 2, dtype=torch.bool)
+    seq = [[True, True], [True, False], [True, False], [False, False], [False, True]]
+    seen = []
+    for c in seq:
+        update_mode_time(t, last, torch.tensor([c]), 0.02)
+        seen += t[0].tolist()
+    assert seen == pytest.approx([0.02, 0.02, 0.04, 0.02, 0.06, 0.04, 0.02, 0.06, 0.04, 0.02])
+    assert last.tolist() == [[False, True]]
+
+
 def test_contact_forces_and_collision():
     s = state(
         foot_forces=torch.tensor([[450.0, 300.0], [700.0, 0.0]]),

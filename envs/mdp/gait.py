@@ -103,3 +103,11 @@ def gait_table(
         ],
         dim=-1,
     )
+
+
+def update_mode_time(mode_time: torch.Tensor, last_contact: torch.Tensor, contact: torch.Tensor, dt: float) -> None:
+    """Advance, in place, the time ``mode_time (N, 2)`` [s] each foot has held its contact state:
+    ``dt`` where ``contact (N, 2)`` bool differs from ``last_contact (N, 2)`` (the new mode's first
+    step), else ``mode_time + dt``; then ``last_contact`` takes ``contact``."""
+    mode_time.copy_(torch.where(contact != last_contact, dt, mode_time + dt))
+    last_contact.copy_(contact)

@@ -81,6 +81,11 @@ class RewardManager:
             out = max(out, value)
         return out
 
+    def needs(self, state: str) -> bool:
+        """Whether an active term reads ``state`` (its ``needs`` declaration names it), state the
+        env keeps only on request (``"foot_mode_time"``)."""
+        return any(state in getattr(t.func, "needs", {}) for t in self.active_terms)
+
     def max_per_s(self, name: str, dt: float) -> float:
         """The largest per-second episode mean of term ``name`` (a kernel term at its maximum 1)."""
         return self.terms[name].weight * self.step_scale / dt

@@ -6,7 +6,7 @@ Terms read the per-step quantities the env computes once (all ``(N, ...)`` tenso
 ``dof_names`` (the J leg joints, action order), ``dof_vel``, ``dof_acc``, ``torques``, ``actions``,
 ``last_actions``, ``last_last_actions``, ``foot_forces (N,2)``, ``foot_contact (N,2)``,
 ``stance_mask (N,2)``, ``foot_height (N,2)``, ``swing_target (N,2)``, ``collision_forces (N,K)``,
-``terminated (N,)``.
+``terminated (N,)``; on request (``needs``) ``foot_mode_time (N,2)``.
 The weights live in ``envs.config.RewardsCfg``.
 
 ``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel. A term that reads state the env
@@ -126,6 +126,24 @@ def feet_clearance(env, w: float = 500.0) -> torch.Tensor:
     swing = 1.0 - env.stance_mask
     err = (env.foot_height - env.swing_target).unsqueeze(-1)
     return (swing * phi(err, w)).sum(dim=-1)
+
+
+def feet_air_time(env, threshold: float = 0.4, min_command: float = 0.1) -> torch.Tensor:
+    """Isaac Lab's biped air-time term [s]: in single support, the shorter of the two feet's times in
+    their current contact mode (the stance foot's time on the ground, the swing foot's time in the
+    air), capped at ``threshold``; 0 in double support and flight, and 0 where the planar command's
+    norm is <= ``min_command``, so standing still earns nothing for stepping. It pays for long,
+    alternating steps without a clock. ``env.foot_mode_time (N,2)`` is the time [s] each foot has
+    held its contact state (``envs.mdp.gait.update_mode_time``)."""
+    single = env.foot_contact.sum(dim=-1) == 1
+    r = torch.where(single, env.foot_mode_time.min(dim=-1).values, 0.0).clamp(max=threshold)
+    moving = torch.linalg.vector_norm(env.commands[:, :2], dim=-1) > min_command
+    return r * moving.float()
+
+
+feet_air_time.needs = {"foot_mode_time": None}
+"""What the term reads beyond the per-step state: the time each foot has held its contact state,
+which the env keeps only when an active term needs it (``RewardManager.needs``)."""
 
 
 def collision(env, threshold: float = 0.1) -> torch.Tensor:

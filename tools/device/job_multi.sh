@@ -32,6 +32,9 @@ YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_a
 TURN=(--set env.commands.turning_share=0.1)  # a tenth of the draws turn in place
 # steps and obstacles that grow from 0 at level 0 (the default: from 5 cm), rough noise unchanged
 RAMP=(--set 'env.terrain.stair_height=[0.0,0.2495]' --set 'env.terrain.obstacle_height=[0.0,0.24]')
+# Isaac Lab's biped air-time term, paid only when a move is commanded (weight 0.25 beside its tracking 1.0;
+# here 0.5 beside 2.0)
+AIR=(--set env.rewards.feet_air_time.weight=0.5)
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
     walk_flat) TASK=casbot_teacher; SETS=("${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
@@ -42,6 +45,7 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_yaw2_flat) TASK=casbot_teacher; SETS=("${YAW2[@]}" "${FLAT[@]}") ;;                # the default + mjlab's yaw tracking
     walk_turn_flat) TASK=casbot_teacher; SETS=("${TURN[@]}" "${FLAT[@]}") ;;                # the default + turns in place
     walk_ramp_rough) TASK=casbot_teacher; SETS=("${RAMP[@]}") ;;                            # the default, level 0 flatter
+    walk_air_rough) TASK=casbot_teacher; SETS=("${AIR[@]}") ;;                              # the default + air time
     # the actuator A/B under the paper's reward table (task casbot_teacher_paper: the table + source terms)
     ab_stiff_flat) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
     ab_table_flat) TASK=casbot_teacher_paper; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
