@@ -6,7 +6,7 @@
 # runs from what the caller carried back in logs/carryK/ (copied to /tmp/carryK by an earlier
 # call on the same machine when the bundle parts fill a call's 64 MiB).
 # Needs T0 (epoch seconds at the call's start) and BUDGET (seconds this call may use).
-# Runs in progress between sessions: tools/device/carry/ (tracked) holds each one's newest
+# A run to resume on a later machine: tools/device/carry/ (tracked while it is needed) holds its newest
 # <run>__model_N.pt and <run>_run.tar.xz. With them the tree no longer fits a call beside a bundle
 # part, so park them first (mkdir -p logs/carry0 && mv tools/device/carry/* logs/carry0/), send
 # p1, then carry ["logs/carry0"] with: mkdir -p /tmp/carry0 && cp logs/carry0/* /tmp/carry0/
