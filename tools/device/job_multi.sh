@@ -95,6 +95,8 @@ dirs=()
 for run in $RUNS; do
   spec_for "$run"
   echo "== $run"; grep -E "^(done|error)|Traceback|Error" "/tmp/$run.log" | tail -3
+  # Warp modules loaded from the kernel cache (a carried one: tools/device/warp_aot_cache.py) or compiled here
+  echo "warp modules: $(grep -c "on device 'cuda.*(cached)" "/tmp/$run.log") cached, $(grep -c "on device 'cuda.*(compiled)" "/tmp/$run.log") compiled"
   pack_run "$run" "$TASK"; dirs+=("$LOGS/$TASK/$run")
 done
 python3 tools/device/summ.py "${dirs[@]}"
