@@ -174,6 +174,12 @@ class CasbotLocomotionEnv(VecEnv):
         """Time [s] each foot ``[left, right]`` has held its contact state, ``(N, 2)`` (kept only when
         an active reward term needs it: ``feet_air_time``; 0 after a reset)."""
         self._mode_contact = torch.zeros(n, 2, dtype=torch.bool, device=dev)
+        self._keep_foot_vel = rm.needs("foot_xy_vel")
+        self.foot_xy_vel = torch.zeros(n, 2, 2, device=dev)
+        """Planar velocity [m/s] of each foot ``[left, right]`` over the last control step, ``(N, 2, 2)``
+        (kept only when an active reward term needs it: ``feet_slide``; 0 on the first step after a reset)."""
+        self._last_foot_xy = torch.zeros(n, 2, 2, device=dev)
+        self._foot_xy_tracked = torch.zeros(n, dtype=torch.bool, device=dev)
         self.step_log = StepLog(rm.names, dev)
         """What ``step`` logs (``envs.mdp.metrics``)."""
 
@@ -256,6 +262,9 @@ class CasbotLocomotionEnv(VecEnv):
                 self.yaw_rate_filtered.lerp_(self.base_ang_vel[:, 2], self._yaw_filter_alpha)
             if self._keep_mode_time:
                 gait.update_mode_time(self.foot_mode_time, self._mode_contact, self.foot_contact, self.dt)
+            if self._keep_foot_vel:
+                xy = self.sim.site_xpos[:, self.foot_site_ids, :2]
+                gait.update_foot_velocity(self.foot_xy_vel, self._last_foot_xy, self._foot_xy_tracked, xy, self.dt)
             if self.terrain_curriculum.tracks_path:  # the step's command, turned by the robot's own yaw
                 self.terrain_curriculum.integrate(self.commands, self.euler[:, 2], self.dt)
             self.lags.push_snapshots(self.sim.snap_qpos, self.sim.snap_qvel)
@@ -407,6 +416,7 @@ class CasbotLocomotionEnv(VecEnv):
         self.yaw_rate_filtered.masked_fill_(mask, 0.0)  # the robot starts at rest
         self.foot_mode_time.masked_fill_(mask[:, None], 0.0)
         self._mode_contact.masked_fill_(mask[:, None], False)
+        self._foot_xy_tracked.masked_fill_(mask, False)
         self.sim.qvel.masked_fill_(m1, 0.0)
         self.sim.qacc_warmstart.masked_fill_(m1, 0.0)
         self.sim.xfrc_applied.masked_fill_(mask[:, None, None], 0.0)

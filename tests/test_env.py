@@ -453,6 +453,28 @@ def test_foot_mode_time_is_kept_only_for_the_air_time_term_and_restarts_on_reset
     assert off.foot_mode_time.abs().max() == 0
 
 
+def test_foot_velocity_is_kept_only_for_the_slide_term_and_zero_after_a_reset():
+    """With ``feet_slide`` on, ``foot_xy_vel`` is the step difference of the foot sites' planar
+    positions over the control dt (hand computation), 0 on a reset world's next step; off, it stays 0."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    cfg.rewards.feet_slide.weight = -0.5
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    actions = 0.5 * torch.randn(4, 2, 12, generator=torch.Generator().manual_seed(2))
+    env.step(actions[0])
+    for a in actions[1:]:
+        before = env.sim.site_xpos[:, env.foot_site_ids, :2].clone()
+        env.step(a)
+        after = env.sim.site_xpos[:, env.foot_site_ids, :2]
+        assert torch.allclose(env.foot_xy_vel, (after - before) / env.dt, atol=1e-5)
+    assert env.foot_xy_vel.abs().max() > 0 and "feet_slide" in env.active_reward_names
+    env._reset(torch.tensor([True, False]), curriculum=False)
+    env.step(actions[0])
+    assert env.foot_xy_vel[0].abs().max() == 0 and env.foot_xy_vel[1].abs().max() > 0
+    off = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=2, levels=2)), "cpu")
+    off.step(actions[0])
+    assert off.foot_xy_vel.abs().max() == 0
+
+
 def test_heading_mode_turns_the_heading_error_into_a_clipped_yaw_rate_command():
     """``heading_command``: yaw-rate command = clip(0.5 * wrap(heading - yaw), +-yaw range), the
     error wrapped through +-pi, recomputed every step from the current pose; resamples draw headings."""

@@ -139,6 +139,26 @@ def test_mode_time_restarts_at_each_contact_change():
     assert last.tolist() == [[False, True]]
 
 
+def test_feet_slide_sums_the_planar_speed_of_the_feet_in_contact():
+    vel = torch.tensor([[[0.3, 0.4], [1.0, 0.0]], [[0.3, 0.4], [0.0, 2.0]]])  # (N, 2 feet, xy)
+    contact = torch.tensor([[True, False], [True, True]])
+    s = state(foot_xy_vel=vel, foot_contact=contact)
+    assert torch.allclose(R.feet_slide(s), torch.tensor([0.5, 2.5]))
+    assert R.feet_slide.needs == {"foot_xy_vel": None}
+
+
+def test_foot_velocity_is_the_step_difference_and_zero_after_a_reset():
+    """``gait.update_foot_velocity``: (xy - last) / dt for tracked worlds, 0 for a world just reset."""
+    from envs.mdp.gait import update_foot_velocity
+
+    vel, last = torch.zeros(2, 2, 2), torch.zeros(2, 2, 2)
+    tracked = torch.tensor([True, False])
+    xy = torch.tensor([[[0.01, 0.0], [0.0, -0.02]], [[5.0, 5.0], [5.0, 5.0]]])
+    update_foot_velocity(vel, last, tracked, xy, 0.02)
+    assert torch.allclose(vel[0], torch.tensor([[0.5, 0.0], [0.0, -1.0]])) and vel[1].abs().max() == 0
+    assert torch.equal(last, xy) and tracked.all()
+
+
 def test_contact_forces_and_collision():
     s = state(
         foot_forces=torch.tensor([[450.0, 300.0], [700.0, 0.0]]),

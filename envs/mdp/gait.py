@@ -1,4 +1,5 @@
-"""Gait clock, contact-phase mask I_p(t) and quintic swing-foot height reference (paper II.D).
+"""Gait clock, contact-phase mask I_p(t) and quintic swing-foot height reference (paper II.D), and
+the per-foot state that clock-free gait terms read (time in the contact mode, planar velocity).
 
 Phase ``p in [0, 1)`` runs at ``1 / cycle_time``. One cycle holds two double-support (DS) phases,
 each ``ds_fraction / 2`` of the cycle and centred on ``p = 0`` and ``p = 0.5``, and two
@@ -111,3 +112,15 @@ def update_mode_time(mode_time: torch.Tensor, last_contact: torch.Tensor, contac
     step), else ``mode_time + dt``; then ``last_contact`` takes ``contact``."""
     mode_time.copy_(torch.where(contact != last_contact, dt, mode_time + dt))
     last_contact.copy_(contact)
+
+
+def update_foot_velocity(
+    vel: torch.Tensor, last_xy: torch.Tensor, tracked: torch.Tensor, xy: torch.Tensor, dt: float
+) -> None:
+    """Advance, in place, each foot's planar velocity ``vel (N, 2, 2)`` [m/s]: the finite difference
+    of its position ``xy (N, 2, 2)`` over the control step ``dt`` from ``last_xy``, 0 for worlds whose
+    ``tracked (N,)`` is False (the first step after a reset, whose ``last_xy`` is the old episode's);
+    then ``last_xy`` takes ``xy`` and every world is tracked."""
+    vel.copy_(torch.where(tracked[:, None, None], (xy - last_xy) / dt, 0.0))
+    last_xy.copy_(xy)
+    tracked.fill_(True)

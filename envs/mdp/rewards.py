@@ -6,7 +6,7 @@ Terms read the per-step quantities the env computes once (all ``(N, ...)`` tenso
 ``dof_names`` (the J leg joints, action order), ``dof_vel``, ``dof_acc``, ``torques``, ``actions``,
 ``last_actions``, ``last_last_actions``, ``foot_forces (N,2)``, ``foot_contact (N,2)``,
 ``stance_mask (N,2)``, ``foot_height (N,2)``, ``swing_target (N,2)``, ``collision_forces (N,K)``,
-``terminated (N,)``; on request (``needs``) ``foot_mode_time (N,2)``.
+``terminated (N,)``; on request (``needs``) ``foot_mode_time (N,2)``, ``foot_xy_vel (N,2,2)``.
 The weights live in ``envs.config.RewardsCfg``.
 
 ``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel. A term that reads state the env
@@ -144,6 +144,19 @@ def feet_air_time(env, threshold: float = 0.4, min_command: float = 0.1) -> torc
 feet_air_time.needs = {"foot_mode_time": None}
 """What the term reads beyond the per-step state: the time each foot has held its contact state,
 which the env keeps only when an active term needs it (``RewardManager.needs``)."""
+
+
+def feet_slide(env) -> torch.Tensor:
+    """Isaac Lab's foot-slide term [m/s]: the sum over the feet in contact of their planar speed
+    (penalised: negative weight), so shuffling forward on sliding feet costs what it moves.
+    ``env.foot_xy_vel (N,2,2)`` is each foot's planar velocity over the last control step
+    (``envs.mdp.gait.update_foot_velocity``)."""
+    speed = torch.linalg.vector_norm(env.foot_xy_vel, dim=-1)  # (N, 2)
+    return (speed * env.foot_contact.float()).sum(dim=-1)
+
+
+feet_slide.needs = {"foot_xy_vel": None}
+"""The feet's planar velocity, which the env keeps only when an active term needs it."""
 
 
 def collision(env, threshold: float = 0.1) -> torch.Tensor:

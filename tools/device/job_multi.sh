@@ -35,6 +35,10 @@ RAMP=(--set 'env.terrain.stair_height=[0.0,0.2495]' --set 'env.terrain.obstacle_
 # Isaac Lab's biped air-time term, paid only when a move is commanded (weight 0.25 beside its tracking 1.0;
 # here 0.5 beside 2.0)
 AIR=(--set env.rewards.feet_air_time.weight=0.5)
+# Isaac Lab's foot-slide penalty (H1: -0.25 beside its tracking 1.0; here -0.5 beside 2.0), and both of its
+# biped terms together
+SLIDE=(--set env.rewards.feet_slide.weight=-0.5)
+BIPED=("${AIR[@]}" "${SLIDE[@]}")
 # exploration: the field's entropy bonus 0.01 (legged_gym, Isaac Lab, mjlab; the paper's table: 0.001) with
 # the action noise capped at its initial 1.0 (unbounded, 0.01 let it grow to 3.2 under the paper's table);
 # then also the field's update: clip 0.2, 5 epochs of 4 mini-batches (the paper's: 0.1, 2 of 6)
@@ -52,6 +56,8 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_turn_flat) TASK=casbot_teacher; SETS=("${TURN[@]}" "${FLAT[@]}") ;;                # the default + turns in place
     walk_ramp_rough) TASK=casbot_teacher; SETS=("${RAMP[@]}") ;;                            # the default, level 0 flatter
     walk_air_rough) TASK=casbot_teacher; SETS=("${AIR[@]}") ;;                              # the default + air time
+    walk_slide_rough) TASK=casbot_teacher; SETS=("${SLIDE[@]}") ;;                          # the default + foot slide
+    walk_biped_rough) TASK=casbot_teacher; SETS=("${BIPED[@]}") ;;                          # + air time + foot slide
     walk_ent_rough) TASK=casbot_teacher; SETS=("${ENT[@]}") ;;                              # + entropy 0.01, std <= 1
     walk_fieldppo_rough) TASK=casbot_teacher; SETS=("${FIELDPPO[@]}") ;;                    # + the field's PPO update
     # the actuator A/B under the paper's reward table (task casbot_teacher_paper: the table + source terms)
