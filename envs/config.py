@@ -120,8 +120,8 @@ class RewardsCfg:
     # Not in the paper's table, off: Isaac Lab's biped air-time term (weight 0.25 for H1, threshold
     # 0.4 s, paid only when a move is commanded). See envs.mdp.rewards.feet_air_time.
     feet_air_time: RewardTerm = _term(R.feet_air_time, 0.0, threshold=0.4, min_command=0.1)
-    # Not in the paper's table, off: Isaac Lab's foot-slide penalty (H1 rough: -0.25 beside its
-    # tracking 1.0). See envs.mdp.rewards.feet_slide.
+    # Not in the paper's table, off: after Isaac Lab's foot-slide penalty (H1 rough: -0.25 beside its
+    # tracking 1.0), over the control step. See envs.mdp.rewards.feet_slide.
     feet_slide: RewardTerm = _term(R.feet_slide, 0.0)
     scale_by_dt: bool = True
     """Multiply weights by the control dt (legged_gym convention)."""

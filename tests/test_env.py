@@ -448,6 +448,8 @@ def test_foot_mode_time_is_kept_only_for_the_air_time_term_and_restarts_on_reset
     assert "feet_air_time" in env.active_reward_names
     env._reset(torch.tensor([True, False]), curriculum=False)
     assert env.foot_mode_time[0].abs().max() == 0 and torch.allclose(env.foot_mode_time[1], expect[1])
+    env.step(actions[0])  # the reset world's first step: every foot starts a mode (dt)
+    assert torch.allclose(env.foot_mode_time[0], torch.full((2,), env.dt))
     off = CasbotLocomotionEnv(quiet(small(teacher_env_cfg(), num_envs=2, levels=2)), "cpu")
     off.step(actions[0])
     assert off.foot_mode_time.abs().max() == 0
@@ -467,6 +469,9 @@ def test_foot_velocity_is_kept_only_for_the_slide_term_and_zero_after_a_reset():
         after = env.sim.site_xpos[:, env.foot_site_ids, :2]
         assert torch.allclose(env.foot_xy_vel, (after - before) / env.dt, atol=1e-5)
     assert env.foot_xy_vel.abs().max() > 0 and "feet_slide" in env.active_reward_names
+    row = env.reward_breakdown()[env.active_reward_names.index("feet_slide")]  # weight x dt x term
+    hand = (env.foot_xy_vel.norm(dim=-1) * env.foot_contact.float()).sum(dim=-1)
+    assert torch.allclose(row, -0.5 * env.dt * hand, atol=1e-7)
     env._reset(torch.tensor([True, False]), curriculum=False)
     env.step(actions[0])
     assert env.foot_xy_vel[0].abs().max() == 0 and env.foot_xy_vel[1].abs().max() > 0

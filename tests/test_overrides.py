@@ -236,7 +236,7 @@ def test_every_device_job_spec_applies_to_its_task():
 
     script = (ROOT / "tools" / "device" / "job_multi.sh").read_text()
     table = script[script.index("FLAT=") : script.index("first=1")]
-    # a case pattern's first alternative (``walk_rough|walk_rough_*``)
+    # a case pattern's first alternative (``walk_rough|walk_rough_[0-9]*``)
     names = [line.split(")")[0].strip().split("|")[0] for line in table.splitlines() if ") TASK=" in line]
     assert {"walk_flat", "walk_mixfwd_flat", "walk_rough", "ab_default_rough"} <= set(names)
     loop = "; ".join(f'spec_for {n}; echo "{n}|$TASK|${{SETS[*]}}"' for n in names)

@@ -83,7 +83,7 @@ class RewardManager:
 
     def needs(self, state: str) -> bool:
         """Whether an active term reads ``state`` (its ``needs`` declaration names it), state the
-        env keeps only on request (``"foot_mode_time"``)."""
+        env keeps only on request (``"foot_mode_time"``, ``"foot_xy_vel"``)."""
         return any(state in getattr(t.func, "needs", {}) for t in self.active_terms)
 
     def max_per_s(self, name: str, dt: float) -> float:

@@ -11,7 +11,8 @@ The weights live in ``envs.config.RewardsCfg``.
 
 ``phi(e, w) = exp(-w ||e||^2)`` is the paper's tracking kernel. A term that reads state the env
 keeps only on request declares it in a ``needs`` attribute (``{state: param}``: the state and the
-parameter that configures it), so the env finds it by what it needs, not by the term's name.
+parameter that configures it, None when no parameter does), so the env finds it by what it needs,
+not by the term's name.
 """
 
 from __future__ import annotations
@@ -147,10 +148,12 @@ which the env keeps only when an active term needs it (``RewardManager.needs``).
 
 
 def feet_slide(env) -> torch.Tensor:
-    """Isaac Lab's foot-slide term [m/s]: the sum over the feet in contact of their planar speed
-    (penalised: negative weight), so shuffling forward on sliding feet costs what it moves.
-    ``env.foot_xy_vel (N,2,2)`` is each foot's planar velocity over the last control step
-    (``envs.mdp.gait.update_foot_velocity``)."""
+    """After Isaac Lab's foot-slide term [m/s]: the sum over the feet in contact of their planar
+    speed (penalised: negative weight), so shuffling forward on sliding feet costs what it moves.
+    Isaac Lab reads the instantaneous body velocity and a contact seen in any of the last physics
+    steps; here ``env.foot_xy_vel (N,2,2)`` is each foot site's mean planar velocity over the last
+    control step (``envs.mdp.gait.update_foot_velocity``) and the contact is the step's end
+    (``foot_contact``), so a touch-down step also counts the end of its swing."""
     speed = torch.linalg.vector_norm(env.foot_xy_vel, dim=-1)  # (N, 2)
     return (speed * env.foot_contact.float()).sum(dim=-1)
 

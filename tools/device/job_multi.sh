@@ -51,7 +51,7 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_mix_flat) TASK=casbot_teacher; SETS=("${ALLAXES[@]}" "${FLAT[@]}") ;;              # + command shares
     walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                           # the default recipe
     walk_mix_rough) TASK=casbot_teacher; SETS=("${ALLAXES[@]}" "${ROUGHWALK[@]}") ;;        # shares, heading, commanded promotion
-    walk_rough|walk_rough_*) TASK=casbot_teacher; SETS=() ;;  # the default, full curriculum (a suffix: another run of it)
+    walk_rough|walk_rough_[0-9]*) TASK=casbot_teacher; SETS=() ;;  # the default, full curriculum (walk_rough_2k: another run)
     walk_yaw2_flat) TASK=casbot_teacher; SETS=("${YAW2[@]}" "${FLAT[@]}") ;;                # the default + mjlab's yaw tracking
     walk_turn_flat) TASK=casbot_teacher; SETS=("${TURN[@]}" "${FLAT[@]}") ;;                # the default + turns in place
     walk_ramp_rough) TASK=casbot_teacher; SETS=("${RAMP[@]}") ;;                            # the default, level 0 flatter
