@@ -83,7 +83,9 @@ def bench_env(
 def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dict:
     """The captured step graphs (``env``, ``split``) give the same trajectory as the eager path.
 
-    Randomization, noise and pushes off, the same small action sequence on every env; also after
+    Randomization, noise and pushes off, every state the env keeps only on request switched on (the
+    reward terms' ``needs``: feet air time, foot slide, the filtered yaw rate), the same small action
+    sequence on every env; also after
     ``place_envs`` (eager work between replays). Returns ``{phase: {scope: max abs differences}}``
     against the eager path; ``eager_twin`` is a second eager env against the same reference: MuJoCo-
     Warp on a GPU is not bitwise repeatable (contact sums in atomics), so that row is the noise
@@ -97,6 +99,9 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
         cfg.num_envs, cfg.terrain.num_levels = num_envs, levels
         cfg.randomization.enabled = False
         cfg.observations.noise.enabled = False
+        cfg.rewards.feet_air_time.weight = 0.5
+        cfg.rewards.feet_slide.weight = -0.5
+        cfg.rewards.tracking_ang_vel.params["filter_s"] = 0.25
         cfg.sim.graph_scope = "physics" if scope == "eager_twin" else scope
         envs.append(make_env(task, cfg, device))
     g = torch.Generator(device=device).manual_seed(0)

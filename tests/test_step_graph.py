@@ -146,7 +146,7 @@ def test_whole_step_graph_matches_eager_path():
             assert r["graph_captured"], (phase, scope)
             assert r["done_fraction"] < 0.5, (phase, scope, r)
             assert r["qpos_moved"] > 1e-4, (phase, scope, r)  # the state really advanced under replay
-            for k in ("max_abs_qpos", "max_abs_policy_obs", "max_abs_base_lin_vel_attr"):
+            for k in ("max_abs_qpos", "max_abs_policy_obs", "max_abs_base_lin_vel_attr", "max_abs_reward"):
                 assert r[k] <= max(1e-3, 10.0 * floor[k]), (phase, scope, k, r[k], floor[k])
 
 
