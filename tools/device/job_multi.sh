@@ -4,7 +4,9 @@
 #   T0=$(date +%s) BUDGET=540 RUNS="ab_default_rough" NE=8192 bash tools/device/job_multi.sh
 # On a short lease: PACK_S=30 reserves 15 s less for packing. The Warp cache is not packed (four runs fill
 # the 8 files a call returns); NO_CACHE=0 packs it.
-# Specs: the actuator and reward A/B of docs/actuators.md (4096 envs each, side by side on one card).
+# Specs (spec_for below): the default recipe's ladder and its rungs (walk_*; docs/results.md, "The default
+# recipe"), the actuator and reward A/B of docs/actuators.md (ab_*), and the TMP student of $TEACHER.
+# One NE for every run of a call.
 source tools/device/common.sh
 NE=${NE:-4096}
 RUNS=${RUNS:-"ab_stiff_src_rough ab_fullcmd_rough"}
