@@ -54,9 +54,8 @@ def flat_runner_cfg() -> RunnerCfg:
 
 
 def paper_runner_cfg() -> RunnerCfg:
-    cfg = teacher_runner_cfg()
-    cfg.experiment_name = "casbot_teacher_paper"
-    return cfg
+    """The teacher under the paper's algorithm table (the ``PPOCfg`` defaults, unbounded noise)."""
+    return RunnerCfg(experiment_name="casbot_teacher_paper")
 
 
 @dataclass(frozen=True)

@@ -14,9 +14,12 @@ Baselines of the paper's comparison (III.B; same env, same network scale, same s
 - ROA: PPO with ``ROAActor`` + ``ROA`` (latent regularisation schedule, adaptation module,
   periodic adapted rollouts; see ``tmp_rsl.algorithms.roa``).
 
-Algorithm table: batch = num_envs x 24 steps, mini-batch = num_envs x 4 steps (6 mini-batches),
-lambda_v 1.0, lambda_e 0.001, lr 1e-3 (adaptive teacher / fixed student), KL 0.01, clip 0.1,
-max grad norm 1.0, epochs 2 (teacher) / 4 (student), gamma 0.995, GAE lambda 0.95.
+Algorithm table (the ``PPOCfg`` defaults): batch = num_envs x 24 steps, mini-batch = num_envs x 4
+steps (6 mini-batches), lambda_v 1.0, lambda_e 0.001, lr 1e-3 (adaptive teacher / fixed student),
+KL 0.01, clip 0.1, max grad norm 1.0, epochs 2 (teacher) / 4 (student), gamma 0.995, GAE lambda 0.95.
+The runs that learn from scratch with PPO (teacher, oracle, baseline, TS teacher, ROA) train under
+the field's update instead (:func:`walking_update`); the paper's table trains as
+``casbot_teacher_paper``, and the students keep their own.
 """
 
 from __future__ import annotations
@@ -270,8 +273,32 @@ class RunnerCfg:
         return copy.deepcopy(d)
 
 
+WALKING_STD_RANGE = [0.05, 1.0]
+"""Bounds of the action noise under :func:`walking_update` (the initial std is the upper bound)."""
+
+
+def walking_update(cfg: RunnerCfg) -> RunnerCfg:
+    """The PPO update of the default recipe (edits ``cfg`` in place and returns it): the field's
+    values (legged_gym, Isaac Lab, mjlab) in place of the paper's table: clip 0.2 (paper 0.1), 5
+    epochs (2) of 4 mini-batches (6), entropy bonus 0.01 (0.001), with the action noise bounded to
+    ``WALKING_STD_RANGE`` (unbounded, entropy 0.01 let it grow to 3.2; the bound is kept learnable
+    by ``tmp_rsl.runners.std_projection``).
+
+    Measured on one H200, four teachers from scratch side by side on the full curriculum, 2048 envs
+    each (``docs/results.md``, "The PPO update"): at ~700 iterations speed / command in training
+    0.30 against 0.02 for the paper's update, ``tracking_lin_vel`` 1.40 against 1.10 of 2.0,
+    episodes of 975 against 645 of 1000 steps; the entropy bonus and the bound alone, under the
+    paper's clip and epochs, fell within 2 s (episodes of ~120 steps at 874 iterations)."""
+    alg = cfg.algorithm
+    alg.clip_param, alg.num_learning_epochs, alg.num_mini_batches = 0.2, 5, 4
+    alg.entropy_coef = 0.01
+    cfg.actor["distribution_cfg"]["std_range"] = list(WALKING_STD_RANGE)
+    return cfg
+
+
 def teacher_runner_cfg() -> RunnerCfg:
-    return RunnerCfg()
+    """The TMP teacher under the default recipe's update (:func:`walking_update`)."""
+    return walking_update(RunnerCfg())
 
 
 def student_runner_cfg() -> RunnerCfg:
@@ -289,29 +316,35 @@ STUDENT_DIMS = [1440, 768, 256]
 
 
 def oracle_runner_cfg() -> RunnerCfg:
-    return RunnerCfg(
-        max_iterations=10000,
-        experiment_name="casbot_oracle",
-        obs_groups={"actor": ["critic"], "critic": ["critic"]},
-        actor=_actor(TEACHER_DIMS),
+    return walking_update(
+        RunnerCfg(
+            max_iterations=10000,
+            experiment_name="casbot_oracle",
+            obs_groups={"actor": ["critic"], "critic": ["critic"]},
+            actor=_actor(TEACHER_DIMS),
+        )
     )
 
 
 def baseline_runner_cfg() -> RunnerCfg:
-    return RunnerCfg(
-        max_iterations=10000,
-        experiment_name="casbot_baseline",
-        obs_groups={"actor": ["policy"], "critic": ["critic"]},
-        actor=_actor(STUDENT_DIMS),
+    return walking_update(
+        RunnerCfg(
+            max_iterations=10000,
+            experiment_name="casbot_baseline",
+            obs_groups={"actor": ["policy"], "critic": ["critic"]},
+            actor=_actor(STUDENT_DIMS),
+        )
     )
 
 
 def ts_teacher_runner_cfg() -> RunnerCfg:
-    return RunnerCfg(
-        max_iterations=3000,
-        experiment_name="casbot_ts_teacher",
-        obs_groups={"actor": ["policy", "privileged"], "critic": ["critic"]},
-        actor=_encoder_actor(TEACHER_DIMS, ["privileged"], None, 1.0),
+    return walking_update(
+        RunnerCfg(
+            max_iterations=3000,
+            experiment_name="casbot_ts_teacher",
+            obs_groups={"actor": ["policy", "privileged"], "critic": ["critic"]},
+            actor=_encoder_actor(TEACHER_DIMS, ["privileged"], None, 1.0),
+        )
     )
 
 
@@ -326,10 +359,12 @@ def ts_student_runner_cfg() -> RunnerCfg:
 
 
 def roa_runner_cfg() -> RunnerCfg:
-    return RunnerCfg(
-        max_iterations=10000,
-        experiment_name="casbot_roa",
-        obs_groups={"actor": ["policy", "privileged"], "critic": ["critic"]},
-        algorithm=ROACfg(),
-        actor=_roa_actor(STUDENT_DIMS),
+    return walking_update(
+        RunnerCfg(
+            max_iterations=10000,
+            experiment_name="casbot_roa",
+            obs_groups={"actor": ["policy", "privileged"], "critic": ["critic"]},
+            algorithm=ROACfg(),
+            actor=_roa_actor(STUDENT_DIMS),
+        )
     )

@@ -60,7 +60,8 @@ def commanded_walking(cfg: EnvCfg) -> EnvCfg:
     against 0.24 at ~2200 iterations; with the command shares and the forward-axis curriculum
     against the same rewards without them, at ~1400 iterations: forward range 1.1 against 0.5 m/s,
     held 1.0 m/s followed at 0.85 against 0.62. The table itself stays the dataclass defaults
-    (``envs.config``, ``casbot_se_env_cfg``), trained by the task ``casbot_teacher_paper``."""
+    (``envs.config``, ``casbot_se_env_cfg``), trained by the task ``casbot_teacher_paper``. The
+    recipe's PPO update is the agent side's: ``cfg.agents.walking_update``."""
     r = cfg.rewards
     for name in (
         "base_height",

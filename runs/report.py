@@ -1,7 +1,7 @@
 """What an evaluation writes and reads back: training curves, aggregation over runs, table, plots.
 
-- ``scalar_curve`` / ``terrain_level_curve``: a TensorBoard scalar of a run over all its event files
-  (Fig. 4 reads ``/terrain/level``); ``write_training_curves`` plots the main training curves;
+- ``scalar_curve`` / ``scalar_curves`` / ``terrain_level_curve``: TensorBoard scalars of a run over
+  all its event files (Fig. 4 reads ``/terrain/level``); ``write_training_curves`` plots the main training curves;
 - ``aggregate``: per method, mean +- std over its runs of the final terrain level and of each
   metric per terrain type; ``write_table`` (``table.md``: methods side by side and the change of
   TMP relative to TS and ROA in %) and ``write_plots`` (``terrain_level.png``, ``tracking_error.png``,
@@ -79,16 +79,22 @@ def scalar_curve(run_dir: Path, tag: str) -> tuple[list[int], list[float]]:
 
     A resumed run writes a new event file; later files win where iterations repeat.
     """
+    return scalar_curves(run_dir, [tag])[tag]
+
+
+def scalar_curves(run_dir: Path, tags: list[str]) -> dict[str, tuple[list[int], list[float]]]:
+    """:func:`scalar_curve` of each tag, reading every event file once (a file takes seconds to parse)."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    points: dict[int, float] = {}
+    points: dict[str, dict[int, float]] = {t: {} for t in tags}
     for f in sorted(run_dir.glob("events.out.tfevents.*"), key=lambda p: p.stat().st_mtime):
         acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
         acc.Reload()
-        if tag in acc.Tags().get("scalars", []):
-            points.update({e.step: float(e.value) for e in acc.Scalars(tag)})
-    steps = sorted(points)
-    return steps, [points[k] for k in steps]
+        have = set(acc.Tags().get("scalars", []))
+        for tag in tags:
+            if tag in have:
+                points[tag].update({e.step: float(e.value) for e in acc.Scalars(tag)})
+    return {t: (sorted(p), [p[k] for k in sorted(p)]) for t, p in points.items()}
 
 
 def terrain_level_curve(run_dir: Path, tag: str = "/terrain/level") -> tuple[list[int], list[float]]:
@@ -112,9 +118,10 @@ def write_training_curves(runs: list[tuple[str, Path]], path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(2, 2, figsize=(10, 7))
+    curves = [(name, scalar_curves(run_dir, [t for t, _ in TRAINING_CURVES])) for name, run_dir in runs]
     for ax, (tag, label) in zip(axes.flat, TRAINING_CURVES, strict=True):
-        for name, run_dir in runs:
-            it, v = scalar_curve(run_dir, tag)
+        for name, by_tag in curves:
+            it, v = by_tag[tag]
             if it:
                 ax.plot(it, v, label=name)
         ax.set_title(label, fontsize=10)

@@ -182,7 +182,7 @@ def test_ts_student_imitates_teacher_actions_and_latent(envs):
 
     teacher0 = [p.clone() for p in alg.teacher.parameters()]
     e0 = errors()
-    for _ in range(4):
+    for _ in range(8):  # Adam's first steps on these 32 samples may overshoot before the errors fall
         st.observations.copy_(saved[0])
         st.privileged_actions.copy_(saved[1])
         st.step = saved[2]

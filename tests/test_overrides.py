@@ -162,7 +162,35 @@ def test_action_std_range_bounds_the_policy_noise_and_is_recorded(tmp_path):
         assert torch.allclose(policy.output_std, torch.full_like(policy.output_std, want))
     cfg = json.loads((log_dir / "config.json").read_text())
     assert cfg["agent"]["actor"]["distribution_cfg"]["std_range"] == [0.2, 1.0]
-    assert teacher_runner_cfg().actor["distribution_cfg"]["std_range"] == [1e-6, 1e6]  # rsl-rl's default: no bound
+    assert teacher_runner_cfg().actor["distribution_cfg"]["std_range"] == [0.05, 1.0]  # the recipe's bound
+
+
+def test_runs_from_scratch_train_under_the_fields_update_and_the_paper_preset_keeps_the_table(tmp_path):
+    """The default recipe's PPO update (``cfg.agents.walking_update``) reaches rsl-rl's PPO and the run
+    record for the teacher and every baseline that learns from scratch with PPO; the paper's preset
+    and the students keep the paper's algorithm table and unbounded noise."""
+    from cfg import get_task
+
+    field = {"clip_param": 0.2, "num_learning_epochs": 5, "num_mini_batches": 4, "entropy_coef": 0.01}
+    paper = {"clip_param": 0.1, "num_learning_epochs": 2, "num_mini_batches": 6, "entropy_coef": 0.001}
+    scratch = ("teacher", "teacher_flat", "oracle", "baseline", "ts_teacher", "roa")
+    for name in scratch:
+        d = get_task(f"casbot_{name}").agent_cfg().to_dict()
+        assert {k: d["algorithm"][k] for k in field} == field, name
+        assert d["actor"]["distribution_cfg"]["std_range"] == [0.05, 1.0], name
+    d = get_task("casbot_teacher_paper").agent_cfg().to_dict()
+    assert {k: d["algorithm"][k] for k in paper} == paper
+    assert d["actor"]["distribution_cfg"]["std_range"] == [1e-6, 1e6]  # rsl-rl's default: no bound
+    student = get_task("casbot_student").agent_cfg().to_dict()
+    assert (student["algorithm"]["clip_param"], student["algorithm"]["num_learning_epochs"]) == (0.1, 4)
+    assert student["actor"]["distribution_cfg"]["std_range"] == [1e-6, 1e6]
+    # what the runner builds: rsl-rl's PPO with these values, and the bound in the record
+    args = train.parse_args(["--task", "casbot_teacher", "--run_name", "w", "--log_root", str(tmp_path)] + ARGS)
+    runner, log_dir, _ = build(args)
+    alg = runner.alg
+    assert (alg.clip_param, alg.num_learning_epochs, alg.num_mini_batches, alg.entropy_coef) == (0.2, 5, 4, 0.01)
+    rec = json.loads((log_dir / "config.json").read_text())["agent"]
+    assert rec["algorithm"]["clip_param"] == 0.2 and rec["actor"]["distribution_cfg"]["std_range"] == [0.05, 1.0]
 
 
 def test_a_std_outside_its_range_is_projected_into_it_and_keeps_learning(tmp_path):

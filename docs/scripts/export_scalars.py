@@ -4,7 +4,7 @@
     python docs/scripts/export_scalars.py LABEL=RUN_DIR [LABEL=RUN_DIR ...] --card "NVIDIA H100" \\
         --command "tools/device/job_multi.sh, RUNS=..." --out docs/bench/h100_training_ab.json
 
-Every ``--every``-th iteration of every scalar tag the runs logged (``runs.report.scalar_curve``).
+Every ``--every``-th iteration of every scalar tag the runs logged (``runs.report.scalar_curves``).
 """
 
 import argparse
@@ -12,7 +12,7 @@ import datetime
 import json
 from pathlib import Path
 
-from runs.report import scalar_curve
+from runs.report import scalar_curves
 
 
 def run_tags(run_dir: Path) -> list[str]:
@@ -43,8 +43,7 @@ def main() -> None:
         if not sep or not run.is_dir():
             p.error(f"{spec!r}: expected LABEL=RUN_DIR with an existing folder")
         curves = {}
-        for tag in run_tags(run):
-            steps, values = scalar_curve(run, tag)
+        for tag, (steps, values) in scalar_curves(run, run_tags(run)).items():
             keep = [(s, round(v, 6)) for s, v in zip(steps, values, strict=True) if s % a.every == 0 or s == steps[-1]]
             if keep:
                 curves[tag] = keep

@@ -36,32 +36,41 @@ TURN=(--set env.commands.turning_share=0.1)  # a tenth of the draws turn in plac
 RAMP=(--set 'env.terrain.stair_height=[0.0,0.2495]' --set 'env.terrain.obstacle_height=[0.0,0.24]')
 # Isaac Lab's biped air-time term, paid only when a move is commanded (weight 0.25 beside its tracking 1.0;
 # here 0.5 beside 2.0)
+# the heightfield with a level 0 that is all flat (no steps, obstacles or noise at level 0; the rough
+# columns keep their slopes higher up, without noise): the heightfield's contact against the plane's
+HFFLAT=("${RAMP[@]}" --set env.terrain.rough_noise=0.0)
 AIR=(--set env.rewards.feet_air_time.weight=0.5)
 # Isaac Lab's foot-slide penalty (H1: -0.25 beside its tracking 1.0; here -0.5 beside 2.0), and both of its
 # biped terms together
 SLIDE=(--set env.rewards.feet_slide.weight=-0.5)
 BIPED=("${AIR[@]}" "${SLIDE[@]}")
-# exploration: the field's entropy bonus 0.01 (legged_gym, Isaac Lab, mjlab; the paper's table: 0.001) with
-# the action noise capped at its initial 1.0 (unbounded, 0.01 let it grow to 3.2 under the paper's table);
-# then also the field's update: clip 0.2, 5 epochs of 4 mini-batches (the paper's: 0.1, 2 of 6)
-ENT=(--set agent.algorithm.entropy_coef=0.01 --set 'agent.actor.distribution_cfg.std_range=[0.05,1.0]')
-FIELDPPO=("${ENT[@]}" --set agent.algorithm.clip_param=0.2 --set agent.algorithm.num_learning_epochs=5
-          --set agent.algorithm.num_mini_batches=4)
+# the paper's algorithm table in place of the default's update (cfg.agents.walking_update: clip 0.2, 5 epochs
+# of 4 mini-batches, entropy 0.01, noise in [0.05, 1.0]): clip 0.1, 2 epochs of 6, entropy 0.001, unbounded
+# noise. The ladder's runs (walk_flat ... walk_ramp_rough) trained under it, and their specs keep it.
+PAPERPPO=(--set agent.algorithm.clip_param=0.1 --set agent.algorithm.num_learning_epochs=2
+          --set agent.algorithm.num_mini_batches=6 --set agent.algorithm.entropy_coef=0.001
+          --set 'agent.actor.distribution_cfg.std_range=[1e-6,1e6]')
+# the field's entropy bonus and the noise bound alone, under the paper's clip and epochs
+ENT=("${PAPERPPO[@]}" --set agent.algorithm.entropy_coef=0.01 --set 'agent.actor.distribution_cfg.std_range=[0.05,1.0]')
+# the default's clip and epochs alone: the paper's entropy bonus 0.001 and unbounded noise
+NOENT=(--set agent.algorithm.entropy_coef=0.001 --set 'agent.actor.distribution_cfg.std_range=[1e-6,1e6]')
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
-    walk_flat) TASK=casbot_teacher; SETS=("${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
-    walk_mix_flat) TASK=casbot_teacher; SETS=("${ALLAXES[@]}" "${FLAT[@]}") ;;              # + command shares
-    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                           # the default recipe
-    walk_mix_rough) TASK=casbot_teacher; SETS=("${ALLAXES[@]}" "${ROUGHWALK[@]}") ;;        # shares, heading, commanded promotion
+    walk_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
+    walk_mix_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;              # + shares
+    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${FLAT[@]}") ;;            # + forward curriculum
+    walk_mix_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${ALLAXES[@]}" "${ROUGHWALK[@]}") ;;  # + heading
+    walk_paperppo_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}") ;;            # full curriculum, paper's update
+    walk_ramp_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${RAMP[@]}") ;;           # + level 0 flatter
+    walk_hfflat_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${HFFLAT[@]}") ;;       # + level 0 all flat
+    walk_ent_rough) TASK=casbot_teacher; SETS=("${ENT[@]}") ;;                      # + entropy 0.01, std <= 1
+    walk_noent_rough) TASK=casbot_teacher; SETS=("${NOENT[@]}") ;;                  # the default - entropy, bound
     walk_rough|walk_rough_[0-9]*) TASK=casbot_teacher; SETS=() ;;  # the default, full curriculum (walk_rough_2k: another run)
     walk_yaw2_flat) TASK=casbot_teacher; SETS=("${YAW2[@]}" "${FLAT[@]}") ;;                # the default + mjlab's yaw tracking
     walk_turn_flat) TASK=casbot_teacher; SETS=("${TURN[@]}" "${FLAT[@]}") ;;                # the default + turns in place
-    walk_ramp_rough) TASK=casbot_teacher; SETS=("${RAMP[@]}") ;;                            # the default, level 0 flatter
     walk_air_rough) TASK=casbot_teacher; SETS=("${AIR[@]}") ;;                              # the default + air time
     walk_slide_rough) TASK=casbot_teacher; SETS=("${SLIDE[@]}") ;;                          # the default + foot slide
     walk_biped_rough) TASK=casbot_teacher; SETS=("${BIPED[@]}") ;;                          # + air time + foot slide
-    walk_ent_rough) TASK=casbot_teacher; SETS=("${ENT[@]}") ;;                              # + entropy 0.01, std <= 1
-    walk_fieldppo_rough) TASK=casbot_teacher; SETS=("${FIELDPPO[@]}") ;;                    # + the field's PPO update
     # the actuator A/B under the paper's reward table (task casbot_teacher_paper: the table + source terms)
     ab_stiff_flat) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
     ab_table_flat) TASK=casbot_teacher_paper; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table

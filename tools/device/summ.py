@@ -1,4 +1,4 @@
-"""Print key training scalars of run folders (TensorBoard events, read by ``runs.report.scalar_curve``)
+"""Print key training scalars of run folders (TensorBoard events, read by ``runs.report.scalar_curves``)
 at a few iterations, as a table in the device call's output.
 
 usage: python tools/device/summ.py RUN_DIR [RUN_DIR ...]
@@ -7,7 +7,7 @@ usage: python tools/device/summ.py RUN_DIR [RUN_DIR ...]
 import sys
 from pathlib import Path
 
-from runs.report import scalar_curve
+from runs.report import scalar_curves
 
 TAGS = [
     "Train/mean_episode_length",
@@ -34,7 +34,7 @@ TAGS = [
 MARKS = [100, 200, 300, 400, 600, 800, 1000, 1200, 1500, 2000, 2500, 3000]
 
 for run in sys.argv[1:]:
-    curves = {t: dict(zip(*scalar_curve(Path(run), t), strict=True)) for t in TAGS}
+    curves = {t: dict(zip(*c, strict=True)) for t, c in scalar_curves(Path(run), TAGS).items()}
     curves = {t: c for t, c in curves.items() if c}
     if not curves:
         print(run, "no scalars")
