@@ -91,7 +91,7 @@ TASKS: dict[str, Task] = {
             paper_teacher_env_cfg,
             paper_runner_cfg,
             False,
-            "TMP teacher under the paper's reward table",
+            "TMP teacher under the paper's reward and algorithm tables",
             method="teacher_paper",
         ),
         Task(

@@ -129,7 +129,7 @@ class TMPStudentCfg(PPOCfg):
     one CUDA graph and replay it over static mini-batch buffers (CUDA, one GPU, fixed learning rate
     only; elsewhere ignored). The static-buffer path is tested equal to the eager one on the CPU;
     on an H100 it captures and saves 5 % of the learning phase alone, and with
-    ``use_mixed_precision`` the student iteration is 1.25x the teacher's (docs/results.md,
+    ``use_mixed_precision`` the student iteration is 1.25x the teacher's under the paper's update (docs/results.md,
     "Throughput"). A capture that fails warns and the update goes on eagerly (same step, no graph)."""
 
 
@@ -285,10 +285,10 @@ def walking_update(cfg: RunnerCfg) -> RunnerCfg:
     by ``tmp_rsl.runners.std_projection``).
 
     Measured on one H200, four teachers from scratch side by side on the full curriculum, 2048 envs
-    each (``docs/results.md``, "The PPO update"): at ~700 iterations speed / command in training
-    0.30 against 0.02 for the paper's update, ``tracking_lin_vel`` 1.40 against 1.10 of 2.0,
+    each (``docs/results.md``, "The PPO update"): speed / command in training 0.30 at 698 iterations
+    against 0.02 at 939 for the paper's update, ``tracking_lin_vel`` 1.40 against 1.10 of 2.0,
     episodes of 975 against 645 of 1000 steps; the entropy bonus and the bound alone, under the
-    paper's clip and epochs, fell within 2 s (episodes of ~120 steps at 874 iterations)."""
+    paper's clip and epochs, fell within ~2.5 s (episodes of ~120 steps at 874 iterations)."""
     alg = cfg.algorithm
     alg.clip_param, alg.num_learning_epochs, alg.num_mini_batches = 0.2, 5, 4
     alg.entropy_coef = 0.01

@@ -25,6 +25,9 @@ Reading rules:
     env_cfg = env_from_record(read_record(run_dir)["env"], get_task(task).env_cfg(), source=...)
 
 Round trip: ``env_from_record(jsonable(asdict(cfg))) == cfg``.
+
+``update_from_record`` reads the ``agent`` section's algorithm and action noise back into a task's
+``RunnerCfg`` by the same rules (a resume keeps the update its run trained with).
 """
 
 from __future__ import annotations
@@ -232,3 +235,33 @@ def env_from_record(record: dict, default: Any = None, source: str = "the record
 
         default = casbot_se_env_cfg()
     return from_record(record, default, "env", source)
+
+
+NOISE_KEYS = ("init_std", "std_type", "std_range")
+"""The action-noise settings of a model's ``distribution_cfg`` that :func:`update_from_record` restores."""
+
+
+def update_from_record(record: dict, agent: Any, source: str = "the record") -> Any:
+    """``agent`` (the task's ``RunnerCfg``, edited in place and returned) with the update a run
+    recorded (its ``config.json`` ``agent`` section): every field of the algorithm, and each model's
+    action-noise settings (``distribution_cfg``'s ``init_std``, ``std_type``, ``std_range``). A
+    resumed run so trains on as it did when a task's defaults have changed since it was recorded
+    (``cfg.agents.walking_update``). The networks come from the task (the checkpoint fixes them).
+
+    The algorithm is read by the rules of :func:`from_record` (an unknown key raises
+    ``RecordError``, a missing one warns); ``symmetry_cfg``, recorded only when on, is the task's
+    where absent."""
+    alg = record.get("algorithm")
+    if isinstance(alg, dict):
+        alg = dict(alg)
+        if "symmetry_cfg" not in alg and hasattr(agent.algorithm, "symmetry_cfg"):
+            alg["symmetry_cfg"] = dataclasses.asdict(agent.algorithm.symmetry_cfg)
+        agent.algorithm = from_record(alg, agent.algorithm, "agent.algorithm", source)
+    for name in ("actor", "critic", "student"):
+        model, recorded = getattr(agent, name, None), record.get(name)
+        if not (isinstance(model, dict) and isinstance(recorded, dict)):
+            continue
+        dist, rdist = model.get("distribution_cfg"), recorded.get("distribution_cfg")
+        if isinstance(dist, dict) and isinstance(rdist, dict):
+            dist.update({k: copy.deepcopy(rdist[k]) for k in NOISE_KEYS if k in rdist})
+    return agent

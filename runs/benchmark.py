@@ -196,6 +196,8 @@ VARIANTS = {
     "bf16": {"use_mixed_precision": True},
     "graph": {"cuda_graph_update": True},
     "sym": {},  # agent.symmetric_actor (the actor runs its mirrored pair batch): see runner_cfg
+    # the teacher under the paper's algorithm table (the default: cfg.agents.walking_update, 5 x 4 mini-batches)
+    "paper_update": {"clip_param": 0.1, "num_learning_epochs": 2, "num_mini_batches": 6, "entropy_coef": 0.001},
 }
 """Algorithm overrides a ``--student_variants`` / ``--teacher_variants`` name may combine with ``+``."""
 
@@ -209,6 +211,8 @@ def variant_overrides(name: str, student: bool) -> dict:
             raise RunError(f"unknown variant {part!r} (known: {', '.join(VARIANTS)})")
         if part in ("gp_teacher", "graph") and not student:
             raise RunError(f"{part} is a student (TMPStudent) variant")
+        if part == "paper_update" and student:
+            raise RunError(f"{part} is a teacher variant (the students keep the paper's update)")
         out.update(VARIANTS[part])
     return out
 

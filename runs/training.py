@@ -178,12 +178,20 @@ def base_env_cfg(opts: TrainOptions, task: Task, recorded: dict, defaults: dict,
 
 
 def apply_sets(opts: TrainOptions, task: Task, env_cfg: EnvCfg, recorded: dict) -> tuple[RunnerCfg, list[str]]:
-    """The agent config and the run's ``--set`` items: the task's agent config with the record's
-    ``agent.*`` items replayed, then ``opts.overrides`` on env and agent (a later item wins).
+    """The agent config and the run's ``--set`` items: the task's agent config with, for a resumed
+    run, the update it recorded (``cfg.records.update_from_record``: algorithm and action noise, so
+    a changed task default does not change a run under way) and the record's ``agent.*`` items
+    replayed, then ``opts.overrides`` on env and agent (a later item wins).
     Returns ``(agent_cfg, items)``, the record's items followed by this command's in canonical form."""
     from cfg.overrides import OverrideError, apply_overrides
+    from cfg.records import RecordError, update_from_record
 
     agent_cfg = task.agent_cfg()
+    if recorded.get("agent"):
+        try:
+            update_from_record(recorded["agent"], agent_cfg, source=f"--load_run {opts.load_run}: config.json")
+        except RecordError as e:
+            raise RunError(str(e)) from e
     trained = [o for o in recorded.get("overrides", []) if o.startswith("agent.")]
     try:
         apply_overrides({"agent": agent_cfg}, trained)

@@ -157,6 +157,8 @@ def test_ts_student_imitates_teacher_actions_and_latent(envs):
     """DAgger on a fixed rollout: action and latent errors fall; the teacher stays frozen."""
     from tmp_rsl.runners import TMPRunner
 
+    torch.manual_seed(0)  # the student's init and the rollout's draws, whatever the earlier tests used
+
     env = envs("casbot_ts_student")
     cfg = get_task("casbot_ts_student").agent_cfg().to_dict()
     cfg["num_steps_per_env"] = 8
@@ -182,7 +184,7 @@ def test_ts_student_imitates_teacher_actions_and_latent(envs):
 
     teacher0 = [p.clone() for p in alg.teacher.parameters()]
     e0 = errors()
-    for _ in range(8):  # Adam's first steps on these 32 samples may overshoot before the errors fall
+    for _ in range(8):  # on 32 samples the first updates can raise the action error before it falls
         st.observations.copy_(saved[0])
         st.privileged_actions.copy_(saved[1])
         st.step = saved[2]

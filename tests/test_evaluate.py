@@ -208,6 +208,30 @@ def test_training_curves_from_logs_only(runs, tmp_path):
     assert terrain_level_curve(run)[0] == [0]  # one logged iteration
 
 
+def test_scalar_curves_merge_event_files_later_wins(tmp_path):
+    """A resumed run's second event file repeats iterations: its values win; several tags in one
+    pass equal the per-tag reader; a tag no file has is empty."""
+    import os
+
+    from torch.utils.tensorboard import SummaryWriter
+
+    from runs.report import scalar_curve, scalar_curves
+
+    for i, (steps, offset) in enumerate(((range(0, 5), 0.0), (range(3, 7), 100.0))):
+        w = SummaryWriter(log_dir=str(tmp_path), filename_suffix=f".{i}")
+        for k in steps:
+            w.add_scalar("a", k + offset, k)
+            w.add_scalar("b", -k, k)
+        w.close()
+        f = max(tmp_path.glob("events.out.tfevents.*"), key=lambda p: p.stat().st_mtime_ns)
+        os.utime(f, (1e9 + 10 * i, 1e9 + 10 * i))  # file order by modification time, as written
+    curves = scalar_curves(tmp_path, ["a", "b", "missing"])
+    assert curves["a"] == ([0, 1, 2, 3, 4, 5, 6], [0.0, 1.0, 2.0, 103.0, 104.0, 105.0, 106.0])
+    assert curves["b"] == ([0, 1, 2, 3, 4, 5, 6], [0.0, -1.0, -2.0, -3.0, -4.0, -5.0, -6.0])
+    assert curves["missing"] == ([], [])
+    assert scalar_curve(tmp_path, "a") == curves["a"]
+
+
 def test_seed_expansion():
     specs = ["tmp=logs/casbot_student/s{seed}", "roa=logs/casbot_roa/fixed"]
     assert expand_seeds(specs, ["0", "1"]) == [

@@ -193,6 +193,51 @@ def test_runs_from_scratch_train_under_the_fields_update_and_the_paper_preset_ke
     assert rec["algorithm"]["clip_param"] == 0.2 and rec["actor"]["distribution_cfg"]["std_range"] == [0.05, 1.0]
 
 
+def test_bench_paper_update_variant_times_the_teacher_under_the_papers_table():
+    """``bench.py --teacher_variants paper_update`` times the teacher with the paper's epochs and
+    mini-batches (the documented iteration timings); students refuse it."""
+    from cfg import paper_runner_cfg
+    from cfg.agents import teacher_runner_cfg
+    from runs.benchmark import runner_cfg, variant_overrides
+
+    keys = ("clip_param", "num_learning_epochs", "num_mini_batches", "entropy_coef")
+    paper = paper_runner_cfg().to_dict()["algorithm"]
+    got = runner_cfg(teacher_runner_cfg, "paper_update")["algorithm"]
+    assert {k: got[k] for k in keys} == {k: paper[k] for k in keys}
+    assert runner_cfg(teacher_runner_cfg, "default")["algorithm"]["num_learning_epochs"] == 5
+    with pytest.raises(RunError, match="teacher variant"):
+        variant_overrides("paper_update", student=True)
+
+
+def test_a_resumed_run_keeps_the_update_it_recorded_when_the_task_default_changes(tmp_path):
+    """A run recorded under other defaults (here: the paper's update, as runs from before
+    ``walking_update`` recorded it, with no ``--set`` items) resumes under its recorded algorithm and
+    action noise, and its config.json keeps them; a ``--set`` of the resume goes on top."""
+    root = str(tmp_path)
+    args = train.parse_args(["--task", "casbot_teacher", "--run_name", "old", "--log_root", root] + ARGS)
+    runner, log_dir, _ = build(args)
+    runner.learn_for(1)
+    record = json.loads((log_dir / "config.json").read_text())
+    assert record["overrides"] == []
+    record["agent"]["algorithm"].update(clip_param=0.1, num_learning_epochs=2, num_mini_batches=6, entropy_coef=0.001)
+    record["agent"]["actor"]["distribution_cfg"]["std_range"] = [1e-6, 1e6]
+    (log_dir / "config.json").write_text(json.dumps(record))
+    resume = ["--task", "casbot_teacher", "--resume", "--load_run", "old", "--log_root", root] + ARGS
+    resumed, _, _ = build(train.parse_args(resume))
+    alg = resumed.alg
+    assert (alg.clip_param, alg.num_learning_epochs, alg.num_mini_batches, alg.entropy_coef) == (0.1, 2, 6, 0.001)
+    assert resumed.alg.actor.distribution.std_range == [1e-6, 1e6]
+    assert train.main(resume + ["--set", "agent.algorithm.clip_param=0.15"]) == 0
+    after = json.loads((log_dir / "config.json").read_text())["agent"]
+    assert after["algorithm"]["clip_param"] == 0.15 and after["algorithm"]["num_learning_epochs"] == 2
+    assert after["actor"]["distribution_cfg"]["std_range"] == [1e-6, 1e6]
+    # a record whose algorithm has a key this code does not know: one clear error, nothing resumed
+    record["agent"]["algorithm"]["renamed_coef"] = 1.0
+    (log_dir / "config.json").write_text(json.dumps(record))
+    with pytest.raises(RunError, match="renamed_coef"):
+        build(train.parse_args(resume))
+
+
 def test_a_std_outside_its_range_is_projected_into_it_and_keeps_learning(tmp_path):
     """rsl-rl clamps the std parameter where it reads it, so an entry outside ``std_range`` has zero
     gradient and stays frozen. The shipped teacher's std parameters (trained without a bound, 8 of

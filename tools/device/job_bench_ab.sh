@@ -10,7 +10,9 @@
 set -u
 export PYTHONUNBUFFERED=1
 NE=${NE:-8192}
-ARGS=(--num_envs "$NE" --graph_scope env --steps 30 --iterations --iter_envs "$NE" --student_variants default)
+# TEACHER_VARIANTS=paper_update times the teacher under the paper's update (a tree without that variant fails)
+ARGS=(--num_envs "$NE" --graph_scope env --steps 30 --iterations --iter_envs "$NE" --student_variants default
+      --teacher_variants ${TEACHER_VARIANTS:-default})
 nvidia-smi --query-gpu=name --format=csv,noheader
 [[ -d .bench_ref ]] && rm -rf /tmp/bench_ref && cp -r .bench_ref /tmp/bench_ref
 [[ -d /tmp/bench_ref ]] || { echo "no reference tree (.bench_ref)" >&2; exit 2; }

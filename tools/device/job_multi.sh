@@ -34,11 +34,11 @@ YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_a
 TURN=(--set env.commands.turning_share=0.1)  # a tenth of the draws turn in place
 # steps and obstacles that grow from 0 at level 0 (the default: from 5 cm), rough noise unchanged
 RAMP=(--set 'env.terrain.stair_height=[0.0,0.2495]' --set 'env.terrain.obstacle_height=[0.0,0.24]')
-# Isaac Lab's biped air-time term, paid only when a move is commanded (weight 0.25 beside its tracking 1.0;
-# here 0.5 beside 2.0)
 # the heightfield with a level 0 that is all flat (no steps, obstacles or noise at level 0; the rough
 # columns keep their slopes higher up, without noise): the heightfield's contact against the plane's
 HFFLAT=("${RAMP[@]}" --set env.terrain.rough_noise=0.0)
+# Isaac Lab's biped air-time term, paid only when a move is commanded (weight 0.25 beside its tracking 1.0;
+# here 0.5 beside 2.0)
 AIR=(--set env.rewards.feet_air_time.weight=0.5)
 # Isaac Lab's foot-slide penalty (H1: -0.25 beside its tracking 1.0; here -0.5 beside 2.0), and both of its
 # biped terms together
