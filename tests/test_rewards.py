@@ -122,6 +122,11 @@ def test_feet_air_time_pays_the_shorter_mode_time_in_single_support_when_moving(
     s = state(foot_contact=contact, foot_mode_time=mode, commands=cmd)
     r = R.feet_air_time(s, threshold=0.4, min_command=0.1)
     assert torch.allclose(r, torch.tensor([0.1, 0.4, 0.0, 0.0, 0.0]))  # world 4: |(0.05, 0.05)| < 0.1
+    # the gate is strict: a planar command of norm exactly min_command pays nothing, just above it pays
+    s.commands = torch.tensor([[0.1, 0, 0], [0, -0.1, 0], [0.11, 0, 0], [0, 0, 0], [0, 0, 0]])
+    s.foot_contact = torch.tensor([[True, False]] * 5)
+    r = R.feet_air_time(s, threshold=0.4, min_command=0.1)
+    assert r.tolist()[:3] == [0.0, 0.0, pytest.approx(0.4)] and r[3:].tolist() == [0.0, 0.0]  # world 2: capped
     assert R.feet_air_time.needs == {"foot_mode_time": None}
 
 
