@@ -13,6 +13,7 @@ import time
 
 import torch
 
+from cfg.agents import PPOCfg
 from runs import RunError
 from runs.make import make_env, make_runner, task_named
 
@@ -196,8 +197,10 @@ VARIANTS = {
     "bf16": {"use_mixed_precision": True},
     "graph": {"cuda_graph_update": True},
     "sym": {},  # agent.symmetric_actor (the actor runs its mirrored pair batch): see runner_cfg
-    # the teacher under the paper's algorithm table (the default: cfg.agents.walking_update, 5 x 4 mini-batches)
-    "paper_update": {"clip_param": 0.1, "num_learning_epochs": 2, "num_mini_batches": 6, "entropy_coef": 0.001},
+    # the teacher under the paper's algorithm table, PPOCfg's defaults (the default: cfg.agents.walking_update)
+    "paper_update": {
+        k: getattr(PPOCfg(), k) for k in ("clip_param", "num_learning_epochs", "num_mini_batches", "entropy_coef")
+    },
 }
 """Algorithm overrides a ``--student_variants`` / ``--teacher_variants`` name may combine with ``+``."""
 
