@@ -8,7 +8,8 @@ wall-clock limit).
 
 ``resume=True`` builds the env from the run's ``config.json`` (``cfg.records``), not from the task's
 current defaults, so a run continues in the env it trained in; the agent config is the task's with
-the run's recorded ``agent.*`` ``--set`` items replayed. The options' own ``overrides`` go on top of
+the update the run recorded (``cfg.records.update_from_record``) and its recorded ``agent.*``
+``--set`` items replayed. The options' own ``overrides`` go on top of
 both, and ``config.json`` is rewritten where the resolved config differs from the record.
 """
 
@@ -267,15 +268,12 @@ def apply_switches(opts: TrainOptions, task: Task, agent_cfg: RunnerCfg, recorde
             if not isinstance(value, int) or isinstance(value, bool):
                 continue  # a new run, or a record from before the setting: the config's
         setattr(agent_cfg, field, value)
-    recorded_alg = (recorded.get("agent") or {}).get("algorithm") or {}
     for flag, value, field, owner in (
         ("--cuda_graph_update", opts.cuda_graph_update, "cuda_graph_update", "the TMP student's update"),
         ("--mixed_precision", opts.mixed_precision, "use_mixed_precision", "PPO-family updates"),
     ):
-        if value is None:
-            value = recorded_alg.get(field)
-            if not isinstance(value, bool) or not hasattr(agent_cfg.algorithm, field):
-                continue
+        if value is None:  # a resume already has the run's own (update_from_record), a new run the task's
+            continue
         if not hasattr(agent_cfg.algorithm, field):
             raise RunError(f"{flag} applies to {owner}, not to task {task.name}")
         setattr(agent_cfg.algorithm, field, value)
