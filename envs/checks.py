@@ -97,6 +97,8 @@ def check_env_cfg(cfg: EnvCfg) -> None:
     _positive("gait.cycle_time", g.cycle_time)
     if not 0.0 <= g.ds_fraction < 1.0:
         raise ValueError(f"gait.ds_fraction must be in [0, 1), got {g.ds_fraction}")
+    if not g.still_command >= 0:
+        raise ValueError(f"gait.still_command must be >= 0 [m/s, rad/s], got {g.still_command}")
     o = cfg.observations
     for name in ("proprio_frames", "privileged_frames", "critic_frames", "disc_frames"):
         if getattr(o, name) < 1:

@@ -254,6 +254,12 @@ class GaitCfg:
     """Total double-support share of a cycle (two DS phases of 0.1 each)."""
     swing_height: float = 0.1
     """Apex of the quintic swing-foot reference [m]."""
+    still_command: float = 0.0
+    """A world whose command has a planar norm [m/s] and a |yaw rate| [rad/s] both at most this
+    stands: its gait clock stops at its start (both feet in stance, no swing target, clock input
+    (0, 1)), so ``contact_pattern`` and ``feet_clearance`` pay for standing on both feet instead
+    of stepping in place (mujoco_playground #77, TienKung-Lab #25: gate the gait terms on the
+    command, zero the phase when standing). 0: the clock always runs (the paper)."""
 
 
 @dataclass

@@ -313,6 +313,8 @@ class CasbotLocomotionEnv(VecEnv):
         self.base_height = self.base_pos[:, 2] - self.tterrain.height_at(self.base_pos[:, :2])
         # the step keeps episode_length_buf <= max_episode_length (time-out); the clamp guards assignments
         row = self._gait_table[self.episode_length_buf.clamp(0, self.max_episode_length)]
+        if self.cfg.gait.still_command > 0:  # a config constant: the captured step holds this branch or not
+            row = gait.hold_still(row, self._gait_table[0], self.commands, self.cfg.gait.still_command)
         self.phase = row[:, 0]
         self.stance_mask = row[:, 1:3]
         self.swing_target = row[:, 3:5]

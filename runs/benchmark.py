@@ -85,8 +85,8 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
     """The captured step graphs (``env``, ``split``) give the same trajectory as the eager path.
 
     Randomization, noise and pushes off, every state the env keeps only on request switched on (the
-    reward terms' ``needs``: feet air time, foot slide, the filtered yaw rate), the same small action
-    sequence on every env; also after
+    reward terms' ``needs``: feet air time, foot slide, the filtered yaw rate; the gait clock that
+    stops for standing commands), the same small action sequence on every env; also after
     ``place_envs`` (eager work between replays). Returns ``{phase: {scope: max abs differences}}``
     against the eager path; ``eager_twin`` is a second eager env against the same reference: MuJoCo-
     Warp on a GPU is not bitwise repeatable (contact sums in atomics), so that row is the noise
@@ -103,6 +103,8 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
         cfg.rewards.feet_air_time.weight = 0.5
         cfg.rewards.feet_slide.weight = -0.5
         cfg.rewards.tracking_ang_vel.params["filter_s"] = 0.25
+        cfg.gait.still_command = 0.1  # the stopped gait clock of the worlds commanded to stand
+        cfg.rewards.contact_pattern.weight = 0.5
         cfg.sim.graph_scope = "physics" if scope == "eager_twin" else scope
         envs.append(make_env(task, cfg, device))
     g = torch.Generator(device=device).manual_seed(0)

@@ -480,6 +480,41 @@ def test_foot_velocity_is_kept_only_for_the_slide_term_and_zero_after_a_reset():
     assert off.foot_xy_vel.abs().max() == 0
 
 
+def test_gait_clock_stops_for_worlds_commanded_to_stand():
+    """``gait.still_command``: a world commanded to stand keeps the table's row 0 (both feet in
+    stance, no swing target, clock (0, 1)) and ``contact_pattern`` pays it for both feet down; a
+    walking world's clock runs; off, the standing world's clock runs too."""
+    cmd = torch.tensor([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0]])
+    envs = {}
+    for still in (0.1, 0.0):
+        cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+        cfg.gait.still_command = still
+        cfg.rewards.contact_pattern.weight = 0.5
+        env = CasbotLocomotionEnv(cfg, "cpu")
+        env.commands.copy_(cmd)
+        for _ in range(10):  # step 10 is single support (left foot stands) on the running clock
+            env.step(torch.zeros(2, 12))
+        assert env.episode_length_buf.tolist() == [10, 10] and torch.equal(env.commands, cmd)
+        envs[still] = env
+    on, off = envs[0.1], envs[0.0]
+    table = on._gait_table
+    assert table[10, 1:3].tolist() == [1.0, 0.0]
+    assert on.stance_mask[0].tolist() == [1.0, 1.0] and on.swing_target[0].abs().max() == 0
+    assert on.gait_clock[0].tolist() == [0.0, 1.0] and float(on.phase[0]) == 0.0
+    assert torch.equal(on.stance_mask[1], table[10, 1:3]) and torch.equal(on.gait_clock[1], table[10, 5:7])
+    assert torch.equal(off.stance_mask[0], table[10, 1:3]) and torch.equal(off.gait_clock[0], table[10, 5:7])
+    row = on.reward_breakdown()[on.active_reward_names.index("contact_pattern")]  # weight x dt x term
+    both_down = on.foot_contact.all(dim=-1).float()
+    assert both_down[0] == 1.0  # a standing robot under zero actions
+    assert float(row[0]) == pytest.approx(0.5 * on.dt * float(both_down[0]))
+    off_row = off.reward_breakdown()[off.active_reward_names.index("contact_pattern")]
+    assert float(off_row[0]) == 0.0  # the running clock asks this standing robot to lift its right foot
+    cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    cfg.gait.still_command = -0.1
+    with pytest.raises(ValueError, match="still_command"):
+        CasbotLocomotionEnv(cfg, "cpu")
+
+
 def test_heading_mode_turns_the_heading_error_into_a_clipped_yaw_rate_command():
     """``heading_command``: yaw-rate command = clip(0.5 * wrap(heading - yaw), +-yaw range), the
     error wrapped through +-pi, recomputed every step from the current pose; resamples draw headings."""

@@ -43,6 +43,21 @@ def test_quintic_swing_reference():
     assert gait.quintic_rise(torch.tensor(eps)).item() < 20 * eps**3
 
 
+def test_hold_still_stops_the_clock_at_its_start_for_standing_commands_only():
+    """``gait.hold_still``: row 0 of the table where the planar norm and |yaw rate| are both <= the
+    threshold (the boundary stands), the running row for a walk, a sidestep and a turn in place."""
+    table = gait.gait_table(41, 0.02, 0.8, 0.2, 0.1, "cpu")
+    assert table[0].tolist() == [0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0]  # phase 0, both feet down, clock (0, 1)
+    rows = table[[10, 10, 10, 10, 30, 10]]  # single support: left stands at 10, right at 30
+    commands = torch.tensor(
+        [[0.0, 0.0, 0.0], [0.06, 0.08, 0.1], [0.5, 0.0, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.5], [0.0, 0.0, -0.11]]
+    )
+    out = gait.hold_still(rows, table[0], commands, 0.1)
+    assert torch.equal(out[:2], table[[0, 0]])  # standing; |(0.06, 0.08)| = 0.1 is on the boundary
+    assert torch.equal(out[2:], rows[2:])
+    assert out[2, 1:3].tolist() == [1.0, 0.0] and out[4, 1:3].tolist() == [0.0, 1.0]
+
+
 def test_lag_buffer_delays_by_sampled_steps():
     b = LagBuffer(6, 3, 1, "cpu")
     for t in range(10):

@@ -1,5 +1,7 @@
 """Gait clock, contact-phase mask I_p(t) and quintic swing-foot height reference (paper II.D), and
 the per-foot state that clock-free gait terms read (time in the contact mode, planar velocity).
+Under ``GaitCfg.still_command`` the clock stops at its start while a world is commanded to stand
+(``hold_still``), so the gait terms ask for both feet on the ground there.
 
 Phase ``p in [0, 1)`` runs at ``1 / cycle_time``. One cycle holds two double-support (DS) phases,
 each ``ds_fraction / 2`` of the cycle and centred on ``p = 0`` and ``p = 0.5``, and two
@@ -104,6 +106,16 @@ def gait_table(
         ],
         dim=-1,
     )
+
+
+def hold_still(row: torch.Tensor, start: torch.Tensor, commands: torch.Tensor, still_command: float) -> torch.Tensor:
+    """The gait rows ``(N, 7)`` (``gait_table``'s columns) with the clock stopped at its start for the
+    worlds commanded to stand still: ``start (7,)`` (the table's row 0: phase 0, both feet in
+    stance, no swing target, clock (0, 1)) where ``commands (N, 3)`` have a planar norm and a
+    |yaw rate| both ``<= still_command``, ``row`` elsewhere. A turn in place keeps its clock."""
+    planar = torch.linalg.vector_norm(commands[:, :2], dim=-1)
+    still = (planar <= still_command) & (commands[:, 2].abs() <= still_command)
+    return torch.where(still[:, None], start, row)
 
 
 def update_mode_time(mode_time: torch.Tensor, last_contact: torch.Tensor, contact: torch.Tensor, dt: float) -> None:

@@ -44,6 +44,9 @@ AIR=(--set env.rewards.feet_air_time.weight=0.5)
 # biped terms together
 SLIDE=(--set env.rewards.feet_slide.weight=-0.5)
 BIPED=("${AIR[@]}" "${SLIDE[@]}")
+# the gait clock's contact pattern, paid only where a move is commanded: the clock stops at its start
+# (both feet down) for standing commands (a quarter of the planar tracking weight; the paper: 1.4 beside 1.4)
+GAIT=(--set env.gait.still_command=0.1 --set env.rewards.contact_pattern.weight=0.5)
 # the paper's algorithm table in place of the default's update (cfg.agents.walking_update: clip 0.2, 5 epochs
 # of 4 mini-batches, entropy 0.01, noise in [0.05, 1.0]): clip 0.1, 2 epochs of 6, entropy 0.001, unbounded
 # noise. The ladder's runs (walk_flat ... walk_ramp_rough) trained under it, and their specs keep it.
@@ -71,6 +74,7 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_air_rough) TASK=casbot_teacher; SETS=("${AIR[@]}") ;;                              # the default + air time
     walk_slide_rough) TASK=casbot_teacher; SETS=("${SLIDE[@]}") ;;                          # the default + foot slide
     walk_biped_rough) TASK=casbot_teacher; SETS=("${BIPED[@]}") ;;                          # + air time + foot slide
+    walk_gait_rough) TASK=casbot_teacher; SETS=("${GAIT[@]}") ;;                            # + gated gait clock
     # the actuator A/B under the paper's reward table (task casbot_teacher_paper: the table + source terms)
     ab_stiff_flat) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
     ab_table_flat) TASK=casbot_teacher_paper; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
