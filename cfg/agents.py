@@ -219,6 +219,15 @@ class RunnerCfg:
     """The run folder keeps this many newest ``model_<it>.pt`` checkpoints (0: every one)."""
     keep_every: int = 0
     """Also keep every checkpoint whose iteration is a multiple of this (0: none more)."""
+    eval_interval: int = 100
+    """Every this many iterations, at the first checkpoint from there on, the runner plays the
+    deterministic policy (the actor's mean) for ``eval_steps`` env steps and logs the env's
+    ``/health/`` scalars and the falls under ``Eval/`` (``tmp_rsl.runners.AtomicOnPolicyRunner.evaluate``);
+    the training curves show the exploration noise's walk, this the mean action's. 0: never."""
+    eval_steps: int = 100
+    """Env steps of each deterministic evaluation (2 s at 50 Hz); they train nothing."""
+    eval_warmup: int = 25
+    """The first steps of an evaluation, not counted (the worlds leave the noise's motion)."""
     experiment_name: str = "casbot_teacher"
     run_name: str = ""
     logger: str = "tensorboard"

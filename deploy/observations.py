@@ -59,6 +59,17 @@ def gait_phase(step: int, dt: float, cycle_time: float) -> float:
     return (step * dt / cycle_time) % 1.0
 
 
+def policy_phase(step: int, command: np.ndarray, dt: float, cycle_time: float, still_command: float) -> float:
+    """The gait phase the policy reads at ``step``: :func:`gait_phase`, or 0 (the clock stopped at its
+    start) while ``command (3,)`` has a planar norm and a |yaw rate| both ``<= still_command``
+    (``policy.json`` ``observations.gait.still_command``; 0: the clock always runs)."""
+    if still_command > 0:
+        c = np.asarray(command, dtype=np.float64)
+        if math.hypot(c[0], c[1]) <= still_command and abs(c[2]) <= still_command:
+            return 0.0
+    return gait_phase(step, dt, cycle_time)
+
+
 def gait_clock(phase: float) -> np.ndarray:
     """``(sin 2 pi p, cos 2 pi p)``."""
     a = 2.0 * math.pi * phase
@@ -128,7 +139,7 @@ class ProprioFrame:
         """The physical value of every component this side knows, by name (before scales and offsets)."""
         s = self.spec
         return {
-            "clock": gait_clock(gait_phase(step, s.dt, s.cycle_time)),
+            "clock": gait_clock(policy_phase(step, command, s.dt, s.cycle_time, s.still_command)),
             "command": command,
             "last_actions": last_action,
             "dof_pos": reading.joint_pos,
@@ -169,8 +180,17 @@ class SimPrivilegedFrame:
         ground = np.array([self.sim.ground_height((x, y)) for x, y in zip(px, py, strict=True)])
         return pos[2] - ground
 
-    def raw(self, action: np.ndarray, prev_action: np.ndarray, step: int, first: bool, wrench: np.ndarray) -> dict:
-        """The physical value of every component, by name (before scales and offsets)."""
+    def raw(
+        self,
+        action: np.ndarray,
+        prev_action: np.ndarray,
+        step: int,
+        first: bool,
+        wrench: np.ndarray,
+        command: np.ndarray,
+    ) -> dict:
+        """The physical value of every component, by name (before scales and offsets); ``command (3,)``
+        stops the gait clock where the policy was trained so (``policy_phase``)."""
         s, sim = self.spec, self.sim
         contact = (sim.foot_forces() > s.contact_threshold).astype(np.float64) * (not first)
         return {
@@ -180,14 +200,16 @@ class SimPrivilegedFrame:
             "contact_phase": contact,
             "disturbance_force": wrench[0:2],
             "disturbance_torque": wrench[3:6],
-            "gait_phase": stance_mask(gait_phase(step, s.dt, s.cycle_time), s.ds_fraction),
+            "gait_phase": stance_mask(policy_phase(step, command, s.dt, s.cycle_time, s.still_command), s.ds_fraction),
             "body_weight": [sim.mass],
             "height_map": self.height_map(),
         }
 
-    def __call__(self, action, prev_action, step: int, first: bool, wrench: np.ndarray) -> np.ndarray:
+    def __call__(
+        self, action, prev_action, step: int, first: bool, wrench: np.ndarray, command: np.ndarray
+    ) -> np.ndarray:
         """``(size,)`` frame; ``first``: the first observation after a reset (no contact counted yet)."""
-        return _assemble(self.layout, self.raw(action, prev_action, step, first, wrench), self.spec.clip)
+        return _assemble(self.layout, self.raw(action, prev_action, step, first, wrench, command), self.spec.clip)
 
 
 class PolicyInput:
@@ -234,6 +256,6 @@ class PolicyInput:
             frames["proprio"] = self.proprio(reading, command, self.action, self.step)
         if self.privileged is not None:
             w = np.zeros(6) if wrench is None else wrench
-            frames["privileged"] = self.privileged(self.action, self.prev_action, self.step, self.first, w)
+            frames["privileged"] = self.privileged(self.action, self.prev_action, self.step, self.first, w, command)
         parts = [h.push(frames[g.frame]) for g, h in zip(self.spec.inputs, self.histories, strict=True)]
         return np.concatenate(parts).astype(np.float32)

@@ -112,6 +112,9 @@ class PolicySpec:
     clip: float
     cycle_time: float
     ds_fraction: float
+    still_command: float
+    """The clock stops at phase 0 while the command's planar norm and |yaw rate| are both at most
+    this (0: it always runs; files without the key: 0)."""
     contact_threshold: float
     height_map_x: tuple[float, float, int]
     height_map_y: tuple[float, float, int]
@@ -280,6 +283,9 @@ def load_spec(path: str | Path) -> PolicySpec:
         clip=_need(obs, "clip", f"{w} observations", float),
         cycle_time=_need(_need(obs, "gait", w, dict), "cycle_time", f"{w} observations.gait", float),
         ds_fraction=_need(obs["gait"], "ds_fraction", f"{w} observations.gait", float),
+        still_command=_need(obs["gait"], "still_command", f"{w} observations.gait", float)
+        if "still_command" in obs["gait"]
+        else 0.0,
         contact_threshold=_need(obs, "contact_threshold", f"{w} observations", float),
         height_map_x=_grid(hm.get("x", [0.0, 0.0, 1]), f"{w} observations.height_map.x"),
         height_map_y=_grid(hm.get("y", [0.0, 0.0, 1]), f"{w} observations.height_map.y"),
@@ -312,6 +318,8 @@ def load_spec(path: str | Path) -> PolicySpec:
     for key, value in positive.items():
         if not value > 0:
             raise DeployError(f"{w}: {key} must be > 0, got {value}")
+    if not spec.still_command >= 0:
+        raise DeployError(f"{w}: gait.still_command must be >= 0, got {spec.still_command}")
     for i, a in enumerate(acts):
         if min(a.kp, a.kd, a.armature) < 0:
             raise DeployError(f"{w}: actuators[{i}] ({a.joint}) has a negative kp, kd or armature")
@@ -453,7 +461,9 @@ def layout_from_env(env, input_groups: list[str], input_size: int, training: dic
             "gait": {
                 "cycle_time": float(cfg.gait.cycle_time),
                 "ds_fraction": float(cfg.gait.ds_fraction),
-                "phase": "(control steps since reset x dt / cycle_time) mod 1; 0 at the first observation",
+                "still_command": float(cfg.gait.still_command),
+                "phase": "(control steps since reset x dt / cycle_time) mod 1; 0 at the first observation, "
+                "and 0 while the command's planar norm and |yaw rate| are both <= still_command (when > 0)",
             },
             "contact_threshold": float(c.contact_threshold),
             "height_map": {"x": list(o.height_map_x), "y": list(o.height_map_y), "order": "x_major"},

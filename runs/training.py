@@ -248,7 +248,7 @@ def apply_switches(opts: TrainOptions, task: Task, agent_cfg: RunnerCfg, recorde
     """Per-run switches into ``agent_cfg``: the checkpoint schedule (``save_interval``,
     ``keep_checkpoints``, ``keep_every``) and the algorithm's. A resume keeps the values the run
     recorded (its config.json) unless the option is given again; a switch the task's algorithm does
-    not have raises ``RunError``."""
+    not have, or a deterministic-evaluation schedule out of range (``eval_*``), raises ``RunError``."""
     recorded_agent = recorded.get("agent") or {}
     for field, flag, low in (("save_interval", "--save_interval", 1), ("keep_checkpoints", "--keep_checkpoints", 0)):
         value = getattr(opts, field)
@@ -277,6 +277,12 @@ def apply_switches(opts: TrainOptions, task: Task, agent_cfg: RunnerCfg, recorde
         if not hasattr(agent_cfg.algorithm, field):
             raise RunError(f"{flag} applies to {owner}, not to task {task.name}")
         setattr(agent_cfg.algorithm, field, value)
+    from tmp_rsl.runners import check_eval_cfg
+
+    try:  # the deterministic evaluation's schedule (checked again by the runner)
+        check_eval_cfg({k: getattr(agent_cfg, k) for k in ("eval_interval", "eval_steps", "eval_warmup")})
+    except ValueError as e:
+        raise RunError(str(e)) from e
 
 
 def run_folder(opts: TrainOptions, task_dir: Path, rank: int) -> tuple[Path, Path | None]:

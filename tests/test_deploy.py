@@ -69,15 +69,19 @@ def test_deploy_builder_matches_the_training_env(tmp_path):
     side builds the whole input (15 proprio + 3 privileged frames) from its encoders, IMU and the
     simulator; it equals the env's observation entry by entry (a mismatch names its slice). The
     foot contacts are those of the env's last physics step, replayed from its snapshot before it.
-    A student's layout (proprio history only) builds its input without the simulator."""
+    A student's layout (proprio history only) builds its input without the simulator. The env stops
+    its gait clock for standing commands (``gait.still_command``): 25 steps walk, the last 5 stand
+    (clock and stance mask at phase 0 on both sides)."""
     import mujoco
 
     from envs.locomotion_env import CasbotLocomotionEnv
 
     cfg = quiet(small(teacher_env_cfg(), num_envs=1, levels=1))
     cfg.terrain.kind = "flat"
+    cfg.gait.still_command = 0.1
     env = CasbotLocomotionEnv(cfg, "cpu")
     spec = load_spec(write_spec(tmp_path / "policy.json", layout_from_env(env, ["policy", "privileged"], 1344)))
+    assert spec.still_command == 0.1
     assert spec.input_size == env.get_observations()["policy"].shape[1] + env.get_observations()["privileged"].shape[1]
     robot = SimRobot(build_model(spec, SceneCfg()), spec)
     inputs = PolicyInput(spec, SimPrivilegedFrame(spec, robot))
@@ -103,7 +107,9 @@ def test_deploy_builder_matches_the_training_env(tmp_path):
     compare(env.get_observations(), "after the reset")
     env.commands[:] = torch.tensor([0.4, -0.2, 0.3])
     gen = torch.Generator().manual_seed(0)
-    for k in range(25):
+    for k in range(30):
+        if k == 25:  # stand: the clock stops at its start on both sides
+            env.commands[:] = 0.0
         act = 0.8 * torch.randn(1, env.num_actions, generator=gen)
         obs, _, dones, _ = env.step(act)
         assert not dones.any()
@@ -111,6 +117,7 @@ def test_deploy_builder_matches_the_training_env(tmp_path):
         inputs.sent(sent)
         student_inputs.sent(sent)
         compare(obs, f"step {k + 1}", spec.default_joint_pos + spec.action_scale * sent)
+    assert env.gait_clock[0].tolist() == [0.0, 1.0] and env.episode_length_buf.item() == 30
 
 
 def test_export_onnx_runs_a_batch_of_64_in_onnxruntime(exported):
@@ -139,6 +146,29 @@ def test_shipped_teacher_walks_in_native_mujoco(exported):
     assert report["falls"] == 0
     assert report["forward_speed"] > 0.25, report
     assert report["steps"] == 450  # 10 s at 50 Hz, less the 1 s warm-up
+
+
+def test_policy_json_gait_still_command_reads_0_when_absent_and_refuses_bad_values(exported, tmp_path):
+    """``observations.gait.still_command``: the export writes it (0 for the shipped teacher), a file
+    without it (written before the key existed) reads 0, a negative or non-numeric one is one
+    ``DeployError`` naming it."""
+    out, _ = exported
+    d = json.loads((out / "policy.json").read_text())
+    assert d["observations"]["gait"]["still_command"] == 0.0
+    shutil.copy(out / "policy.onnx", tmp_path / "policy.onnx")
+    for value, error in ((None, None), (-0.1, ">= 0"), ("0.1", "must be float")):
+        gait = dict(d["observations"]["gait"])
+        gait.pop("still_command")
+        if value is not None:
+            gait["still_command"] = value
+        e = {**d, "observations": {**d["observations"], "gait": gait}}
+        (tmp_path / "policy.json").write_text(json.dumps(e))
+        if error is None:
+            assert load_spec(tmp_path / "policy.json").still_command == 0.0
+        else:
+            with pytest.raises(DeployError, match="still_command") as e:
+                load_spec(tmp_path / "policy.json")
+            assert error in str(e.value)
 
 
 def test_sim2sim_refuses_a_policy_that_does_not_match_its_layout(exported, tmp_path, capsys):

@@ -323,3 +323,11 @@ def test_every_device_job_spec_applies_to_its_task():
         roots = {"env": t.env_cfg(), "agent": t.agent_cfg()}
         apply_overrides(roots, items)
         check_env_cfg(roots["env"])
+    # a name ending in _s<N> is seed N of the spec before it; other names run seed 0
+    seeds = "; ".join(
+        f'spec_of {n}; echo "{n}|$TASK|$SEED|${{SETS[*]}}"' for n in ("walk_gait_rough_s2", "walk_rough_2k")
+    )
+    out = subprocess.run(["bash", "-c", f"{table}\n{seeds}"], capture_output=True, text=True, check=True).stdout
+    gait, other = out.strip().splitlines()
+    assert gait.split("|")[:3] == ["walk_gait_rough_s2", "casbot_teacher", "2"] and "still_command=0.1" in gait
+    assert other.split("|")[:3] == ["walk_rough_2k", "casbot_teacher", "0"]

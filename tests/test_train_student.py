@@ -1141,3 +1141,72 @@ def test_pack_takes_a_checkpoint_file_and_finds_a_pruned_teachers_record(tmp_pat
     ckpt = next(student.glob("model_*.pt"))
     out = pack_actor(ckpt, tmp_path / "pack")
     assert out.name == ckpt.name and read_record(tmp_path / "pack", sections=())["teacher_spec"] == spec
+
+
+def test_evaluate_plays_the_mean_action_counts_after_warmup_and_trains_nothing(tmp_path, teacher_env):
+    """``AtomicOnPolicyRunner.evaluate``: every step plays the actor's mean action for the step's
+    observation; the returned ``/health/`` means and ``falls_per_robot`` are those of the steps after
+    the warm-up (by hand from the env's outputs); no weight, rollout storage or logged step mean
+    changes. ``learn_for`` evaluates at the first checkpoint from each multiple of ``eval_interval``
+    on and logs ``Eval/...`` at that iteration."""
+    from pathlib import Path
+
+    from runs.report import scalar_curves
+    from tmp_rsl.runners import AtomicOnPolicyRunner
+
+    cfg = teacher_runner_cfg().to_dict()
+    cfg.update(save_interval=2, num_steps_per_env=2, eval_interval=3, eval_steps=6, eval_warmup=2)
+    runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=str(tmp_path), device="cpu")
+    seen, stock_step = [], teacher_env.step
+
+    def step(actions):
+        obs_before = teacher_env.get_observations()
+        out = stock_step(actions)
+        seen.append((obs_before, actions.clone(), out[2].clone(), out[3]["time_outs"].clone(), out[3]["log"]))
+        return out
+
+    weights = [p.detach().clone() for p in runner.alg.actor.parameters()]
+    teacher_env.step = step
+    try:
+        res = runner.evaluate(6, warmup=2)
+    finally:
+        del teacher_env.step
+    assert len(seen) == 6
+    policy = runner.alg.get_policy()
+    with torch.inference_mode():
+        for obs, act, *_ in seen:
+            assert torch.allclose(act, policy(obs), atol=1e-6)
+    counted = seen[2:]
+    speed = sum(float(log["/health/speed_ratio"]) for *_, log in counted) / 4
+    falls = sum(int((d & ~t).sum()) for _, _, d, t, _ in counted) / teacher_env.num_envs
+    assert res["/health/speed_ratio"] == pytest.approx(speed, abs=1e-6)
+    assert res["falls_per_robot"] == pytest.approx(falls)
+    assert {k for k in res if k != "falls_per_robot"} == {k for k in seen[0][4] if k.startswith("/health/")}
+    assert all(torch.equal(a, b) for a, b in zip(weights, runner.alg.actor.parameters(), strict=True))
+    assert runner.alg.storage.step == 0 and runner.logger.ep_extras == []
+    assert runner.alg.actor.training  # back in train mode
+
+    evaluated = []
+    stock_eval = runner.evaluate
+    runner.evaluate = lambda steps, warmup: (
+        evaluated.append((runner.current_learning_iteration - 1, steps)) or (stock_eval(steps, warmup))
+    )
+    assert runner.learn_for(7) == 7  # chunks end at 0, 2, 4, 6: multiples of 3 first reached at 4 and 6
+    assert evaluated == [(4, 6), (6, 6)]
+    curves = scalar_curves(Path(tmp_path), ["Eval/health/speed_ratio", "Eval/falls_per_robot"])
+    assert curves["Eval/health/speed_ratio"][0] == [4, 6] and curves["Eval/falls_per_robot"][0] == [4, 6]
+
+
+def test_eval_schedule_out_of_range_is_one_clear_error(capsys, tmp_path):
+    """A deterministic-evaluation schedule out of range: one error line, exit code 2, no run folder."""
+    for items, message in (
+        (["agent.eval_steps=10", "agent.eval_warmup=10"], "must exceed agent.eval_warmup"),
+        (["agent.eval_interval=-1"], "agent.eval_interval must be an integer >= 0"),
+    ):
+        sets = [x for i in items for x in ("--set", i)]
+        rc = train.main(
+            ["--task", "casbot_teacher", *ARGS, "--max_iterations", "1", "--log_root", str(tmp_path), *sets]
+        )
+        err = capsys.readouterr().err.strip().splitlines()
+        assert rc == 2 and len(err) == 1 and message in err[0], err
+    assert not list(tmp_path.rglob("config.json"))

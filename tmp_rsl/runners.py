@@ -19,7 +19,14 @@ from tmp_rsl.checkpoints import (
     remove_stale_temporaries,
 )
 
-__all__ = ["AtomicOnPolicyRunner", "DeferredEpisodeStats", "TMPRunner", "atomic_torch_save", "frozen_actor"]
+__all__ = [
+    "AtomicOnPolicyRunner",
+    "DeferredEpisodeStats",
+    "TMPRunner",
+    "atomic_torch_save",
+    "check_eval_cfg",
+    "frozen_actor",
+]
 
 _LOAD_ALL = {"actor": True, "critic": True, "optimizer": True, "iteration": True, "rnd": True}
 """rsl-rl's ``PPO.load`` default (``load_cfg=None``); TMPStudent's aux head and discriminator load by default."""
@@ -134,6 +141,19 @@ class DeferredEpisodeStats:
         self.logger.lenbuffer.extend(length[idx].cpu().tolist())
 
 
+def check_eval_cfg(train_cfg: dict) -> tuple[int, int, int]:
+    """``(eval_interval, eval_steps, eval_warmup)`` of a train config (absent: 0, 0, 0); one
+    ``ValueError`` naming the first bad one."""
+    vals = [train_cfg.get(k) or 0 for k in ("eval_interval", "eval_steps", "eval_warmup")]
+    for name, v in zip(("eval_interval", "eval_steps", "eval_warmup"), vals, strict=True):
+        if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+            raise ValueError(f"agent.{name} must be an integer >= 0, got {v!r}")
+    interval, steps, warmup = vals
+    if interval and steps <= warmup:
+        raise ValueError(f"agent.eval_steps ({steps}) must exceed agent.eval_warmup ({warmup}) when eval_interval > 0")
+    return interval, steps, warmup
+
+
 class AtomicOnPolicyRunner(OnPolicyRunner):
     """``OnPolicyRunner`` whose checkpoints are written atomically, with a wall-clock budget and
     episode statistics kept without per-step host syncs (``DeferredEpisodeStats``).
@@ -150,6 +170,11 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
 
     The actor's learned std stays inside its ``std_range`` and learnable (:func:`std_projection`
     after every step of the actor's optimiser and after every ``load``).
+
+    Every ``eval_interval`` iterations (train config; 0 or absent: never), at the first checkpoint
+    from there on, ``learn_for`` plays the deterministic policy for ``eval_steps`` env steps
+    (:meth:`evaluate`) and logs it under ``Eval/``: training curves show the exploration noise's
+    walk, this shows the mean action's, which is what is played and shipped.
     """
 
     def __init__(self, env, train_cfg: dict, log_dir: str | None = None, device: str = "cpu"):
@@ -181,6 +206,60 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
             stock_log(*args, **kwargs)
 
         self.logger.log = log
+        self.eval_interval, self.eval_steps, self.eval_warmup = check_eval_cfg(train_cfg)
+
+    def evaluate(self, steps: int, warmup: int = 0) -> dict[str, float]:
+        """Play the policy's deterministic action (the actor's mean, in eval mode) for ``steps`` env
+        steps from where training left the worlds. Returns, over the steps after ``warmup``, the mean
+        of each per-step ``/health/...`` scalar of the env's ``extras["log"]`` under its name and
+        ``falls_per_robot``: the episodes that ended in a termination, not a time-out, per robot.
+
+        The steps train nothing and leave the rollout storage alone; the episodes go on (their ends
+        move the env's curricula and count in the episode statistics, not in the logged step means).
+        One host sync, at the end."""
+        alg, env = self.alg, self.env
+        alg.eval_mode()
+        policy = alg.get_policy()
+        sums: dict[str, torch.Tensor] = {}
+        falls = torch.zeros((), device=self.device)
+        obs = env.get_observations().to(self.device)
+        try:
+            with torch.inference_mode():
+                for t in range(steps):
+                    obs, rewards, dones, extras = env.step(policy(obs).to(env.device))
+                    obs = obs.to(self.device)
+                    self.episode_stats.process_env_step(rewards.to(self.device), dones.to(self.device), {})
+                    if t < warmup:
+                        continue
+                    for k, v in extras.get("log", {}).items():
+                        if k.startswith("/health/"):
+                            sums[k] = sums.get(k, 0.0) + v.to(self.device).float()
+                    fell = dones.to(self.device) > 0
+                    if "time_outs" in extras:
+                        fell &= ~extras["time_outs"].to(self.device).bool()
+                    falls += fell.sum()
+        finally:
+            alg.train_mode()
+        counted = max(steps - warmup, 1)
+        keys = list(sums)
+        values = torch.stack([sums[k] for k in keys] + [falls / env.num_envs]).cpu().tolist()
+        out = {k: v / counted for k, v in zip(keys, values[:-1], strict=True)}
+        out["falls_per_robot"] = values[-1]
+        return out
+
+    def _evaluate_and_log(self) -> None:
+        """:meth:`evaluate` at the iteration that just finished, into TensorBoard (``Eval/...``) and stdout."""
+        it = self.current_learning_iteration - 1
+        res = self.evaluate(self.eval_steps, self.eval_warmup)
+        writer = self.logger.writer
+        if writer is None:
+            return
+        for k, v in res.items():
+            writer.add_scalar("Eval/" + k.lstrip("/"), v, it)
+        speed = res.get("/health/speed_ratio")
+        shown = f"speed_ratio {speed:.3f}, " if speed is not None else ""
+        counted = self.eval_steps - self.eval_warmup
+        print(f"eval at iteration {it}: {shown}falls {res['falls_per_robot']:.3f} per robot in {counted} steps")
 
     def learn_for(self, iterations: int, time_limit_s: float | None = None, init_at_random_ep_len: bool = False) -> int:
         """Train up to ``iterations`` iterations within ``time_limit_s`` seconds. Returns iterations run.
@@ -190,6 +269,7 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         t0 = time.monotonic()
         interval = max(1, int(self.cfg["save_interval"]))
         done = 0
+        evaluated = self.current_learning_iteration // self.eval_interval if self.eval_interval else 0
         while done < iterations:
             it = self.current_learning_iteration
             n = min(-it % interval + 1, iterations - done)  # up to and including the next save iteration
@@ -210,6 +290,9 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
                 self._chunk_end = None
             self.current_learning_iteration += 1  # learn() leaves it at the last finished iteration
             done += n
+            if self.eval_interval and (self.current_learning_iteration - 1) // self.eval_interval > evaluated:
+                evaluated = (self.current_learning_iteration - 1) // self.eval_interval
+                self._evaluate_and_log()
         return done
 
     def load(

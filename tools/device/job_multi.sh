@@ -6,7 +6,8 @@
 # the 8 files a call returns); NO_CACHE=0 packs it.
 # Specs (spec_for below): the default recipe's ladder and its rungs (walk_*; docs/results.md, "The default
 # recipe"), the actuator and reward A/B of docs/actuators.md (ab_*), and the TMP student of $TEACHER.
-# One NE for every run of a call.
+# One NE for every run of a call. A run name ending in _s<N> runs its spec with --seed N (walk_rough_s1:
+# the default recipe, seed 1), so an A/B can put two seeds of each recipe on one card.
 source tools/device/common.sh
 NE=${NE:-4096}
 RUNS=${RUNS:-"ab_stiff_src_rough ab_fullcmd_rough"}
@@ -88,16 +89,22 @@ spec_for() {  # sets TASK and SETS for a new run
     *) echo "unknown run $1" >&2; exit 2 ;;
   esac
 }
+spec_of() {  # RUN: sets TASK, SETS and SEED (a name ending in _s<N>: seed N of the spec before it)
+  local spec=$1
+  SEED=0
+  if [[ $1 =~ ^(.+)_s([0-9]+)$ ]]; then spec=${BASH_REMATCH[1]}; SEED=${BASH_REMATCH[2]}; fi
+  spec_for "$spec"
+}
 first=1
 for run in $RUNS; do
-  spec_for "$run"
+  spec_of "$run"
   restore_run "$run" "$TASK"
   if [[ -f $LOGS/$TASK/$run/config.json ]]; then
-    mode=(--resume --load_run "$LOGS/$TASK/$run")
+    mode=(--resume --load_run "$LOGS/$TASK/$run" --seed "$SEED")
     [[ $TASK == casbot_student ]] && mode+=(--teacher "$TEACHER")
     warm=40
   else
-    mode=(--run_name "$run" ${SETS[@]+"${SETS[@]}"})
+    mode=(--run_name "$run" --seed "$SEED" ${SETS[@]+"${SETS[@]}"})
     warm=$([[ -d $HOME/.cache/warp ]] && echo 60 || echo 150)
   fi
   lim=$(python3 -c "print(round(max(0.5, ($(left) - $PACK_S - $warm) / 60), 2))")
@@ -114,7 +121,7 @@ done
 wait
 dirs=()
 for run in $RUNS; do
-  spec_for "$run"
+  spec_of "$run"
   echo "== $run"; grep -E "^(done|error)|Traceback|Error" "/tmp/$run.log" | tail -3
   # Warp modules loaded from the kernel cache (a carried one: tools/device/warp_aot_cache.py) or compiled here
   echo "warp modules: $(grep -c "on device 'cuda.*(cached)" "/tmp/$run.log") cached, $(grep -c "on device 'cuda.*(compiled)" "/tmp/$run.log") compiled"

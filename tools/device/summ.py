@@ -24,6 +24,8 @@ TAGS = [
     "/health/foot_force_p90",
     "/health/action_rate",
     "/health/speed_ratio",
+    "Eval/health/speed_ratio",
+    "Eval/falls_per_robot",
     "Loss/learning_rate",
     "Policy/mean_std",
     "Perf/collection_time",
