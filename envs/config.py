@@ -256,10 +256,13 @@ class GaitCfg:
     """Apex of the quintic swing-foot reference [m]."""
     still_command: float = 0.0
     """A world whose command has a planar norm [m/s] and a |yaw rate| [rad/s] both at most this
-    stands: its gait clock stops at its start (both feet in stance, no swing target, clock input
-    (0, 1)), so ``contact_pattern`` and ``feet_clearance`` pay for standing on both feet instead
-    of stepping in place (mujoco_playground #77, TienKung-Lab #25: gate the gait terms on the
-    command, zero the phase when standing). 0: the clock always runs (the paper)."""
+    stands: its gait phase is held at 0 (both feet in stance, no swing target, clock input (0, 1)),
+    so ``contact_pattern`` pays for both feet down instead of stepping in place and
+    ``feet_clearance`` pays nothing (mujoco_playground #77, TienKung-Lab #25: gate the gait terms on
+    the command, zero the phase when standing). Once a move is commanded the clock reads the phase
+    of the steps since the reset again, which can be mid-swing. In heading mode the yaw-rate command
+    follows the heading error, so a world without a planar command stands only while that rate is
+    small. 0: the clock always runs (the paper)."""
 
 
 @dataclass

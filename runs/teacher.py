@@ -40,10 +40,12 @@ def check_teacher_task(t_dir: Path, task: Task) -> None:
         raise RunError(f"--teacher {t_dir}: {what}, not a teacher; task {task.name} learns from a run of {want}")
 
 
-def teacher_control(opts: TrainOptions, task: Task) -> Any:
-    """The ``ControlCfg`` (actuator model, action scale) the student's teacher trained with, from
-    the teacher's recorded ``config.json``: the student imitates the teacher's actions, which mean
-    joint targets only under the teacher's servos."""
+def teacher_control(opts: TrainOptions, task: Task) -> tuple[Any, Any]:
+    """The ``ControlCfg`` (actuator model, action scale) and the ``GaitCfg`` (the clock) the
+    student's teacher trained with, from the teacher's recorded ``config.json``: the student
+    imitates the teacher's actions, which mean joint targets only under the teacher's servos, and
+    the frozen teacher reads the student env's gait clock, which must run (and stop for standing
+    commands, ``gait.still_command``) as it did in the teacher's training."""
     from cfg.records import RecordError, env_from_record, read_record
     from tmp_rsl.teacher import TeacherError, resolve_teacher
 
@@ -54,7 +56,8 @@ def teacher_control(opts: TrainOptions, task: Task) -> Any:
         check_teacher_task(t_dir, task)
         with warnings.catch_warnings():  # fields a teacher record lacks are no concern of its control
             warnings.simplefilter("ignore")
-            return env_from_record(read_record(t_dir)["env"], task.env_cfg(), source=str(t_dir / "config.json")).control
+            env = env_from_record(read_record(t_dir)["env"], task.env_cfg(), source=str(t_dir / "config.json"))
+        return env.control, env.gait
     except (TeacherError, RecordError) as e:
         raise RunError(str(e)) from e
 

@@ -414,8 +414,8 @@ def build(opts: TrainOptions) -> Built:
     recorded = recorded_config(opts, task_dir, task.name)
     env_cfg = base_env_cfg(opts, task, recorded, defaults, task_dir)
     env_cfg.seed = opts.seed + rank
-    if task.needs_teacher and opts.teacher and not recorded:  # a new student drives the teacher's servos
-        env_cfg.control = teacher_control(opts, task)
+    if task.needs_teacher and opts.teacher and not recorded:  # a new student: the teacher's servos and clock
+        env_cfg.control, env_cfg.gait = teacher_control(opts, task)
     agent_cfg, items = apply_sets(opts, task, env_cfg, recorded)
     env_cfg.env_id_offset = rank * env_cfg.num_envs
     iterations = iteration_count(opts, defaults, agent_cfg)

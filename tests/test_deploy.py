@@ -150,7 +150,7 @@ def test_shipped_teacher_walks_in_native_mujoco(exported):
 
 def test_policy_json_gait_still_command_reads_0_when_absent_and_refuses_bad_values(exported, tmp_path):
     """``observations.gait.still_command``: the export writes it (0 for the shipped teacher), a file
-    without it (written before the key existed) reads 0, a negative or non-numeric one is one
+    without it reads 0, a negative or non-numeric one is one
     ``DeployError`` naming it."""
     out, _ = exported
     d = json.loads((out / "policy.json").read_text())

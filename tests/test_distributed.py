@@ -75,3 +75,58 @@ def test_discriminator_gradients_are_averaged_over_ranks(tmp_path):
         grads = dict(out)
     for r in (0, 1):
         assert all(torch.allclose(g, torch.full_like(g, 1.5)) for g in grads[r])
+
+
+class _CountingEnv:
+    """A VecEnv stand-in for the reduction arithmetic of ``AtomicOnPolicyRunner.evaluate``: rank r has
+    ``r + 2`` worlds, logs ``/health/speed_ratio`` = r + 1 every step and one fall per step on rank 1."""
+
+    def __init__(self, rank: int):
+        from tensordict import TensorDict
+
+        self.rank, self.num_envs, self.device = rank, rank + 2, "cpu"
+        self.obs = TensorDict({"policy": torch.zeros(self.num_envs, 3)}, batch_size=[self.num_envs])
+        self.terminated = torch.zeros(self.num_envs, dtype=torch.bool)
+
+    def get_observations(self):
+        return self.obs
+
+    def step(self, actions):
+        self.terminated[:] = False
+        self.terminated[0] = self.rank == 1
+        log = {"/health/speed_ratio": torch.tensor(float(self.rank + 1)), "/rew/x": torch.tensor(9.0)}
+        z = torch.zeros(self.num_envs)
+        return self.obs, z, self.terminated.clone(), {"log": log, "time_outs": z.bool()}
+
+
+def _eval_worker(rank: int, world: int, init_file: str, out: dict) -> None:
+    torch.distributed.init_process_group("gloo", init_method=f"file://{init_file}", rank=rank, world_size=world)
+    from types import SimpleNamespace
+
+    from tmp_rsl.runners import AtomicOnPolicyRunner
+
+    modes = []
+    alg = SimpleNamespace(
+        eval_mode=lambda: modes.append("eval"),
+        train_mode=lambda: modes.append("train"),
+        get_policy=lambda: lambda obs: torch.zeros(obs.batch_size[0], 1),
+    )
+    stats = SimpleNamespace(skip_env_step=lambda rewards, dones: None)
+    runner = SimpleNamespace(alg=alg, env=_CountingEnv(rank), episode_stats=stats, device="cpu", is_distributed=True)
+    out[rank] = (AtomicOnPolicyRunner.evaluate(runner, 5, warmup=1), modes)
+    torch.distributed.destroy_process_group()
+
+
+def test_evaluate_reduces_over_ranks(tmp_path):
+    """Distributed (2 CPU processes, gloo), every rank gets the same ``Eval`` numbers: the ranks' step
+    means averaged (speed 1 and 2 -> 1.5) and the falls over all worlds (4 counted steps x 1 fall on
+    rank 1's 3 worlds, over 2 + 3 worlds -> 0.8 per robot); only ``/health/`` scalars are kept."""
+    init = str(tmp_path / "pg_eval")
+    with mp.Manager() as m:
+        out = m.dict()
+        mp.spawn(_eval_worker, args=(2, init, out), nprocs=2, join=True)
+        res = dict(out)
+    for r in (0, 1):
+        got, modes = res[r]
+        assert got == {"/health/speed_ratio": pytest.approx(1.5), "falls_per_robot": pytest.approx(0.8)}
+        assert modes == ["eval", "train"]

@@ -768,7 +768,9 @@ def test_packed_student_plays_without_its_teachers_checkpoint(teacher_run, tmp_p
 def test_a_new_student_drives_its_teachers_servos(teacher_run, tmp_path):
     """The student imitates its teacher's actions, so a new student run takes the teacher record's
     control section: the derived servos of a run trained now, the stiff ones of a teacher whose
-    record names them (a copy of the run's record with ``control.actuator`` = ``stiff``)."""
+    record names them (a copy of the run's record with ``control.actuator`` = ``stiff``). The frozen
+    teacher reads the student env's gait clock, so the gait section comes along too (a teacher
+    whose clock stopped for standing commands gets a student env whose clock does)."""
     import shutil
 
     from cfg import get_task
@@ -778,15 +780,24 @@ def test_a_new_student_drives_its_teachers_servos(teacher_run, tmp_path):
     assert student.env_cfg().control.actuator == "derived"
     _, run = teacher_run
     opts = train.parse_args(["--task", "casbot_student", "--teacher", str(run)])
-    assert teacher_control(opts, student).actuator == "derived"
+    control, gait = teacher_control(opts, student)
+    assert control.actuator == "derived" and gait == student.env_cfg().gait
     stiff = tmp_path / "stiff"
     stiff.mkdir()
     record = json.loads((run / "config.json").read_text())
     record["env"]["control"]["actuator"] = "stiff"
+    record["env"]["gait"]["still_command"] = 0.1
     (stiff / "config.json").write_text(json.dumps(record))
     shutil.copy(next(run.glob("model_*.pt")), stiff / "model_0.pt")
     opts = train.parse_args(["--task", "casbot_student", "--teacher", str(stiff)])
-    assert teacher_control(opts, student).actuator == "stiff"
+    control, gait = teacher_control(opts, student)
+    assert control.actuator == "stiff" and gait.still_command == 0.1
+    built = build(
+        train.parse_args(["--task", "casbot_student", "--teacher", str(stiff), *ARGS, "--log_root", str(tmp_path)])
+    )
+    env = built.runner.env
+    assert env.cfg.gait.still_command == 0.1 and env.cfg.control.actuator == "stiff"
+    env.close()
 
 
 def test_shipped_teacher_loads_and_acts(student_env):
@@ -1145,10 +1156,13 @@ def test_pack_takes_a_checkpoint_file_and_finds_a_pruned_teachers_record(tmp_pat
 
 def test_evaluate_plays_the_mean_action_counts_after_warmup_and_trains_nothing(tmp_path, teacher_env):
     """``AtomicOnPolicyRunner.evaluate``: every step plays the actor's mean action for the step's
-    observation; the returned ``/health/`` means and ``falls_per_robot`` are those of the steps after
-    the warm-up (by hand from the env's outputs); no weight, rollout storage or logged step mean
-    changes. ``learn_for`` evaluates at the first checkpoint from each multiple of ``eval_interval``
-    on and logs ``Eval/...`` at that iteration."""
+    observation, in eval mode; the returned ``/health/`` means and ``falls_per_robot`` are those of
+    the steps after the warm-up (by hand: a fall in the warm-up and a time-out do not count, a fall
+    after it does); no weight, rollout storage, logged step mean or episode record changes, and the
+    episode bookkeeping restarts where an episode ended. ``learn_for`` evaluates at the first
+    checkpoint from each multiple of ``eval_interval`` on, also when a call starts right after one
+    (a resume), logs ``Eval/...`` at that iteration, and skips an evaluation past its time limit."""
+    import math
     from pathlib import Path
 
     from runs.report import scalar_curves
@@ -1157,44 +1171,60 @@ def test_evaluate_plays_the_mean_action_counts_after_warmup_and_trains_nothing(t
     cfg = teacher_runner_cfg().to_dict()
     cfg.update(save_interval=2, num_steps_per_env=2, eval_interval=3, eval_steps=6, eval_warmup=2)
     runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=str(tmp_path), device="cpu")
-    seen, stock_step = [], teacher_env.step
+    runner.logger.init_logging_writer()
+    env = teacher_env
+    env._reset_all()
+    env.episode_length_buf[0] = env.max_episode_length - 4  # times out on the 4th step
+    tilt = torch.tensor([math.cos(0.6), math.sin(0.6), 0.0, 0.0])  # 1.2 rad of roll: a fall on the next step
+    seen, modes, stock_step = [], [], env.step
 
     def step(actions):
-        obs_before = teacher_env.get_observations()
+        k = len(seen)
+        if k in (0, 2):  # world 2 falls in the warm-up, world 1 after it
+            env.sim.qpos[2 if k == 0 else 1, 3:7] = tilt
+        obs_before = env.get_observations()
+        modes.append(runner.alg.actor.training)
         out = stock_step(actions)
-        seen.append((obs_before, actions.clone(), out[2].clone(), out[3]["time_outs"].clone(), out[3]["log"]))
+        seen.append((obs_before, actions.clone(), env.terminated.clone(), out[3]["time_outs"].clone(), out[3]["log"]))
         return out
 
     weights = [p.detach().clone() for p in runner.alg.actor.parameters()]
-    teacher_env.step = step
+    records = len(runner.logger.lenbuffer)
+    env.step = step
     try:
         res = runner.evaluate(6, warmup=2)
     finally:
-        del teacher_env.step
-    assert len(seen) == 6
+        del env.step
+    assert len(seen) == 6 and modes == [False] * 6 and runner.alg.actor.training
     policy = runner.alg.get_policy()
     with torch.inference_mode():
         for obs, act, *_ in seen:
             assert torch.allclose(act, policy(obs), atol=1e-6)
+    assert seen[0][2].tolist() == [False, False, True, False] and seen[2][2][1]
+    assert seen[3][3][0] and not seen[3][2][0]  # world 0: a time-out, no fall
     counted = seen[2:]
     speed = sum(float(log["/health/speed_ratio"]) for *_, log in counted) / 4
-    falls = sum(int((d & ~t).sum()) for _, _, d, t, _ in counted) / teacher_env.num_envs
+    falls = sum(int(term.sum()) for _, _, term, _, _ in counted) / env.num_envs
+    assert falls == 0.25 and res["falls_per_robot"] == pytest.approx(falls)
     assert res["/health/speed_ratio"] == pytest.approx(speed, abs=1e-6)
-    assert res["falls_per_robot"] == pytest.approx(falls)
     assert {k for k in res if k != "falls_per_robot"} == {k for k in seen[0][4] if k.startswith("/health/")}
     assert all(torch.equal(a, b) for a, b in zip(weights, runner.alg.actor.parameters(), strict=True))
     assert runner.alg.storage.step == 0 and runner.logger.ep_extras == []
-    assert runner.alg.actor.training  # back in train mode
+    assert len(runner.logger.lenbuffer) == records  # episodes that end in an evaluation are not recorded
+    assert runner.logger.cur_episode_length[0] == 2  # world 0 restarted at its time-out, 2 steps before the end
 
     evaluated = []
     stock_eval = runner.evaluate
     runner.evaluate = lambda steps, warmup: (
         evaluated.append((runner.current_learning_iteration - 1, steps)) or (stock_eval(steps, warmup))
     )
-    assert runner.learn_for(7) == 7  # chunks end at 0, 2, 4, 6: multiples of 3 first reached at 4 and 6
+    assert runner.learn_for(6) == 6  # chunks end at 0, 2, 4, 5: 3 is first passed at 4
+    assert runner.learn_for(1) == 1  # a new call (a resume) from iteration 6, a multiple: due at once
     assert evaluated == [(4, 6), (6, 6)]
     curves = scalar_curves(Path(tmp_path), ["Eval/health/speed_ratio", "Eval/falls_per_robot"])
     assert curves["Eval/health/speed_ratio"][0] == [4, 6] and curves["Eval/falls_per_robot"][0] == [4, 6]
+    runner.eval_interval = 1  # due at 7, but the time limit is spent by the chunk itself
+    assert runner.learn_for(1, time_limit_s=1e-9) == 1 and evaluated[-1] == (6, 6)
 
 
 def test_eval_schedule_out_of_range_is_one_clear_error(capsys, tmp_path):

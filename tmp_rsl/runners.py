@@ -130,6 +130,18 @@ class DeferredEpisodeStats:
         lg.cur_reward_sum.masked_fill_(done, 0.0)
         lg.cur_episode_length.masked_fill_(done, 0.0)
 
+    def skip_env_step(self, rewards: torch.Tensor, dones: torch.Tensor) -> None:
+        """A step whose finished episodes are not recorded (an evaluation's): the running sums go on,
+        and restart where an episode ended."""
+        lg = self.logger
+        if lg.writer is None:
+            return
+        lg.cur_reward_sum += rewards
+        lg.cur_episode_length += 1
+        done = dones > 0
+        lg.cur_reward_sum.masked_fill_(done, 0.0)
+        lg.cur_episode_length.masked_fill_(done, 0.0)
+
     def flush(self) -> None:
         """Finished episodes of the recorded steps into ``rewbuffer`` / ``lenbuffer`` (one host sync)."""
         if not self._steps:
@@ -212,11 +224,14 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         """Play the policy's deterministic action (the actor's mean, in eval mode) for ``steps`` env
         steps from where training left the worlds. Returns, over the steps after ``warmup``, the mean
         of each per-step ``/health/...`` scalar of the env's ``extras["log"]`` under its name and
-        ``falls_per_robot``: the episodes that ended in a termination, not a time-out, per robot.
+        ``falls_per_robot``: the episodes that ended in a termination per robot (the env's
+        ``terminated (N,)`` where it has one, so a physics-fault reset is none; else the dones that
+        are not ``extras["time_outs"]``). Distributed, every rank plays its worlds and the results
+        are reduced over all of them (every rank must call it).
 
-        The steps train nothing and leave the rollout storage alone; the episodes go on (their ends
-        move the env's curricula and count in the episode statistics, not in the logged step means).
-        One host sync, at the end."""
+        The steps train nothing and leave the rollout storage and the logged step means alone; the
+        episodes go on (their ends move the env's curricula) and the ones that end here are not
+        recorded in the episode statistics. One host sync, at the end."""
         alg, env = self.alg, self.env
         alg.eval_mode()
         policy = alg.get_policy()
@@ -228,23 +243,31 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
                 for t in range(steps):
                     obs, rewards, dones, extras = env.step(policy(obs).to(env.device))
                     obs = obs.to(self.device)
-                    self.episode_stats.process_env_step(rewards.to(self.device), dones.to(self.device), {})
+                    self.episode_stats.skip_env_step(rewards.to(self.device), dones.to(self.device))
                     if t < warmup:
                         continue
                     for k, v in extras.get("log", {}).items():
                         if k.startswith("/health/"):
                             sums[k] = sums.get(k, 0.0) + v.to(self.device).float()
-                    fell = dones.to(self.device) > 0
-                    if "time_outs" in extras:
-                        fell &= ~extras["time_outs"].to(self.device).bool()
-                    falls += fell.sum()
+                    terminated = getattr(env, "terminated", None)
+                    if terminated is None:
+                        terminated = dones > 0
+                        if "time_outs" in extras:
+                            terminated = terminated & ~extras["time_outs"].bool()
+                    falls += terminated.to(self.device).sum()
         finally:
             alg.train_mode()
-        counted = max(steps - warmup, 1)
         keys = list(sums)
-        values = torch.stack([sums[k] for k in keys] + [falls / env.num_envs]).cpu().tolist()
-        out = {k: v / counted for k, v in zip(keys, values[:-1], strict=True)}
-        out["falls_per_robot"] = values[-1]
+        n = torch.tensor(float(env.num_envs), device=self.device)
+        totals = torch.stack([sums[k] for k in keys] + [falls.float(), n])
+        ranks = 1
+        if self.is_distributed:
+            torch.distributed.all_reduce(totals)
+            ranks = torch.distributed.get_world_size()
+        values = totals.cpu().tolist()
+        counted = max(steps - warmup, 1) * ranks
+        out = {k: v / counted for k, v in zip(keys, values[:-2], strict=True)}
+        out["falls_per_robot"] = values[-2] / values[-1]
         return out
 
     def _evaluate_and_log(self) -> None:
@@ -269,7 +292,8 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         t0 = time.monotonic()
         interval = max(1, int(self.cfg["save_interval"]))
         done = 0
-        evaluated = self.current_learning_iteration // self.eval_interval if self.eval_interval else 0
+        # the last finished iteration's block of eval_interval: a run resumed at a multiple still evaluates there
+        evaluated = max(self.current_learning_iteration - 1, 0) // self.eval_interval if self.eval_interval else 0
         while done < iterations:
             it = self.current_learning_iteration
             n = min(-it % interval + 1, iterations - done)  # up to and including the next save iteration
@@ -292,8 +316,21 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
             done += n
             if self.eval_interval and (self.current_learning_iteration - 1) // self.eval_interval > evaluated:
                 evaluated = (self.current_learning_iteration - 1) // self.eval_interval
-                self._evaluate_and_log()
+                if self._eval_fits(t0, done, time_limit_s):
+                    self._evaluate_and_log()
         return done
+
+    def _eval_fits(self, t0: float, done: int, time_limit_s: float | None) -> bool:
+        """Whether an evaluation (``eval_steps`` env steps, estimated at an iteration's time per
+        ``num_steps_per_env`` steps) fits what is left of ``time_limit_s``; rank 0 decides for all."""
+        if time_limit_s is None:
+            return True
+        spent = time.monotonic() - t0
+        cost = spent / max(done, 1) * self.eval_steps / max(int(self.cfg["num_steps_per_env"]), 1)
+        fits = torch.tensor([float(spent + cost <= time_limit_s)], device=self.device)
+        if self.is_distributed:
+            torch.distributed.broadcast(fits, src=0)
+        return bool(fits.item())
 
     def load(
         self,

@@ -1,6 +1,6 @@
 """Gait clock, contact-phase mask I_p(t) and quintic swing-foot height reference (paper II.D), and
 the per-foot state that clock-free gait terms read (time in the contact mode, planar velocity).
-Under ``GaitCfg.still_command`` the clock stops at its start while a world is commanded to stand
+Under ``GaitCfg.still_command`` the phase is held at 0 while a world is commanded to stand
 (``hold_still``), so the gait terms ask for both feet on the ground there.
 
 Phase ``p in [0, 1)`` runs at ``1 / cycle_time``. One cycle holds two double-support (DS) phases,

@@ -45,8 +45,8 @@ AIR=(--set env.rewards.feet_air_time.weight=0.5)
 # biped terms together
 SLIDE=(--set env.rewards.feet_slide.weight=-0.5)
 BIPED=("${AIR[@]}" "${SLIDE[@]}")
-# the gait clock's contact pattern, paid only where a move is commanded: the clock stops at its start
-# (both feet down) for standing commands (a quarter of the planar tracking weight; the paper: 1.4 beside 1.4)
+# the gait clock's contact pattern with the phase held at 0 (both feet down) for standing commands: it
+# pays for stepping where a move is commanded and for standing still where none is (a quarter of the planar tracking weight; the paper: 1.4 beside 1.4)
 GAIT=(--set env.gait.still_command=0.1 --set env.rewards.contact_pattern.weight=0.5)
 # the paper's algorithm table in place of the default's update (cfg.agents.walking_update: clip 0.2, 5 epochs
 # of 4 mini-batches, entropy 0.01, noise in [0.05, 1.0]): clip 0.1, 2 epochs of 6, entropy 0.001, unbounded
