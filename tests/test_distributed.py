@@ -67,12 +67,16 @@ def _worker(rank: int, world: int, init_file: str, out: dict) -> None:
     torch.distributed.destroy_process_group()
 
 
-def test_discriminator_gradients_are_averaged_over_ranks(tmp_path):
-    init = str(tmp_path / "pg")
+def _on_two_ranks(worker, init_file: str) -> dict:
+    """``worker(rank, 2, init_file, out)`` in 2 CPU processes; ``{rank: what it put in out[rank]}``."""
     with mp.Manager() as m:
         out = m.dict()
-        mp.spawn(_worker, args=(2, init, out), nprocs=2, join=True)
-        grads = dict(out)
+        mp.spawn(worker, args=(2, init_file, out), nprocs=2, join=True)
+        return dict(out)
+
+
+def test_discriminator_gradients_are_averaged_over_ranks(tmp_path):
+    grads = _on_two_ranks(_worker, str(tmp_path / "pg"))
     for r in (0, 1):
         assert all(torch.allclose(g, torch.full_like(g, 1.5)) for g in grads[r])
 
@@ -121,11 +125,7 @@ def test_evaluate_reduces_over_ranks(tmp_path):
     """Distributed (2 CPU processes, gloo), every rank gets the same ``Eval`` numbers: the ranks' step
     means averaged (speed 1 and 2 -> 1.5) and the falls over all worlds (4 counted steps x 1 fall on
     rank 1's 3 worlds, over 2 + 3 worlds -> 0.8 per robot); only ``/health/`` scalars are kept."""
-    init = str(tmp_path / "pg_eval")
-    with mp.Manager() as m:
-        out = m.dict()
-        mp.spawn(_eval_worker, args=(2, init, out), nprocs=2, join=True)
-        res = dict(out)
+    res = _on_two_ranks(_eval_worker, str(tmp_path / "pg_eval"))
     for r in (0, 1):
         got, modes = res[r]
         assert got == {"/health/speed_ratio": pytest.approx(1.5), "falls_per_robot": pytest.approx(0.8)}
