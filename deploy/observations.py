@@ -60,9 +60,9 @@ def gait_phase(step: int, dt: float, cycle_time: float) -> float:
 
 
 def policy_phase(step: int, command: np.ndarray, dt: float, cycle_time: float, still_command: float) -> float:
-    """The gait phase the policy reads at ``step``: :func:`gait_phase`, or 0 (the clock stopped at its
-    start) while ``command (3,)`` has a planar norm and a |yaw rate| both ``<= still_command``
-    (``policy.json`` ``observations.gait.still_command``; 0: the clock always runs)."""
+    """The gait phase the policy reads at ``step``: :func:`gait_phase`, or 0 (held there) while
+    ``command (3,)`` has a planar norm and a |yaw rate| both ``<= still_command`` (``policy.json``
+    ``observations.gait.still_command``; 0: the clock always runs)."""
     if still_command > 0:
         c = np.asarray(command, dtype=np.float64)
         if math.hypot(c[0], c[1]) <= still_command and abs(c[2]) <= still_command:

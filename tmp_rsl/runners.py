@@ -123,22 +123,22 @@ class DeferredEpisodeStats:
             lg.ep_extras.append(extras["episode"])
         elif "log" in extras:
             lg.ep_extras.append(extras["log"])
-        lg.cur_reward_sum += rewards
-        lg.cur_episode_length += 1
-        done = dones > 0
-        self._steps.append((done, lg.cur_reward_sum.clone(), lg.cur_episode_length.clone()))
-        lg.cur_reward_sum.masked_fill_(done, 0.0)
-        lg.cur_episode_length.masked_fill_(done, 0.0)
+        self._advance(rewards, dones, record=True)
 
     def skip_env_step(self, rewards: torch.Tensor, dones: torch.Tensor) -> None:
         """A step whose finished episodes are not recorded (an evaluation's): the running sums go on,
         and restart where an episode ended."""
+        if self.logger.writer is not None:
+            self._advance(rewards, dones, record=False)
+
+    def _advance(self, rewards: torch.Tensor, dones: torch.Tensor, record: bool) -> None:
+        """Add the step to the running sums; ``record``: keep the finished episodes' sums for ``flush``."""
         lg = self.logger
-        if lg.writer is None:
-            return
         lg.cur_reward_sum += rewards
         lg.cur_episode_length += 1
         done = dones > 0
+        if record:
+            self._steps.append((done, lg.cur_reward_sum.clone(), lg.cur_episode_length.clone()))
         lg.cur_reward_sum.masked_fill_(done, 0.0)
         lg.cur_episode_length.masked_fill_(done, 0.0)
 

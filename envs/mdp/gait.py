@@ -109,8 +109,8 @@ def gait_table(
 
 
 def hold_still(row: torch.Tensor, start: torch.Tensor, commands: torch.Tensor, still_command: float) -> torch.Tensor:
-    """The gait rows ``(N, 7)`` (``gait_table``'s columns) with the clock stopped at its start for the
-    worlds commanded to stand still: ``start (7,)`` (the table's row 0: phase 0, both feet in
+    """The gait rows ``(N, 7)`` (``gait_table``'s columns) with the phase held at 0 for the worlds
+    commanded to stand still: ``start (7,)`` (the table's row 0: phase 0, both feet in
     stance, no swing target, clock (0, 1)) where ``commands (N, 3)`` have a planar norm and a
     |yaw rate| both ``<= still_command``, ``row`` elsewhere. A turn in place keeps its clock."""
     planar = torch.linalg.vector_norm(commands[:, :2], dim=-1)
