@@ -53,13 +53,19 @@ def commanded_walking(cfg: EnvCfg) -> EnvCfg:
     (Isaac Lab, mjlab), no gait-shaping terms (base height, velocity mismatch, contact pattern,
     foot clearance, the source codebases' speed terms), a lighter default-pose term (0.3). Of the
     commands, a tenth stand and a fifth walk straight ahead (mjlab's shares), and the command
-    curriculum widens the forward range alone (legged_gym's rule).
+    curriculum widens the forward range alone (legged_gym's rule). Level 0 of the terrain
+    curriculum is flat: step and obstacle heights and the rough slopes' noise grow from 0 at level
+    0 to the paper's 24.95 / 24 / 5 cm at the top (the paper: 5 cm steps, obstacles and noise from
+    level 0 on).
 
     Measured on one H100, flat-ground teachers side by side, 2048 envs each (``docs/results.md``,
     "The default recipe"): these rewards against the table's, speed / command in training 0.66
     against 0.24 at ~2200 iterations; with the command shares and the forward-axis curriculum
     against the same rewards without them, at ~1400 iterations: forward range 1.1 against 0.5 m/s,
-    held 1.0 m/s followed at 0.85 against 0.62. The table itself stays the dataclass defaults
+    held 1.0 m/s followed at 0.85 against 0.62. On the full curriculum (one H200, 2048 envs each,
+    ``docs/results.md``, "A flat level 0"): the flat level 0 against the paper's, at 1000
+    iterations, the mean action's speed / command 0.65 against 0.34, forward range 1.1 against
+    0.5 m/s, terrain level 2.4 against 0.06. The table itself stays the dataclass defaults
     (``envs.config``, ``casbot_se_env_cfg``), trained by the task ``casbot_teacher_paper``. The
     recipe's PPO update is the agent side's: ``cfg.agents.walking_update``."""
     r = cfg.rewards
@@ -82,4 +88,8 @@ def commanded_walking(cfg: EnvCfg) -> EnvCfg:
     c = cfg.commands
     c.standing_share, c.forward_share = 0.1, 0.2
     c.curriculum_axes = "forward"
+    t = cfg.terrain  # a flat level 0: steps, obstacles and rough noise grow from 0 to the paper's top
+    t.stair_height = (0.0, t.stair_height[1])
+    t.obstacle_height = (0.0, t.obstacle_height[1])
+    t.rough_noise = (0.0, t.rough_noise[1])
     return cfg

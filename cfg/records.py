@@ -16,6 +16,9 @@ Reading rules:
   (``"envs.mdp.rewards.tracking_lin_vel"``) and imported again.
 - Dict fields (a reward term's ``params``, ``terrain.proportions``) are read key by key, as
   dataclass fields are: their keys are the ones the default config has.
+- A field whose recorded form changed is read in its old form too (``ENV_UPGRADES``):
+  ``terrain.rough_noise``, once one amplitude for every level, reads a number ``x`` as ``[x, x]``
+  (level 0 and the top level).
 - A key the code's config does not have (a field since renamed or removed) is an error that names
   every such key: the record is from other code; rename or remove the key in ``config.json``.
 - A field the record lacks (added to the code after the run was recorded) takes the default of
@@ -40,6 +43,7 @@ import json
 import types
 import typing
 import warnings
+from collections.abc import Callable
 from typing import Any, TypeVar
 
 # the run folder and its record file are tmp_rsl.run_folder's; this module reads the env section
@@ -224,6 +228,30 @@ def from_record(record: dict, default: T, root: str = "env", source: str = "the 
     return out
 
 
+def _rough_noise_pair(value: Any) -> Any:
+    """``terrain.rough_noise`` recorded as one amplitude for every level: the pair (level 0, top)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return [value, value]
+    return value
+
+
+ENV_UPGRADES: dict[tuple[str, ...], Callable[[Any], Any]] = {("terrain", "rough_noise"): _rough_noise_pair}
+"""Path in the ``env`` section -> function from an older recorded form of that field to today's
+(a value already in today's form passes through unchanged)."""
+
+
+def _upgraded(record: dict) -> dict:
+    """A copy of ``record`` with the ``ENV_UPGRADES`` applied (the record itself is not changed)."""
+    out = copy.deepcopy(record)
+    for path, upgrade in ENV_UPGRADES.items():
+        node = out
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and path[-1] in node:
+            node[path[-1]] = upgrade(node[path[-1]])
+    return out
+
+
 def env_from_record(record: dict, default: Any = None, source: str = "the record") -> Any:
     """The ``envs.config.EnvCfg`` a run recorded (its ``config.json`` ``env`` section).
 
@@ -234,6 +262,8 @@ def env_from_record(record: dict, default: Any = None, source: str = "the record
         from cfg.casbot import casbot_se_env_cfg
 
         default = casbot_se_env_cfg()
+    if isinstance(record, dict):
+        record = _upgraded(record)
     return from_record(record, default, "env", source)
 
 

@@ -83,8 +83,9 @@ class TerrainCfg:
     """Columns of each type per level; the counts are scaled to ``num_terrains``."""
     max_slope: float = 0.4
     """Slope at the top level [rad] (0.4 rad = 22.92 deg); level 0 is flat."""
-    rough_noise: float = 0.05
-    """Uniform noise amplitude on rough slopes [m] (+-5 cm)."""
+    rough_noise: tuple[float, float] = (0.05, 0.05)
+    """Uniform noise amplitude on rough slopes at level 0 and at the top level [m] (paper: +-5 cm
+    on every level)."""
     stair_height: tuple[float, float] = (0.05, 0.2495)
     """Step height at level 0 and at the top level [m]."""
     stair_width: float = 0.3
@@ -177,7 +178,8 @@ def _block(cfg: TerrainCfg, ttype: int, difficulty: float, rng: np.random.Genera
             sign = rng.choice([-1.0, 1.0])
         h = sign * slope * dist
         if ttype == TerrainType.ROUGH:
-            noise = rng.uniform(-cfg.rough_noise, cfg.rough_noise, size=(n, n))
+            amp = cfg.rough_noise[0] + difficulty * (cfg.rough_noise[1] - cfg.rough_noise[0])
+            noise = rng.uniform(-amp, amp, size=(n, n))
             h = h + np.where(on_platform, 0.0, noise)
     elif ttype in (TerrainType.STAIRS_UP, TerrainType.STAIRS_DOWN):
         step = cfg.stair_height[0] + difficulty * (cfg.stair_height[1] - cfg.stair_height[0])

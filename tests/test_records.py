@@ -144,6 +144,21 @@ def test_from_record_does_not_touch_the_default_or_the_record():
     assert rec == before and default.rewards.collision.params["threshold"] == 0.1
 
 
+def test_a_recorded_single_rough_noise_reads_as_the_amplitude_of_every_level():
+    """``terrain.rough_noise`` was one amplitude for every level; such a record reads as the pair
+    (level 0, top) of that amplitude, today's pair passes through, and the record is not changed."""
+    rec = record_of(paper_teacher_env_cfg())
+    rec["terrain"]["rough_noise"] = 0.03
+    before = copy.deepcopy(rec)
+    assert env_from_record(rec, paper_teacher_env_cfg()).terrain.rough_noise == (0.03, 0.03)
+    assert rec == before
+    rec["terrain"]["rough_noise"] = [0.0, 0.04]
+    assert env_from_record(rec, paper_teacher_env_cfg()).terrain.rough_noise == (0.0, 0.04)
+    rec["terrain"]["rough_noise"] = "loud"
+    with pytest.raises(RecordError, match="env.terrain.rough_noise: expected a list"):
+        env_from_record(rec, paper_teacher_env_cfg())
+
+
 def test_the_shipped_packs_record_every_field_and_train_py_defaults():
     """The shipped teacher's and student's config.json are complete for this code's EnvCfg (a field
     added to EnvCfg needs its value in those records: the one the policy trained with), and both

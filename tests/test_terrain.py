@@ -4,6 +4,7 @@ import mujoco
 import numpy as np
 import torch
 
+from cfg import paper_teacher_env_cfg, teacher_env_cfg
 from envs.robots.casbot_se import casbot_se_cfg
 from envs.scene import build_model
 from envs.terrain import Terrain, TerrainCfg, TerrainType, TorchTerrain, column_types
@@ -50,6 +51,32 @@ def test_difficulty_grows_with_level_and_hits_paper_ranges():
     assert 0.03 < np.abs(r0).max() <= 0.05 + 1e-6
     # flat spawn platform at every block centre
     assert all(abs(o[2]) < 1e-6 for o in ter.origins.reshape(-1, 3))
+
+
+def test_rough_noise_grows_from_its_level_0_amplitude_to_its_top_one():
+    cfg = TerrainCfg(num_levels=5, max_slope=0.0, rough_noise=(0.0, 0.05))  # no slope: the rough block is noise
+    ter = Terrain(cfg)
+    col = int(np.flatnonzero(ter.types == TerrainType.ROUGH)[0])
+    amps = [np.abs(_block(ter, lvl, col)).max() for lvl in range(5)]
+    assert amps[0] == 0.0
+    for lvl in range(1, 5):  # uniform in +-amp, 6000 samples off the platform: the max is within 1 % of amp
+        amp = 0.05 * lvl / 4
+        assert 0.99 * amp < amps[lvl] <= amp + 1e-7
+
+
+def test_the_default_recipe_walks_onto_a_flat_level_0():
+    """The teacher tasks' terrain (``cfg.casbot.commanded_walking``): every column of level 0 is flat,
+    and the top level has the paper's 24.95 cm steps, 24 cm obstacles and +-5 cm rough noise."""
+    cfg = teacher_env_cfg().terrain
+    assert (cfg.stair_height, cfg.obstacle_height, cfg.rough_noise) == ((0.0, 0.2495), (0.0, 0.24), (0.0, 0.05))
+    ter = Terrain(cfg)
+    assert all(np.abs(_block(ter, 0, j)).max() == 0.0 for j in range(cfg.num_terrains))
+    cols = {TerrainType(int(v)): j for j, v in enumerate(ter.types)}
+    top = cfg.num_levels - 1
+    assert abs(np.abs(np.diff(_block(ter, top, cols[TerrainType.STAIRS_UP])[40])).max() - 0.2495) < 1e-5
+    assert abs(np.abs(_block(ter, top, cols[TerrainType.DISCRETE])).max() - 0.24) < 1e-5
+    # the paper's tables (the dataclass defaults, task casbot_teacher_paper) keep 5 cm from level 0 on
+    assert paper_teacher_env_cfg().terrain.rough_noise == (0.05, 0.05)
 
 
 def test_heightfield_in_mujoco_matches_torch_lookup():

@@ -33,11 +33,17 @@ ROUGHWALK=(--set env.commands.heading_command=true --set env.terrain.promotion=c
 # yaw tracking as mjlab's G1 velocity task weighs it: exp(-e^2 / 0.5) at weight 2.0 (the default: exp(-4 e^2), 1.0)
 YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
 TURN=(--set env.commands.turning_share=0.1)  # a tenth of the draws turn in place
-# steps and obstacles that grow from 0 at level 0 (the default: from 5 cm), rough noise unchanged
-RAMP=(--set 'env.terrain.stair_height=[0.0,0.2495]' --set 'env.terrain.obstacle_height=[0.0,0.24]')
-# the heightfield with a level 0 that is all flat (no steps, obstacles or noise at level 0; the rough
-# columns keep their slopes higher up, without noise): the heightfield's contact against the plane's
-HFFLAT=("${RAMP[@]}" --set env.terrain.rough_noise=0.0)
+# the paper's terrain: 5 cm steps, obstacles and rough noise from level 0 on (the default: a flat level 0,
+# each growing from 0 to the paper's top). The specs of runs made before the flat level 0 became the
+# default carry it, so they reproduce what they measured.
+PAPERTER=(--set 'env.terrain.stair_height=[0.05,0.2495]' --set 'env.terrain.obstacle_height=[0.05,0.24]'
+          --set 'env.terrain.rough_noise=[0.05,0.05]')
+# steps and obstacles that grow from 0 at level 0, the rough noise +-5 cm on every level
+RAMP=(--set 'env.terrain.stair_height=[0.0,0.2495]' --set 'env.terrain.obstacle_height=[0.0,0.24]'
+      --set 'env.terrain.rough_noise=[0.05,0.05]')
+# a level 0 that is all flat without any rough noise (the rough columns keep their slopes higher up)
+HFFLAT=(--set 'env.terrain.stair_height=[0.0,0.2495]' --set 'env.terrain.obstacle_height=[0.0,0.24]'
+        --set 'env.terrain.rough_noise=[0.0,0.0]')
 # Isaac Lab's biped air-time term, paid only when a move is commanded (weight 0.25 beside its tracking 1.0;
 # here 0.5 beside 2.0)
 AIR=(--set env.rewards.feet_air_time.weight=0.5)
@@ -63,19 +69,22 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
     walk_mix_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;              # + shares
     walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${FLAT[@]}") ;;            # + forward curriculum
-    walk_mix_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${ALLAXES[@]}" "${ROUGHWALK[@]}") ;;  # + heading
-    walk_paperppo_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}") ;;            # full curriculum, paper's update
+    walk_mix_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${ALLAXES[@]}" "${ROUGHWALK[@]}" "${PAPERTER[@]}") ;;  # + heading
+    walk_paperppo_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${PAPERTER[@]}") ;;            # full curriculum, paper's update
     walk_ramp_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${RAMP[@]}") ;;           # + level 0 flatter
     walk_hfflat_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${HFFLAT[@]}") ;;       # + level 0 all flat
-    walk_ent_rough) TASK=casbot_teacher; SETS=("${ENT[@]}") ;;                      # + entropy 0.01, std <= 1
-    walk_noent_rough) TASK=casbot_teacher; SETS=("${NOENT[@]}") ;;                  # the default - entropy, bound
+    walk_ent_rough) TASK=casbot_teacher; SETS=("${ENT[@]}" "${PAPERTER[@]}") ;;                      # + entropy 0.01, std <= 1
+    walk_noent_rough) TASK=casbot_teacher; SETS=("${NOENT[@]}" "${PAPERTER[@]}") ;;                  # the default - entropy, bound
     walk_rough|walk_rough_[0-9]*) TASK=casbot_teacher; SETS=() ;;  # the default, full curriculum (walk_rough_2k: another run)
+    walk_paperterrain_rough) TASK=casbot_teacher; SETS=("${PAPERTER[@]}") ;;  # the default on the paper's terrain
+    walk_plane) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                                 # the default on a plane
+    walk_hfflat) TASK=casbot_teacher; SETS=("${HFFLAT[@]}") ;;                              # the default without rough noise
     walk_yaw2_flat) TASK=casbot_teacher; SETS=("${YAW2[@]}" "${FLAT[@]}") ;;                # the default + mjlab's yaw tracking
     walk_turn_flat) TASK=casbot_teacher; SETS=("${TURN[@]}" "${FLAT[@]}") ;;                # the default + turns in place
-    walk_air_rough) TASK=casbot_teacher; SETS=("${AIR[@]}") ;;                              # the default + air time
-    walk_slide_rough) TASK=casbot_teacher; SETS=("${SLIDE[@]}") ;;                          # the default + foot slide
-    walk_biped_rough) TASK=casbot_teacher; SETS=("${BIPED[@]}") ;;                          # + air time + foot slide
-    walk_gait_rough) TASK=casbot_teacher; SETS=("${GAIT[@]}") ;;                            # + gated gait clock
+    walk_air_rough) TASK=casbot_teacher; SETS=("${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
+    walk_slide_rough) TASK=casbot_teacher; SETS=("${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
+    walk_biped_rough) TASK=casbot_teacher; SETS=("${BIPED[@]}" "${PAPERTER[@]}") ;;                          # + air time + foot slide
+    walk_gait_rough) TASK=casbot_teacher; SETS=("${GAIT[@]}" "${PAPERTER[@]}") ;;                            # + gated gait clock
     # the actuator A/B under the paper's reward table (task casbot_teacher_paper: the table + source terms)
     ab_stiff_flat) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
     ab_table_flat) TASK=casbot_teacher_paper; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
