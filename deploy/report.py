@@ -46,7 +46,7 @@ class RolloutRecorder:
 
     def report(self, schedule: CommandSchedule) -> dict:
         """``{"segments": [...], "falls", "foot_force_p50_bw", "foot_force_p90_bw", "torque_at_limit",
-        "action_rate", "speed_ratio", "forward_speed", "lateral_speed", "yaw_rate", "steps"}``; the
+        "action_rate", "speed_ratio", "yaw_ratio", "forward_speed", "lateral_speed", "yaw_rate", "steps"}``; the
         speeds at the top level are those of the first segment."""
         import torch
 
@@ -77,7 +77,7 @@ class RolloutRecorder:
         as_t = lambda x: torch.as_tensor(x[keep])  # noqa: E731  (kept robot-steps, M rows)
         cmd = np.broadcast_to(r["cmd"][:, None, :2], keep.shape + (2,))
         feet = as_t(r["feet"])
-        at_limit, p50, p90, rate, ratio = health(
+        at_limit, p50, p90, rate, ratio, yaw_ratio = health(
             as_t(r["tau"]),
             torch.as_tensor(self.torque_limit)[None],
             feet,
@@ -87,6 +87,8 @@ class RolloutRecorder:
             as_t(r["last"]),
             torch.as_tensor(cmd[keep]),
             as_t(r["v"][..., :2]),
+            torch.as_tensor(np.broadcast_to(r["cmd"][:, None, 2], keep.shape)[keep]),
+            as_t(r["w"][..., 2]),
         ).tolist()
         first = segments[0]
         return {
@@ -103,6 +105,7 @@ class RolloutRecorder:
             "torque_at_limit": at_limit,
             "action_rate": rate,
             "speed_ratio": ratio,
+            "yaw_ratio": yaw_ratio,
             "segments": segments,
         }
 

@@ -122,13 +122,18 @@ def test_health_scalars_by_hand():
     a[0] = 0.5
     cmd = torch.tensor([[1.0, 0.0], [0.1, 0.0]])  # the second robot is standing (below 0.2 m/s)
     v = torch.tensor([[0.8, 0.3], [0.5, 0.0]])
-    values = health(torques, limit, forces, contact, weight, a, a_prev, cmd, v).tolist()
+    cmd_yaw = torch.tensor([0.5, -0.1])  # the second robot is not turning (below 0.2 rad/s)
+    yaw_rate = torch.tensor([0.2, 0.4])
+    values = health(torques, limit, forces, contact, weight, a, a_prev, cmd, v, cmd_yaw, yaw_rate).tolist()
     h = dict(zip(HEALTH_NAMES, values, strict=True))
     assert h["torque_at_limit"] == pytest.approx(4 / 24)
     assert h["foot_force_p50"] == pytest.approx(2.0)  # sorted 1 2 4 -> index floor(0.5 x 2) = 1
     assert h["foot_force_p90"] == pytest.approx(2.0)  # index floor(0.9 x 2) = 1
     assert h["action_rate"] == pytest.approx(0.25)  # 12 x 0.5 over 24 entries
     assert h["speed_ratio"] == pytest.approx(0.8)  # (0.8 x 1 + 0.3 x 0) / 1
+    assert h["yaw_ratio"] == pytest.approx(0.4)  # 0.2 x 0.5 / 0.5^2
+    assert health(torques, limit, forces, contact, weight, a, a_prev, cmd, v)[-1] == 0.0  # no yaw given
+    assert health(torques, limit, forces, contact, weight, a, a_prev, cmd, v, cmd_yaw * 0.1, yaw_rate)[-1] == 0.0
 
 
 def test_speed_terms_by_hand():

@@ -58,7 +58,7 @@ def masked_quantiles(x: torch.Tensor, mask: torch.Tensor, qs: tuple[float, ...] 
     return torch.where(k > 0, out, torch.zeros_like(out))
 
 
-HEALTH_NAMES = ("torque_at_limit", "foot_force_p50", "foot_force_p90", "action_rate", "speed_ratio")
+HEALTH_NAMES = ("torque_at_limit", "foot_force_p50", "foot_force_p90", "action_rate", "speed_ratio", "yaw_ratio")
 """What :func:`health` returns, in order (logged as ``/health/<name>``)."""
 
 
@@ -72,17 +72,23 @@ def health(
     last_actions: torch.Tensor,
     cmd_xy: torch.Tensor,
     v_xy: torch.Tensor,
+    cmd_yaw: torch.Tensor | None = None,
+    yaw_rate: torch.Tensor | None = None,
     moving: float = 0.2,
+    turning: float = 0.2,
     quantiles: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """Scalars that tell a walker from a stomper, for one control step, ``(5,)`` (``HEALTH_NAMES``).
+    """Scalars that tell a walker from a stomper, for one control step, ``(6,)`` (``HEALTH_NAMES``).
 
     - ``torque_at_limit``: share of joint torques ``(N, J)`` within 1 % of their limit ``(N or 1, J)``;
     - ``foot_force_p50/p90``: median and 90th percentile of the contact force of the feet in contact
       ``(N, F)``, over each robot's weight ``(N,)`` [N / N];
     - ``action_rate``: mean ``|a_t - a_(t-1)|`` over joints and robots [action units];
     - ``speed_ratio``: velocity along the command over the commanded speed, ``sum(v . c) / sum |c|^2``
-      over the robots commanded at least ``moving`` m/s ``(N, 2)`` (0 when none is).
+      over the robots commanded at least ``moving`` m/s ``(N, 2)`` (0 when none is);
+    - ``yaw_ratio``: the same for turning, ``sum(w c) / sum c^2`` of the yaw rate ``w (N,)`` and its
+      command ``c (N,)`` over the robots commanded at least ``turning`` rad/s (0 when none is or
+      ``cmd_yaw`` is not given).
 
     ``quantiles``: the tensor ``(0.5, 0.9)`` on the device, made once by a caller inside a CUDA graph.
     """
@@ -94,7 +100,13 @@ def health(
     c2 = (cmd_xy * cmd_xy).sum(dim=-1)
     w = (c2 >= moving * moving).to(v_xy.dtype)
     ratio = (w * (v_xy * cmd_xy).sum(dim=-1)).sum() / (w * c2).sum().clamp(min=1e-6)
-    return torch.stack([at_limit, p50, p90, rate, ratio])
+    if cmd_yaw is None or yaw_rate is None:
+        yaw = torch.zeros_like(ratio)
+    else:
+        y2 = cmd_yaw * cmd_yaw
+        wy = (y2 >= turning * turning).to(yaw_rate.dtype)
+        yaw = (wy * yaw_rate * cmd_yaw).sum() / (wy * y2).sum().clamp(min=1e-6)
+    return torch.stack([at_limit, p50, p90, rate, ratio, yaw])
 
 
 LOG_SCALARS: tuple[tuple[str, Callable[[CasbotLocomotionEnv], torch.Tensor]], ...] = (
@@ -120,7 +132,7 @@ class StepLog:
         self.names = [f"/rew/{k}" for k in reward_names] + [k for k, _ in LOG_SCALARS]
         self.names += [f"/health/{k}" for k in HEALTH_NAMES]
         self.health = torch.zeros(len(HEALTH_NAMES), device=device)
-        """This step's :func:`health` scalars, ``(5,)``, taken before the resets."""
+        """This step's :func:`health` scalars, ``(6,)``, taken before the resets."""
         self._quantiles = torch.tensor((0.5, 0.9), device=device)  # made once: the step is captured
 
     def take_health(self, env: CasbotLocomotionEnv) -> None:
@@ -137,6 +149,8 @@ class StepLog:
                 env.last_actions,
                 env.commands[:, :2],
                 env.base_lin_vel[:, :2],
+                env.commands[:, 2],
+                env.base_ang_vel[:, 2],
                 quantiles=self._quantiles,
             )
         )

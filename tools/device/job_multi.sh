@@ -81,6 +81,9 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_hfflat) TASK=casbot_teacher; SETS=("${HFFLAT[@]}") ;;                              # the default without rough noise
     walk_yaw2_flat) TASK=casbot_teacher; SETS=("${YAW2[@]}" "${FLAT[@]}") ;;                # the default + mjlab's yaw tracking
     walk_turn_flat) TASK=casbot_teacher; SETS=("${TURN[@]}" "${FLAT[@]}") ;;                # the default + turns in place
+    walk_yaw2_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw tracking
+    walk_turn_rough) TASK=casbot_teacher; SETS=("${TURN[@]}") ;;                            # turning A/B: turns in place
+    walk_yawturn_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}" "${TURN[@]}") ;;            # turning A/B: both
     walk_air_rough) TASK=casbot_teacher; SETS=("${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
     walk_slide_rough) TASK=casbot_teacher; SETS=("${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
     walk_biped_rough) TASK=casbot_teacher; SETS=("${BIPED[@]}" "${PAPERTER[@]}") ;;                          # + air time + foot slide

@@ -25,6 +25,7 @@ TAGS = [
     "/health/action_rate",
     "/health/speed_ratio",
     "Eval/health/speed_ratio",
+    "Eval/health/yaw_ratio",
     "Eval/falls_per_robot",
     "Loss/learning_rate",
     "Policy/mean_std",
