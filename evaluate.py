@@ -11,7 +11,9 @@ one method are its seeds; ``--seeds 0 1 2`` expands ``{seed}`` in a PATH, e.g.
 - **terrain level**: the mean terrain level of all agents per iteration, read from the run's
   TensorBoard log (``/terrain/level``); mean +- std over the method's runs, one PNG (Fig. 4);
 - **tracking error** ``||CMD_xy - v_xy||`` and **cost of transport** ``E / (m g d)``: ``--num_envs``
-  robots (10240 on CUDA, 8 on the CPU) spread uniformly over the 4 evaluation terrain types
+  robots (10240 on CUDA, 8 on the CPU), on the paper's terrain for every run (5 cm steps,
+  obstacles and rough noise from level 0 on, whatever ramps the run trained on), spread uniformly
+  over the 4 evaluation terrain types
   (discrete obstacles, rough slopes, slopes, stairs; ``--split_types`` reports slopes and stairs
   up and down apart, 6 types) and over ``--levels`` (default: every level),
   linear velocity commands uniform in [-1.5, 1.5] m/s (vx and vy, no yaw; ``--command_range R``
@@ -32,7 +34,7 @@ The same checkpoints and ``--seed`` give the same numbers.
     python evaluate.py --run resources/teachers/casbot_teacher --held 0.5 1.0 1.5   # gait health
 
 ``--held VX [VX ...]`` rolls out each run on the nominal robot (no randomization, no pushes) at
-terrain level 0 under each held forward command and reports the gait health of
+level 0 of the paper's terrain under each held forward command and reports the gait health of
 ``envs.mdp.metrics.held_command_health`` (speed along the command over the command, share of
 torques at their limit, p50/p90 foot contact force over body weight, action rate, falls per robot)
 over ``--steps`` control steps (default 300, the first 50 not counted) of ``--num_envs`` robots

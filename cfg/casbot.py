@@ -3,7 +3,7 @@ default recipe every task applies to it.
 
 - ``casbot_se_env_cfg()``: the paper's tables (the ``envs.config`` defaults) with the CASBOT SE
   (``envs.robots.casbot_se``) as the robot.
-- ``commanded_walking(cfg)``: the default recipe (rewards and commands) that the tasks apply on top.
+- ``commanded_walking(cfg)``: the default recipe (rewards, commands, terrain) that the tasks apply on top.
 
 The config dataclasses (``EnvCfg``, ``RewardsCfg``, ...) are ``envs.config``'s, importable from
 here as well.
@@ -63,9 +63,9 @@ def commanded_walking(cfg: EnvCfg) -> EnvCfg:
     against 0.24 at ~2200 iterations; with the command shares and the forward-axis curriculum
     against the same rewards without them, at ~1400 iterations: forward range 1.1 against 0.5 m/s,
     held 1.0 m/s followed at 0.85 against 0.62. On the full curriculum (one H200, 2048 envs each,
-    ``docs/results.md``, "A flat level 0"): the flat level 0 against the paper's, at 1000
-    iterations, the mean action's speed / command 0.65 against 0.34, forward range 1.1 against
-    0.5 m/s, terrain level 2.4 against 0.06. The table itself stays the dataclass defaults
+    ``docs/results.md``, "A flat level 0"): a flat level 0 without rough noise against the
+    paper's terrain, at 1000 iterations, the mean action's speed / command 0.65 against 0.34,
+    forward range 1.1 against 0.5 m/s, terrain level 2.4 against 0.06. The table itself stays the dataclass defaults
     (``envs.config``, ``casbot_se_env_cfg``), trained by the task ``casbot_teacher_paper``. The
     recipe's PPO update is the agent side's: ``cfg.agents.walking_update``."""
     r = cfg.rewards

@@ -3,7 +3,7 @@
 Both sides (native MuJoCo and the training env) record the same per-step quantities with
 :class:`RolloutRecorder`; the health numbers are ``envs.mdp.metrics.health`` over all kept steps
 (torques within 1 % of their limit, foot contact forces over body weight, action rate, speed
-along the command). A step counts when its robot did not fall in it and it lies at least
+along the command, yaw rate against its command). A step counts when its robot did not fall in it and it lies at least
 ``warmup_s`` after the start of its command segment.
 """
 

@@ -3,11 +3,13 @@
 ``evaluate_run`` rolls out one trained run the way ``evaluate.py`` does: robots spread uniformly
 over the evaluation terrain types (``envs.terrain.EVAL_GROUPS``, or ``SPLIT_GROUPS`` with up and
 down apart) and the given levels, linear velocity commands uniform in ``[-R, R]`` (vx and vy, no
-yaw), the training-time randomization and noise, the run's env with the ``--set`` items on top.
+yaw), the training-time randomization and noise, the run's env with the ``--set`` items on top, on the
+paper's terrain for every run (``eval_terrain``: 5 cm steps, obstacles and rough noise from level
+0 on, whatever ramps a run trained on).
 Robots that fall are respawned on their block with a new command; the step of a fall does not
 count. Returns tracking error, cost of transport and falls per terrain type
 (``envs.mdp.metrics.RolloutMetrics``). ``held_health`` is ``envs.mdp.metrics.held_command_health``
-of runs on the nominal robot at level 0 under held forward commands.
+of runs on the nominal robot at level 0 of that terrain under held forward commands.
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ EVAL_OWNED = {
     "env.commands.forward_share": "evaluation commands are uniform",
     "env.commands.turning_share": "evaluation commands are uniform",
     "env.terrain.curriculum": "--levels",
+    "env.terrain.stair_height": "every run is evaluated on the paper's terrain",
+    "env.terrain.obstacle_height": "every run is evaluated on the paper's terrain",
+    "env.terrain.rough_noise": "every run is evaluated on the paper's terrain",
 }
 """Env keys that the evaluation sets itself, and where to change them instead (``--set`` refuses them)."""
 HELD_COLUMNS = ("speed_ratio", "speed", "torque_at_limit", "foot_force_p50", "foot_force_p90", "action_rate", "falls")
@@ -200,6 +205,17 @@ def evaluate_rollout(
     return acc.reduce(group, names)
 
 
+def eval_terrain(cfg: EnvCfg) -> None:
+    """The evaluation's terrain heights on ``cfg``: the paper's (``TerrainCfg``'s defaults), so that
+    runs trained on other ramps (the default recipe's flat level 0) are compared on one ground."""
+    from envs.terrain import TerrainCfg
+
+    paper = TerrainCfg()
+    cfg.terrain.stair_height = paper.stair_height
+    cfg.terrain.obstacle_height = paper.obstacle_height
+    cfg.terrain.rough_noise = paper.rough_noise
+
+
 def eval_env_overrides(num_envs: int, seed: int, command_range: float = COMMAND_RANGE) -> Callable[[EnvCfg], None]:
     """The env edits of an evaluation rollout (``load_run``'s ``env_overrides``; ``--set`` items
     reach ``load_run`` as ``sets`` and never touch ``EVAL_OWNED`` keys, so the order is free)."""
@@ -215,6 +231,7 @@ def eval_env_overrides(num_envs: int, seed: int, command_range: float = COMMAND_
         cfg.commands.standing_share = 0.0  # respawns draw the same uniform commands for every method
         cfg.commands.forward_share = 0.0
         cfg.commands.turning_share = 0.0
+        eval_terrain(cfg)
 
     return apply
 
@@ -312,8 +329,9 @@ def held_health(
     log_root: str | Path = LOG_ROOT,
 ) -> list[dict]:
     """Each ``(method, task, path)`` run on the nominal robot (``NOMINAL``, then ``sets``) at level 0
-    under each held forward command ``vx`` of ``commands``: one record per run and command, with
-    ``method``, ``run``, ``checkpoint``, ``vx`` and the ``held_command_health`` results."""
+    of the paper's terrain (``eval_terrain``) under each held forward command ``vx`` of
+    ``commands``: one record per run and command, with ``method``, ``run``, ``checkpoint``, ``vx``
+    and the ``held_command_health`` results."""
     from envs.mdp.metrics import held_command_health
 
     rows = []
@@ -328,6 +346,7 @@ def held_health(
             hold_command=True,
             sets=[*NOMINAL, *sets],
             teacher=teacher,
+            env_overrides=eval_terrain,
         )
         policy = runner.get_inference_policy(device=env.device)
         for vx in commands:

@@ -201,6 +201,23 @@ def test_command_range_bounds_the_evaluation_commands(runs, tmp_path, capsys):
     assert "--command_range must be > 0" in capsys.readouterr().err
 
 
+def test_every_run_is_evaluated_on_the_paper_terrain():
+    """The default recipe trains on a flat level 0; its evaluation env has the paper's 5 cm steps,
+    obstacles and rough noise from level 0 on, like a run trained under the paper's tables."""
+    from cfg import paper_teacher_env_cfg, teacher_env_cfg
+
+    cfg = teacher_env_cfg()
+    assert cfg.terrain.stair_height[0] == cfg.terrain.obstacle_height[0] == cfg.terrain.rough_noise[0] == 0.0
+    eval_env_overrides(8, 0)(cfg)
+    paper = paper_teacher_env_cfg().terrain
+    assert (cfg.terrain.stair_height, cfg.terrain.obstacle_height, cfg.terrain.rough_noise) == (
+        paper.stair_height,
+        paper.obstacle_height,
+        paper.rough_noise,
+    )
+    assert paper.stair_height[0] == paper.obstacle_height[0] == paper.rough_noise[0] == 0.05
+
+
 def test_training_curves_from_logs_only(runs, tmp_path):
     run = runs / "casbot_roa" / "r"
     assert evaluate.main(["--run", str(run), "--no_rollout", "--training_curves", "--out", str(tmp_path)]) == 0
@@ -274,6 +291,7 @@ def test_set_changes_every_rollout_env_and_refuses_what_evaluate_owns(runs, tmp_
         ("env.commands.init_lin_vel=0.5", "(--command_range)"),
         ("agent.algorithm.gamma=0.9", "env settings only"),
         ("env.termination.max_tlt=0.5", "did you mean max_tilt"),
+        ("env.terrain.rough_noise=[0.0,0.0]", "every run is evaluated on the paper's terrain"),
     ):
         out = tmp_path / bad.split("=")[0]
         assert evaluate.main(run + ["--set", bad, "--out", str(out)]) == 2

@@ -167,8 +167,9 @@ def held_command_health(env, policy, command: tuple[float, float, float], steps:
     yaw rate) from where the env placed it, and pool :func:`health`'s quantities over the steps
     after ``warmup`` of the robots that have not fallen (a robot that falls leaves the pool).
 
-    Returns ``HEALTH_NAMES`` (foot-force quantiles over all pooled contacts) plus ``falls`` per robot
-    and ``speed`` (the mean velocity along the command [m/s]). Host syncs each step: a diagnostic.
+    Returns ``HEALTH_NAMES`` other than ``yaw_ratio`` (foot-force quantiles over all pooled
+    contacts) plus ``falls`` per robot and ``speed`` (the mean velocity along the command [m/s]).
+    Host syncs each step: a diagnostic.
     """
     if steps <= warmup:
         raise ValueError(f"held_command_health: steps ({steps}) must exceed warmup ({warmup})")

@@ -34,8 +34,7 @@ ROUGHWALK=(--set env.commands.heading_command=true --set env.terrain.promotion=c
 YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
 TURN=(--set env.commands.turning_share=0.1)  # a tenth of the draws turn in place
 # the paper's terrain: 5 cm steps, obstacles and rough noise from level 0 on (the default: a flat level 0,
-# each growing from 0 to the paper's top). The specs of runs made before the flat level 0 became the
-# default carry it, so they reproduce what they measured.
+# each growing from 0 to the paper's top). The specs of runs measured on the paper's terrain carry it.
 PAPERTER=(--set 'env.terrain.stair_height=[0.05,0.2495]' --set 'env.terrain.obstacle_height=[0.05,0.24]'
           --set 'env.terrain.rough_noise=[0.05,0.05]')
 # steps and obstacles that grow from 0 at level 0, the rough noise +-5 cm on every level
