@@ -17,8 +17,8 @@ Reading rules:
 - Dict fields (a reward term's ``params``, ``terrain.proportions``) are read key by key, as
   dataclass fields are: their keys are the ones the default config has.
 - A field whose recorded form changed is read in its old form too (``ENV_UPGRADES``):
-  ``terrain.rough_noise``, once one amplitude for every level, reads a number ``x`` as ``[x, x]``
-  (level 0 and the top level).
+  ``terrain.rough_noise`` recorded as one number ``x`` (one amplitude for every level) reads as
+  ``[x, x]`` (level 0 and the top level).
 - A key the code's config does not have (a field since renamed or removed) is an error that names
   every such key: the record is from other code; rename or remove the key in ``config.json``.
 - A field the record lacks (added to the code after the run was recorded) takes the default of
