@@ -113,7 +113,7 @@ class RewardsCfg:
     termination: RewardTerm = _term(R.termination, 0.0, after_clip=True)
     # Not in the paper's table, on here (off in the default recipe): the source codebases' terms that
     # pay for walking at the commanded speed (humanoid-gym / EngineAI weights 0.5 and 0.2); under the
-    # table's terms alone a teacher learns to stand (docs/results.md, "The actuator model and the
+    # table's terms alone a teacher learns to stand (docs/ab_outcomes.md, "The actuator model and the
     # reward terms"). See envs.mdp.rewards.track_vel_hard, low_speed.
     track_vel_hard: RewardTerm = _term(R.track_vel_hard, 0.5, w=10.0, linear=0.2)
     low_speed: RewardTerm = _term(R.low_speed, 0.2, low=0.5, high=1.2, min_command=0.1)
