@@ -75,7 +75,7 @@ class RolloutRecorder:
             )
         keep = keep_t[:, None] & (r["valid"] > 0)  # (T, N)
         as_t = lambda x: torch.as_tensor(x[keep])  # noqa: E731  (kept robot-steps, M rows)
-        cmd = np.broadcast_to(r["cmd"][:, None, :2], keep.shape + (2,))
+        cmd = as_t(np.broadcast_to(r["cmd"][:, None, :], keep.shape + (3,)))  # (M, 3) vx, vy, yaw rate
         feet = as_t(r["feet"])
         at_limit, p50, p90, rate, ratio, yaw_ratio = health(
             as_t(r["tau"]),
@@ -85,9 +85,9 @@ class RolloutRecorder:
             as_t(r["weight"]),
             as_t(r["act"]),
             as_t(r["last"]),
-            torch.as_tensor(cmd[keep]),
+            cmd[:, :2],
             as_t(r["v"][..., :2]),
-            torch.as_tensor(np.broadcast_to(r["cmd"][:, None, 2], keep.shape)[keep]),
+            cmd[:, 2],
             as_t(r["w"][..., 2]),
         ).tolist()
         first = segments[0]
