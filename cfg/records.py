@@ -19,8 +19,12 @@ Reading rules:
 - A field whose recorded form changed is read in its old form too (``ENV_UPGRADES``):
   ``terrain.rough_noise`` recorded as one number ``x`` (one amplitude for every level) reads as
   ``[x, x]`` (level 0 and the top level).
-- A key the code's config does not have (a field since renamed or removed) is an error that names
-  every such key: the record is from other code; rename or remove the key in ``config.json``.
+- A field removed from the code (``ENV_RETIRED``) reads as absent where the record holds the value
+  that meant "off" (``commands.turning_share`` at 0: the record trained without it); any other
+  value is an error naming the field: this code cannot build the env that run trained in.
+- Any other key the code's config does not have (a field since renamed or removed) is an error
+  that names every such key: the record is from other code; rename or remove the key in
+  ``config.json``.
 - A field the record lacks (added to the code after the run was recorded) takes the default of
   the task's config, and one ``RecordWarning`` names every such field. Where that default is not
   how the run trained, write the value into the run's ``config.json``.
@@ -240,9 +244,28 @@ ENV_UPGRADES: dict[tuple[str, ...], Callable[[Any], Any]] = {("terrain", "rough_
 (a value already in today's form passes through unchanged)."""
 
 
-def _upgraded(record: dict) -> dict:
-    """A copy of ``record`` with the ``ENV_UPGRADES`` applied (the record itself is not changed)."""
+ENV_RETIRED: dict[tuple[str, ...], Any] = {("commands", "turning_share"): 0.0}
+"""Path in the ``env`` section of a field removed from the code -> its value that meant "off" (a
+record holding that value reads as without the field). ``commands.turning_share`` lost its A/B
+(``docs/results.md``, "Turning")."""
+
+
+def _upgraded(record: dict, source: str = "the record") -> dict:
+    """A copy of ``record`` with the ``ENV_UPGRADES`` applied and the ``ENV_RETIRED`` fields at
+    their "off" value dropped (the record itself is not changed); ``RecordError`` for a retired
+    field at any other value."""
     out = copy.deepcopy(record)
+    for path, off in ENV_RETIRED.items():
+        node = out
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, dict) else None
+        if isinstance(node, dict) and path[-1] in node:
+            value = node.pop(path[-1])
+            if value != off:
+                raise RecordError(
+                    f"{source}: env.{'.'.join(path)} = {_show(value)}: removed from the code (only {off!r}, "
+                    "off, reads); this code cannot rebuild the env that run trained in"
+                )
     for path, upgrade in ENV_UPGRADES.items():
         node = out
         for part in path[:-1]:
@@ -263,7 +286,7 @@ def env_from_record(record: dict, default: Any = None, source: str = "the record
 
         default = casbot_se_env_cfg()
     if isinstance(record, dict):
-        record = _upgraded(record)
+        record = _upgraded(record, source)
     return from_record(record, default, "env", source)
 
 

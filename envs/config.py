@@ -234,11 +234,6 @@ class CommandsCfg:
     worlds and the standing ones get a yaw-rate command of 0."""
     forward_min: float = 0.3
     """Slowest forward-only command [m/s] (``forward_share``; capped at the forward range)."""
-    turning_share: float = 0.0
-    """Share of the draws that command turning in place: vx = vy = 0, yaw rate uniform in
-    ``+-yaw range`` (heading mode keeps that rate for these worlds). Uniform draws turn while they
-    walk; this trains the turn on the spot that a held yaw command asks for. Like the standing
-    worlds they count in the command curriculum's gate (their planar command is 0)."""
     curriculum_axes: str = "all"
     """What the command curriculum widens. ``"all"``: |vx|, |vy| and the yaw rate together.
     ``"forward"``: the forward range (vx > 0) alone, as legged_gym's rule; backward, lateral

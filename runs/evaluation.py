@@ -35,7 +35,6 @@ EVAL_OWNED = {
     "env.commands.resample_time_s": "evaluation keeps its commands",
     "env.commands.standing_share": "evaluation commands are uniform",
     "env.commands.forward_share": "evaluation commands are uniform",
-    "env.commands.turning_share": "evaluation commands are uniform",
     "env.terrain.curriculum": "--levels",
     "env.terrain.stair_height": "every run is evaluated on the paper's terrain",
     "env.terrain.obstacle_height": "every run is evaluated on the paper's terrain",
@@ -230,7 +229,6 @@ def eval_env_overrides(num_envs: int, seed: int, command_range: float = COMMAND_
         cfg.commands.init_yaw = 0.0
         cfg.commands.standing_share = 0.0  # respawns draw the same uniform commands for every method
         cfg.commands.forward_share = 0.0
-        cfg.commands.turning_share = 0.0
         eval_terrain(cfg)
 
     return apply

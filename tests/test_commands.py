@@ -12,7 +12,7 @@ import torch
 from cfg import teacher_env_cfg
 from envs.config import CommandsCfg
 from envs.locomotion_env import CasbotLocomotionEnv
-from envs.mdp.commands import FORWARD, STANDING, TURNING, UNIFORM, VelocityCommands
+from envs.mdp.commands import FORWARD, STANDING, UNIFORM, VelocityCommands
 from envs.mdp.curriculum import TerrainCurriculum
 from envs.terrain import Terrain, TerrainCfg, TorchTerrain
 from tests.conftest import quiet, small
@@ -48,25 +48,6 @@ def test_shares_draw_standing_and_straight_ahead_commands():
     mask[:5] = True
     vc.resample(mask)
     assert torch.equal(c[5:], before[5:]) and not torch.equal(c[:5], before[:5])
-
-
-def test_turning_share_draws_turns_in_place():
-    """``turning_share``: that share of the draws has no planar command and a yaw rate uniform in
-    the yaw range, both directions; the standing and straight-ahead shares stay as they were."""
-    vc = _commands(standing_share=0.1, forward_share=0.2, turning_share=0.15, init_yaw=0.6)
-    vc.resample(torch.ones(vc.num_envs, dtype=torch.bool))
-    c, k, n = vc.commands, vc.kind, vc.num_envs
-    for kind, share in ((STANDING, 0.1), (FORWARD, 0.2), (TURNING, 0.15)):
-        assert abs((k == kind).float().mean() - share) < 4 * math.sqrt(share * (1 - share) / n)
-    turn = c[k == TURNING]
-    assert turn[:, :2].abs().max() == 0 and turn[:, 2].abs().max() <= 0.6
-    assert turn[:, 2].min() < -0.55 and turn[:, 2].max() > 0.55
-    assert abs(turn[:, 2].abs().mean() - 0.3) < 0.02  # |yaw| uniform on [0, 0.6]
-    # the same draw with the turning share off: the standing and forward worlds are the same ones
-    off = _commands(standing_share=0.1, forward_share=0.2, init_yaw=0.6)
-    off.resample(torch.ones(off.num_envs, dtype=torch.bool))
-    assert torch.equal(off.kind == STANDING, k == STANDING) and torch.equal(off.kind == FORWARD, k == FORWARD)
-    assert torch.equal(off.commands[k == TURNING][:, 2], turn[:, 2])  # the uniform draw's yaw rate
 
 
 def test_without_shares_the_draws_are_the_uniform_ones():
@@ -125,21 +106,11 @@ def test_heading_mode_gives_standing_and_forward_worlds_no_turn():
     assert torch.allclose(vc.commands[:, 2], torch.tensor([0.2, 0.0, 0.0]))  # 0.5 x 0.4 for the uniform one
 
 
-def test_heading_mode_keeps_the_turning_worlds_rate():
-    vc = _commands(2, heading_command=True, turning_share=0.5)
-    vc.kind[:] = torch.tensor([UNIFORM, TURNING])
-    vc.commands[:, 2] = torch.tensor([0.0, -0.3])
-    vc.heading_target[:] = 0.4
-    vc.update_heading(torch.zeros(2))
-    assert torch.allclose(vc.commands[:, 2], torch.tensor([0.2, -0.3]))
-
-
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
         ("standing_share", 1.5, "standing_share must be in"),
         ("forward_share", 0.95, "standing_share \\+ forward_share"),
-        ("turning_share", 0.95, "standing_share \\+ forward_share \\+ turning_share"),
         ("curriculum_axes", "sideways", "curriculum_axes must be one of"),
         ("lin_vel_limit", -1.0, "lin_vel_limit must be >= 0"),
         ("resample_time_s", 0.0, "resample_time_s must be > 0"),

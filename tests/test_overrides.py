@@ -50,7 +50,7 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
     assert env.terrain.num_levels == 5
     assert env.randomization.friction == (0.3, 1.0)
     assert env.randomization.lag_step_s == 0.005
-    assert env.rewards.tracking_ang_vel.params == {"w": 4.0, "yaw_only": True, "filter_s": 0.0}
+    assert env.rewards.tracking_ang_vel.params == {"w": 2.0, "yaw_only": True, "filter_s": 0.0}
     assert agent.algorithm.learning_rate == 5e-4
     assert agent.actor["hidden_dims"] == [256, 128]
     assert agent.experiment_name == "ablation"
@@ -288,7 +288,7 @@ def test_bad_set_and_bad_env_values_exit_2_with_one_line(tmp_path, capsys):
         ("env.commands.lin_vel_limit=-1", "commands.lin_vel_limit must be >= 0"),
         ("env.randomization.friction=[1.3, 0.2]", "randomization.friction must be (low, high)"),
         ("env.episode_length_s=0", "episode_length_s must be > 0"),
-        ("env.commands.standing_share=0.9", "standing_share + forward_share + turning_share must be <= 1"),
+        ("env.commands.standing_share=0.9", "standing_share + forward_share must be <= 1"),
     ):
         assert train.main(base + ["--set", item]) == 2, item
         err = capsys.readouterr().err

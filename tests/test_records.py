@@ -159,6 +159,22 @@ def test_a_recorded_single_rough_noise_reads_as_the_amplitude_of_every_level():
         env_from_record(rec, paper_teacher_env_cfg())
 
 
+def test_a_retired_field_reads_only_at_its_off_value():
+    """``commands.turning_share`` left the code: a record holding it at 0 (trained without it; the
+    shipped packs' records do) reads as without it, with no warning; at any other value the record
+    is refused, naming the field, because the code cannot rebuild that env."""
+    rec = record_of(teacher_env_cfg())
+    rec["commands"]["turning_share"] = 0.0
+    before = copy.deepcopy(rec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RecordWarning)
+        assert env_from_record(rec, teacher_env_cfg()) == teacher_env_cfg()
+    assert rec == before
+    rec["commands"]["turning_share"] = 0.1
+    with pytest.raises(RecordError, match=r"run.json: env.commands.turning_share = 0.1: removed from the code"):
+        env_from_record(rec, teacher_env_cfg(), source="run.json")
+
+
 def test_the_shipped_packs_record_every_field_and_train_py_defaults():
     """The shipped teacher's and student's config.json are complete for this code's EnvCfg (a field
     added to EnvCfg needs its value in those records: the one the policy trained with), and both

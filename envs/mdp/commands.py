@@ -25,10 +25,9 @@ from envs.config import CommandsCfg
 
 CURRICULUM_AXES = ("all", "forward")
 
-UNIFORM, STANDING, FORWARD, TURNING = 0, 1, 2, 3
+UNIFORM, STANDING, FORWARD = 0, 1, 2
 """What a world's current command is (``VelocityCommands.kind``): drawn uniformly from the ranges,
-standing still, straight ahead, or turning in place (``standing_share``, ``forward_share``,
-``turning_share``)."""
+standing still, or straight ahead (``standing_share``, ``forward_share``)."""
 
 
 def check_commands_cfg(cc: CommandsCfg) -> None:
@@ -50,13 +49,12 @@ def check_commands_cfg(cc: CommandsCfg) -> None:
         raise ValueError(f"commands.resample_time_s must be > 0, got {cc.resample_time_s}")
     if not cc.curriculum_interval_s >= 0:
         raise ValueError(f"commands.curriculum_interval_s must be >= 0, got {cc.curriculum_interval_s}")
-    for name in ("standing_share", "forward_share", "turning_share"):
+    for name in ("standing_share", "forward_share"):
         if not 0.0 <= getattr(cc, name) <= 1.0:
             raise ValueError(f"commands.{name} must be in [0, 1], got {getattr(cc, name)}")
-    if cc.standing_share + cc.forward_share + cc.turning_share > 1.0:
+    if cc.standing_share + cc.forward_share > 1.0:
         raise ValueError(
-            "commands.standing_share + forward_share + turning_share must be <= 1, got "
-            f"{cc.standing_share} + {cc.forward_share} + {cc.turning_share}"
+            f"commands.standing_share + forward_share must be <= 1, got {cc.standing_share} + {cc.forward_share}"
         )
     if not cc.heading_stiffness > 0:
         raise ValueError(f"commands.heading_stiffness must be > 0, got {cc.heading_stiffness}")
@@ -78,8 +76,7 @@ class VelocityCommands:
         self.heading_target = torch.zeros(n, device=device)
         """Target heading [rad] of each world, ``(N,)`` (``heading_command`` only)."""
         self.kind = torch.zeros(n, dtype=torch.long, device=device)
-        """``(N,)`` long: ``UNIFORM``, ``STANDING``, ``FORWARD`` or ``TURNING``, the kind of each world's
-        command."""
+        """``(N,)`` long: ``UNIFORM``, ``STANDING`` or ``FORWARD``, the kind of each world's command."""
         self.lin_range = torch.tensor(cfg.init_lin_vel, device=device)
         # one tensor when the curriculum widens every axis: an edit of one range is an edit of both
         self.forward_range = self.lin_range if cfg.curriculum_axes == "all" else self.lin_range.clone()
@@ -91,7 +88,7 @@ class VelocityCommands:
         """Sum of the gating term's per-second means over the time-outs since the last decision."""
         self.window_count = torch.zeros((), device=device)
         """How many time-outs that sum holds."""
-        self._mixed = cfg.standing_share > 0 or cfg.forward_share > 0 or cfg.turning_share > 0
+        self._mixed = cfg.standing_share > 0 or cfg.forward_share > 0
 
     # ------------------------------------------------------------------ sampling
     def due(self, episode_length_buf: torch.Tensor) -> torch.Tensor:
@@ -104,8 +101,7 @@ class VelocityCommands:
 
         Uniform: vx in ``[-lin_range, forward_range]`` (each half from its own range), vy in
         ``+-lin_range``, yaw rate in ``+-yaw_range``; planar commands below ``zero_below`` become 0.
-        Then ``standing_share`` of the draws stand, ``forward_share`` walk straight ahead and
-        ``turning_share`` turn in place (the uniform draw's yaw rate, no planar command)."""
+        Then ``standing_share`` of the draws stand and ``forward_share`` walk straight ahead."""
         cc = self.cfg
         n, dev = self.num_envs, self.device
         u = torch.rand(n, 3, device=dev) * 2.0 - 1.0
@@ -117,22 +113,13 @@ class VelocityCommands:
             k = torch.rand(n, 2, device=dev)
             standing = k[:, 0] < cc.standing_share
             forward = ~standing & (k[:, 0] < cc.standing_share + cc.forward_share)
-            turning = ~standing & ~forward & (k[:, 0] < cc.standing_share + cc.forward_share + cc.turning_share)
             lo = torch.clamp(torch.full((), cc.forward_min, device=dev), max=self.forward_range)
             fwd = torch.stack(
                 [lo + k[:, 1] * (self.forward_range - lo), torch.zeros_like(vx), torch.zeros_like(vx)], -1
             )
             cmd = torch.where(forward[:, None], fwd, cmd)
             cmd = cmd * (~standing)[:, None]
-            if cc.turning_share > 0:  # a config constant: the captured step holds this branch or not
-                turn = torch.stack([torch.zeros_like(vx), torch.zeros_like(vx), u[:, 2] * self.yaw_range], -1)
-                cmd = torch.where(turning[:, None], turn, cmd)
-            kind = (
-                UNIFORM
-                + (STANDING - UNIFORM) * standing.long()
-                + (FORWARD - UNIFORM) * forward.long()
-                + (TURNING - UNIFORM) * turning.long()
-            )
+            kind = UNIFORM + (STANDING - UNIFORM) * standing.long() + (FORWARD - UNIFORM) * forward.long()
             self.kind.copy_(torch.where(mask, kind, self.kind))
         self.commands.copy_(torch.where(mask[:, None], cmd, self.commands))
         if cc.heading_command:  # the same uniform draw, as a heading in [-pi, pi]
@@ -140,11 +127,11 @@ class VelocityCommands:
 
     def update_heading(self, yaw: torch.Tensor) -> None:
         """Heading mode: yaw-rate commands ``(N,)`` from every world's heading error (``yaw (N,)`` [rad]);
-        standing and forward-only worlds get 0, turning ones keep their drawn rate."""
+        standing and forward-only worlds get 0."""
         err = torch.remainder(self.heading_target - yaw + math.pi, 2.0 * math.pi) - math.pi
         rate = torch.clamp(self.cfg.heading_stiffness * err, -self.yaw_range, self.yaw_range)
         if self._mixed:
-            rate = torch.where(self.kind == TURNING, self.commands[:, 2], rate * (self.kind == UNIFORM))
+            rate = rate * (self.kind == UNIFORM)
         self.commands[:, 2] = rate
 
     # ------------------------------------------------------------------ curriculum

@@ -30,9 +30,10 @@ FULLCMD=(--set env.commands.curriculum=false --set env.commands.init_lin_vel=1.5
 UNIFORM=(--set env.commands.standing_share=0.0 --set env.commands.forward_share=0.0)
 ALLAXES=(--set env.commands.curriculum_axes=all)
 ROUGHWALK=(--set env.commands.heading_command=true --set env.terrain.promotion=commanded)
-# yaw tracking as mjlab's G1 velocity task weighs it: exp(-e^2 / 0.5) at weight 2.0 (the default: exp(-4 e^2), 1.0)
+# yaw tracking as mjlab's G1 velocity task weighs it: exp(-e^2 / 0.5) at weight 2.0 (the default), and the
+# recipe's first yaw term, exp(-4 e^2) at 1.0: the specs of the rows above docs/results.md "Turning" carry YAW1
 YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
-TURN=(--set env.commands.turning_share=0.1)  # a tenth of the draws turn in place
+YAW1=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=4.0)
 # the paper's terrain: 5 cm steps, obstacles and rough noise from level 0 on (the default: a flat level 0,
 # each growing from 0 to the paper's top). The specs of runs measured on the paper's terrain carry it.
 PAPERTER=(--set 'env.terrain.stair_height=[0.05,0.2495]' --set 'env.terrain.obstacle_height=[0.05,0.24]'
@@ -65,28 +66,25 @@ ENT=("${PAPERPPO[@]}" --set agent.algorithm.entropy_coef=0.01 --set 'agent.actor
 NOENT=(--set agent.algorithm.entropy_coef=0.001 --set 'agent.actor.distribution_cfg.std_range=[1e-6,1e6]')
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
-    walk_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
-    walk_mix_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;              # + shares
-    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${FLAT[@]}") ;;            # + forward curriculum
-    walk_mix_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${ALLAXES[@]}" "${ROUGHWALK[@]}" "${PAPERTER[@]}") ;;  # + heading
-    walk_paperppo_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${PAPERTER[@]}") ;;            # full curriculum, paper's update
-    walk_ramp_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${RAMP[@]}") ;;           # + level 0 flatter
-    walk_hfflat_rough) TASK=casbot_teacher; SETS=("${PAPERPPO[@]}" "${HFFLAT[@]}") ;;       # + level 0 all flat
-    walk_ent_rough) TASK=casbot_teacher; SETS=("${ENT[@]}" "${PAPERTER[@]}") ;;                      # + entropy 0.01, std <= 1
-    walk_noent_rough) TASK=casbot_teacher; SETS=("${NOENT[@]}" "${PAPERTER[@]}") ;;                  # the default - entropy, bound
+    walk_flat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
+    walk_mix_flat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;              # + shares
+    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${FLAT[@]}") ;;            # + forward curriculum
+    walk_mix_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${ALLAXES[@]}" "${ROUGHWALK[@]}" "${PAPERTER[@]}") ;;  # + heading
+    walk_paperppo_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${PAPERTER[@]}") ;;            # full curriculum, paper's update
+    walk_ramp_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${RAMP[@]}") ;;           # + level 0 flatter
+    walk_hfflat_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${HFFLAT[@]}") ;;       # + level 0 all flat
+    walk_ent_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${ENT[@]}" "${PAPERTER[@]}") ;;                      # + entropy 0.01, std <= 1
+    walk_noent_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${NOENT[@]}" "${PAPERTER[@]}") ;;                  # the default - entropy, bound
     walk_rough|walk_rough_[0-9]*) TASK=casbot_teacher; SETS=() ;;  # the default, full curriculum (walk_rough_2k: another run)
-    walk_paperterrain_rough) TASK=casbot_teacher; SETS=("${PAPERTER[@]}") ;;  # the default on the paper's terrain
-    walk_plane) TASK=casbot_teacher; SETS=("${FLAT[@]}") ;;                                 # the default on a plane
-    walk_hfflat) TASK=casbot_teacher; SETS=("${HFFLAT[@]}") ;;                              # the default without rough noise
-    walk_yaw2_flat) TASK=casbot_teacher; SETS=("${YAW2[@]}" "${FLAT[@]}") ;;                # the default + mjlab's yaw tracking
-    walk_turn_flat) TASK=casbot_teacher; SETS=("${TURN[@]}" "${FLAT[@]}") ;;                # the default + turns in place
-    walk_yaw2_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw tracking
-    walk_turn_rough) TASK=casbot_teacher; SETS=("${TURN[@]}") ;;                            # turning A/B: turns in place
-    walk_yawturn_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}" "${TURN[@]}") ;;            # turning A/B: both
-    walk_air_rough) TASK=casbot_teacher; SETS=("${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
-    walk_slide_rough) TASK=casbot_teacher; SETS=("${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
-    walk_biped_rough) TASK=casbot_teacher; SETS=("${BIPED[@]}" "${PAPERTER[@]}") ;;                          # + air time + foot slide
-    walk_gait_rough) TASK=casbot_teacher; SETS=("${GAIT[@]}" "${PAPERTER[@]}") ;;                            # + gated gait clock
+    walk_paperterrain_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERTER[@]}") ;;  # the default on the paper's terrain
+    walk_plane) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${FLAT[@]}") ;;                                 # the default on a plane
+    walk_hfflat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${HFFLAT[@]}") ;;                              # the default without rough noise
+    walk_yaw2_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw (the default)
+    walk_yaw1_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}") ;;                            # turning A/B: the first yaw term
+    walk_air_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
+    walk_slide_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
+    walk_biped_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${BIPED[@]}" "${PAPERTER[@]}") ;;                          # + air time + foot slide
+    walk_gait_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${GAIT[@]}" "${PAPERTER[@]}") ;;                            # + gated gait clock
     # the actuator A/B under the paper's reward table (task casbot_teacher_paper: the table + source terms)
     ab_stiff_flat) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
     ab_table_flat) TASK=casbot_teacher_paper; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
