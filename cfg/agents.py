@@ -294,7 +294,7 @@ def walking_update(cfg: RunnerCfg) -> RunnerCfg:
     by ``tmp_rsl.runners.std_projection``).
 
     Measured on one H200, four teachers from scratch side by side on the full curriculum, 2048 envs
-    each (``docs/results.md``, "The PPO update"): speed / command in training 0.30 at 698 iterations
+    each (``docs/ab_outcomes.md``, "The PPO update"): speed / command in training 0.30 at 698 iterations
     against 0.02 at 939 for the paper's update, ``tracking_lin_vel`` 1.40 against 1.10 of 2.0,
     episodes of 975 against 645 of 1000 steps; the entropy bonus and the bound alone, under the
     paper's clip and epochs, fell within ~2.5 s (episodes of ~120 steps at 874 iterations)."""

@@ -250,27 +250,27 @@ record holding that value reads as without the field). ``commands.turning_share`
 (``docs/results.md``, "Turning")."""
 
 
+def _parent(record: dict, path: tuple[str, ...]) -> dict | None:
+    """The dict in ``record`` that holds ``path``'s last key, or None where it does not."""
+    node: Any = record
+    for part in path[:-1]:
+        node = node.get(part) if isinstance(node, dict) else None
+    return node if isinstance(node, dict) and path[-1] in node else None
+
+
 def _upgraded(record: dict, source: str = "the record") -> dict:
     """A copy of ``record`` with the ``ENV_UPGRADES`` applied and the ``ENV_RETIRED`` fields at
     their "off" value dropped (the record itself is not changed); ``RecordError`` for a retired
     field at any other value."""
     out = copy.deepcopy(record)
     for path, off in ENV_RETIRED.items():
-        node = out
-        for part in path[:-1]:
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict) and path[-1] in node:
-            value = node.pop(path[-1])
-            if value != off:
-                raise RecordError(
-                    f"{source}: env.{'.'.join(path)} = {_show(value)}: removed from the code (only {off!r}, "
-                    "off, reads); this code cannot rebuild the env that run trained in"
-                )
+        if (node := _parent(out, path)) is not None and (value := node.pop(path[-1])) != off:
+            raise RecordError(
+                f"{source}: env.{'.'.join(path)} = {_show(value)}: removed from the code (only {off!r}, "
+                "off, reads); this code cannot rebuild the env that run trained in"
+            )
     for path, upgrade in ENV_UPGRADES.items():
-        node = out
-        for part in path[:-1]:
-            node = node.get(part) if isinstance(node, dict) else None
-        if isinstance(node, dict) and path[-1] in node:
+        if (node := _parent(out, path)) is not None:
             node[path[-1]] = upgrade(node[path[-1]])
     return out
 
