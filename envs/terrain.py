@@ -104,8 +104,9 @@ class TerrainCfg:
     integrated along the robot's own heading over the episode), so a perfect tracker is never
     demoted. ``"legged_gym"``: robots closer to the block centre than ``|cmd_xy| x
     episode_length_s / 2`` for the last command (legged_gym, Isaac Lab); with yaw-rate commands
-    resampled every 10 s it demotes 42 % of perfect trackers at the initial 0.5 m/s range
-    (``python docs/scripts/curriculum_oracle.py``; docs/paper_mapping.md, "Terrain curriculum")."""
+    resampled every 10 s it demotes 41 % of perfect trackers at the initial 0.5 m/s range
+    (``python docs/scripts/curriculum_oracle.py --task casbot_teacher_paper --set
+    env.terrain.demotion=legged_gym``; docs/paper_mapping.md, "Terrain curriculum")."""
     promotion: str = "block"
     """Who the curriculum promotes on reset. ``"block"`` (legged_gym): robots that walked out of
     their block, more than ``block_size / 2`` from the block centre. ``"commanded"``: those, and

@@ -202,3 +202,30 @@ def test_default_recipe_env_logs_both_command_ranges():
     assert env.commands[k == STANDING].abs().max() == 0 and env.commands[k == FORWARD][:, 1:].abs().max() == 0
     state = env.curriculum_state()
     assert set(state) == {"terrain_levels", "cmd_lin_range", "cmd_forward_range", "cmd_yaw_range"}
+
+
+def test_curriculum_oracle_moves_kinematic_trackers_as_computed_by_hand():
+    """``docs/scripts/curriculum_oracle.episode``: every draw straight ahead at 0.5 m/s (forward
+    share 1, ``forward_min`` = the range) for 20 s is a commanded displacement of 10 m. A tracker at
+    full speed ends >= 10 - 0.71 m from its block centre (spawn offset <= 0.5 m per axis): all
+    promoted. At 0.3 of the speed it ends within 3 + 0.71 m (< 4 m: not promoted) and walked 3 m of
+    the 10 (< half): all demoted under ``commanded_path``. Standing draws (standing share 1) never
+    move nor demote. Under the ``"commanded"`` promotion at 0.85 of the speed (8.5 m, >= 0.8 of the
+    path along it) every robot goes up, also with the half block doubled out of reach."""
+    from tests.conftest import load_script
+
+    oracle = load_script("docs/scripts/curriculum_oracle.py")
+    cfg = teacher_env_cfg()
+    c = cfg.commands
+    c.standing_share, c.forward_share, c.forward_min = 0.0, 1.0, 0.5
+    torch.manual_seed(0)
+    r = oracle.episode(cfg, 0.5, 1.0, 1.0, 64)
+    assert r["up"] == 1.0 and r["down"] == 0.0 and r["path"] == pytest.approx(10.0, rel=1e-3)
+    r = oracle.episode(cfg, 0.5, 0.3, 1.0, 64)
+    assert r["up"] == 0.0 and r["down"] == 1.0
+    cfg.terrain.promotion, cfg.terrain.block_size = "commanded", 40.0
+    r = oracle.episode(cfg, 0.5, 0.85, 1.0, 64)
+    assert r["up"] == 1.0 and r["down"] == 0.0
+    c.standing_share, c.forward_share = 1.0, 0.0
+    r = oracle.episode(cfg, 0.5, 1.0, 1.0, 64)
+    assert r["up"] == 0.0 and r["down"] == 0.0 and r["path"] == 0.0

@@ -249,6 +249,39 @@ def test_scalar_curves_merge_event_files_later_wins(tmp_path):
     assert scalar_curve(tmp_path, "a") == curves["a"]
 
 
+def test_time_to_bars_sums_iteration_time_to_the_first_iteration_at_each_bar(tmp_path, capsys):
+    """``docs/scripts/time_to_bars.py`` by hand: a run of two event files (a resume), the first
+    logging iterations 0-4 at 1.0 + 0.5 s each (iteration 0: 10.0 + 0.5 s, the JIT), the second
+    every other iteration from 5 on (5, 7, 9 at 2.0 + 1.0 s, each standing for 2 iterations from 7
+    on). The forward range reaches 1.0 at iteration 7: 10.5 + 4 x 1.5 + 3 + 2 x 3 = 25.5 s, 13.5 s
+    of them in the files' first iterations (0 and 5); the level never reaches 8, best 3 at 9 (31.5 s)."""
+    import os
+
+    from torch.utils.tensorboard import SummaryWriter
+
+    from tests.conftest import load_script
+
+    ttb = load_script("docs/scripts/time_to_bars.py")
+    for i, steps in enumerate((range(0, 5), range(5, 10, 2))):
+        w = SummaryWriter(log_dir=str(tmp_path), filename_suffix=f".{i}")
+        for k in steps:
+            w.add_scalar("Perf/collection_time", 10.0 if k == 0 else 1.0 + i, k)
+            w.add_scalar("Perf/learning_time", 0.5 * (1 + i), k)
+            w.add_scalar("/commands/forward_range", 0.5 + 0.08 * k, k)
+            w.add_scalar("/terrain/level", k / 3, k)
+        w.close()
+        f = max(tmp_path.glob("events.out.tfevents.*"), key=lambda p: p.stat().st_mtime_ns)
+        os.utime(f, (1e9 + 10 * i, 1e9 + 10 * i))
+    lines = ttb.report(tmp_path, [("/commands/forward_range", 1.0), ("/terrain/level", 8.0)], 3000)
+    total = 10.5 + 4 * 1.5 + 3.0 + 2 * 3.0 + 2 * 3.0
+    assert f"iterations 0-9, {total:.0f} s" in lines[0] and "14 s of it" in lines[0] and "2 event" in lines[0]
+    assert "at iteration 7 (within 3000), 26 s (12 s without" in lines[1]
+    assert "not reached; best 3.000 at iteration 9 (32 s" in lines[2]
+    with pytest.raises(SystemExit):
+        ttb.main([str(tmp_path), "--bar", "level8"])
+    assert "expected TAG=NUMBER" in capsys.readouterr().err
+
+
 def test_seed_expansion():
     specs = ["tmp=logs/casbot_student/s{seed}", "roa=logs/casbot_roa/fixed"]
     assert expand_seeds(specs, ["0", "1"]) == [

@@ -271,7 +271,8 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
         return out
 
     def _evaluate_and_log(self) -> None:
-        """:meth:`evaluate` at the iteration that just finished, into TensorBoard (``Eval/...``) and stdout."""
+        """:meth:`evaluate` at the iteration that just finished, into TensorBoard (``Eval/...``, flushed
+        to disk at once) and stdout."""
         it = self.current_learning_iteration - 1
         res = self.evaluate(self.eval_steps, self.eval_warmup)
         writer = self.logger.writer
@@ -279,6 +280,9 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
             return
         for k, v in res.items():
             writer.add_scalar("Eval/" + k.lstrip("/"), v, it)
+        flush = getattr(writer, "flush", None)
+        if flush is not None:  # on disk now: the point survives a job killed before the writer's next flush
+            flush()
         speed = res.get("/health/speed_ratio")
         shown = f"speed_ratio {speed:.3f}, " if speed is not None else ""
         counted = self.eval_steps - self.eval_warmup

@@ -1,60 +1,105 @@
-"""Kinematic Monte-Carlo of the terrain curriculum's demotion rules (docs/paper_mapping.md, "Terrain curriculum").
+"""Kinematic Monte-Carlo of the terrain curriculum under a task's own command sampling (no physics).
 
-A robot that moves at a fraction ``f`` of its commanded planar velocity (and turns as commanded)
-under the env's command sampling: each component uniform in its range, |v_xy| < 0.1 m/s zeroed,
-resampled every 10 s, 20 s episodes, spawned at the block centre. Prints, per command range and
-``f``, the share of episodes promoted (> 4 m from the centre) and demoted under legged_gym's rule
-(distance < |last cmd_xy| x 10 s) and under ``commanded_path`` (distance < half the commanded
-displacement). ``--heading``: heading commands, yaw rate = clip(0.5 x wrap(heading - yaw), +-range).
+Robots that move at ``--speed`` of their commanded planar velocity (along their own heading) and
+turn at ``--turn`` of their commanded yaw rate, for whole episodes of the task's length. The
+commands come from the env's own sampler (``envs.mdp.commands.VelocityCommands``: the task's
+ranges, standing and forward-only shares, heading mode, resampling timer) and the verdict from the
+env's own rules (``envs.mdp.curriculum.TerrainCurriculum.moves``: ``terrain.promotion`` and
+``terrain.demotion``); each robot spawns at its block centre plus the env's random offset, at a
+random heading. Prints, per forward range and tracking quality, the share of episodes promoted
+and demoted, the net move per episode (promoted minus demoted: where a policy's net is 0 the mean
+terrain level of training stays) and the mean commanded displacement (a perfect tracker's end point
+from its spawn).
 
-    python docs/scripts/curriculum_oracle.py            # yaw-rate commands (the default env)
-    python docs/scripts/curriculum_oracle.py --heading  # CommandsCfg.heading_command = True
+``--forward`` sets the forward command range (the command curriculum's ``forward_range``; under
+``commands.curriculum_axes="all"`` also the backward and lateral range); the yaw-rate range stays the
+task's initial one unless ``--set env.commands.init_yaw=...`` changes it. A ``--turn`` below 1 is a
+policy that under-turns: its paths run straighter than commanded.
+
+    python docs/scripts/curriculum_oracle.py                                   # the default recipe
+    python docs/scripts/curriculum_oracle.py --set env.commands.heading_command=true
+    python docs/scripts/curriculum_oracle.py --set env.terrain.promotion=commanded
+    python docs/scripts/curriculum_oracle.py --task casbot_teacher_paper --forward 0.5 1.5 --speed 1.0 0.7 0.4
 """
 
+from __future__ import annotations
+
 import argparse
-import math
+from types import SimpleNamespace
 
 import torch
 
-N, T, DT, RESAMPLE_S, BLOCK = 100_000, 20.0, 0.02, 10.0, 8.0
+from cfg import get_task
+from cfg.overrides import apply_overrides
+from envs.config import EnvCfg
+from envs.mdp.commands import VelocityCommands
+from envs.mdp.curriculum import TerrainCurriculum
+from envs.mdp.math import rotate_xy_by_yaw
 
 
-def run(lin: float, yaw: float, f: float, heading: bool) -> tuple[float, float, float]:
-    pos, path, th = torch.zeros(N, 2), torch.zeros(N, 2), torch.zeros(N)
-    every = int(RESAMPLE_S / DT)
-    for k in range(int(T / DT)):
-        if k % every == 0:
-            u = torch.rand(N, 3) * 2 - 1
-            cmd = torch.stack([u[:, 0] * lin, u[:, 1] * lin, torch.zeros(N) if heading else u[:, 2] * yaw], -1)
-            cmd[:, :2] *= (cmd[:, :2].norm(dim=1) >= 0.1)[:, None]
-            target = u[:, 2] * math.pi
-        if heading:
-            err = torch.remainder(target - th + math.pi, 2 * math.pi) - math.pi
-            cmd[:, 2] = (0.5 * err).clamp(-yaw, yaw)
-        c, s = th.cos(), th.sin()
-        w = torch.stack([c * cmd[:, 0] - s * cmd[:, 1], s * cmd[:, 0] + c * cmd[:, 1]], -1)
-        path += DT * w
-        pos += DT * f * w
-        th += DT * cmd[:, 2]
-    d = pos.norm(dim=1)
-    up = d > BLOCK / 2
-    legged_gym = (d < cmd[:, :2].norm(dim=1) * T * 0.5) & ~up
-    commanded_path = (d < 0.5 * path.norm(dim=1)) & ~up
-    return up.float().mean().item(), legged_gym.float().mean().item(), commanded_path.float().mean().item()
+def episode(cfg: EnvCfg, forward: float, speed: float, turn: float, n: int) -> dict[str, float]:
+    """One episode of ``n`` kinematic robots; the verdict's shares and the mean commanded displacement [m]."""
+    dt = cfg.sim.dt * cfg.sim.decimation
+    dev = torch.device("cpu")
+    cmds = VelocityCommands(cfg.commands, n, dt, dev)
+    cmds.forward_range.fill_(forward)
+    t = cfg.terrain
+    grid = SimpleNamespace(origins=torch.zeros(t.num_levels, t.num_terrains, 3))  # every block centred at 0
+    cur = TerrainCurriculum(t, grid, n, cfg.episode_length_s, 0, dev)
+    r = cfg.spawn_xy_range
+    xy = (torch.rand(n, 2) * 2 - 1) * r
+    yaw = (torch.rand(n) * 2 - 1) * torch.pi
+    everyone = torch.ones(n, dtype=torch.bool)
+    cur.start_episodes(everyone, xy)
+    steps = int(round(cfg.episode_length_s / dt))
+    for k in range(steps):
+        if k == 0:
+            cmds.resample(everyone)
+        else:
+            cmds.resample(cmds.due(torch.full((n,), k)))
+        if cfg.commands.heading_command:
+            cmds.update_heading(yaw)
+        c = cmds.commands
+        cur.integrate(c, yaw, dt)  # the env integrates before the step moves the robot
+        xy = xy + dt * speed * rotate_xy_by_yaw(c[:, None, :2], yaw)[:, 0]
+        yaw = yaw + dt * turn * c[:, 2]
+    up, down = cur.moves(xy, cmds.commands)
+    return {
+        "up": up.float().mean().item(),
+        "down": down.float().mean().item(),
+        "path": torch.linalg.vector_norm(cur.cmd_path, dim=1).mean().item(),
+    }
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--heading", action="store_true", help="heading commands instead of yaw rates")
-    heading = ap.parse_args().heading
-    torch.manual_seed(0)
-    fractions = (1.0, 0.7) if heading else (1.0, 0.7, 0.4)
-    print("| command ranges (lin, yaw) | speed vs command | up | down, legged_gym rule | down, commanded_path rule |")
-    print("|---|---|---|---|---|")
-    for lin, yaw in [(0.5, 0.5), (1.0, 1.0), (1.5, 1.0)]:
-        for f in fractions:
-            up, lg, cp = run(lin, yaw, f, heading)
-            print(f"| {lin} m/s, {yaw} rad/s | {f:.0%} | {up:.2f} | {lg:.2f} | {cp:.2f} |")
+    ap.add_argument("--task", default="casbot_teacher")
+    ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help="env.* items")
+    ap.add_argument("--forward", type=float, nargs="+", help="forward ranges [m/s] (default: initial, 1, limit)")
+    ap.add_argument("--speed", type=float, nargs="+", default=[1.0, 0.7], help="planar speed / command")
+    ap.add_argument("--turn", type=float, nargs="+", default=[1.0, 0.3], help="yaw rate / command")
+    ap.add_argument("--num", type=int, default=20_000, help="robots per row")
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args(argv)
+    cfg = get_task(a.task).env_cfg()
+    apply_overrides({"env": cfg}, a.overrides)
+    forwards = a.forward or [cfg.commands.init_lin_vel, 1.0, cfg.commands.lin_vel_limit]
+    c, t = cfg.commands, cfg.terrain
+    mode = "heading" if c.heading_command else "yaw-rate"
+    print(
+        f"{a.task} {' '.join(a.overrides)}: {mode} commands, yaw range {c.init_yaw} rad/s, shares standing "
+        f"{c.standing_share} / forward {c.forward_share}; promotion {t.promotion!r}, demotion {t.demotion!r}"
+    )
+    print("| forward range | speed / command | yaw rate / command | up | down | net | commanded displacement |")
+    print("|---|---|---|---|---|---|---|")
+    for fwd in forwards:
+        for f in a.speed:
+            for g in a.turn:
+                torch.manual_seed(a.seed)
+                r = episode(cfg, fwd, f, g, a.num)
+                net = r["up"] - r["down"]
+                shares = f"{r['up']:.2f} | {r['down']:.2f} | {net:+.2f}"
+                print(f"| {fwd:.1f} m/s | {f:.0%} | {g:.0%} | {shares} | {r['path']:.1f} m |")
 
 
 if __name__ == "__main__":

@@ -34,6 +34,8 @@ ROUGHWALK=(--set env.commands.heading_command=true --set env.terrain.promotion=c
 # recipe's first yaw term, exp(-4 e^2) at 1.0: the specs of the rows above docs/results.md "Turning" carry YAW1
 YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
 YAW1=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=4.0)
+# between the two: mjlab's kernel at half the planar term's weight (the default cost planar speed on every axis)
+YAWMID=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
 # the paper's terrain: 5 cm steps, obstacles and rough noise from level 0 on (the default: a flat level 0,
 # each growing from 0 to the paper's top). The specs of runs measured on the paper's terrain carry it.
 PAPERTER=(--set 'env.terrain.stair_height=[0.05,0.2495]' --set 'env.terrain.obstacle_height=[0.05,0.24]'
@@ -81,6 +83,8 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_hfflat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${HFFLAT[@]}") ;;                              # the default without rough noise
     walk_yaw2_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw (the default)
     walk_yaw1_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}") ;;                            # turning A/B: the first yaw term
+    walk_yawmid_rough) TASK=casbot_teacher; SETS=("${YAWMID[@]}") ;;                        # mjlab's kernel at weight 1.0
+    walk_heading_rough) TASK=casbot_teacher; SETS=("${ROUGHWALK[@]}") ;;                    # heading commands + commanded promotion
     walk_air_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
     walk_slide_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
     walk_biped_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${BIPED[@]}" "${PAPERTER[@]}") ;;                          # + air time + foot slide
