@@ -60,9 +60,9 @@ def episode(cfg: EnvCfg, forward: float, speed: float, turn: float, n: int) -> d
         if cfg.commands.heading_command:
             cmds.update_heading(yaw)
         c = cmds.commands
-        cur.integrate(c, yaw, dt)  # the env integrates before the step moves the robot
         xy = xy + dt * speed * rotate_xy_by_yaw(c[:, None, :2], yaw)[:, 0]
         yaw = yaw + dt * turn * c[:, 2]
+        cur.integrate(c, yaw, dt)  # as the env: the step's command along the heading after the step
     up, down = cur.moves(xy, cmds.commands)
     return {
         "up": up.float().mean().item(),

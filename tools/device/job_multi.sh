@@ -29,7 +29,8 @@ FULLCMD=(--set env.commands.curriculum=false --set env.commands.init_lin_vel=1.5
 # forward-axis curriculum; on the full curriculum with heading commands and the commanded promotion
 UNIFORM=(--set env.commands.standing_share=0.0 --set env.commands.forward_share=0.0)
 ALLAXES=(--set env.commands.curriculum_axes=all)
-ROUGHWALK=(--set env.commands.heading_command=true --set env.terrain.promotion=commanded)
+HEADING=(--set env.commands.heading_command=true)
+ROUGHWALK=("${HEADING[@]}" --set env.terrain.promotion=commanded)
 # yaw tracking as mjlab's G1 velocity task weighs it: exp(-e^2 / 0.5) at weight 2.0 (the default), and the
 # recipe's first yaw term, exp(-4 e^2) at 1.0: the specs of the rows above docs/results.md "Turning" carry YAW1
 YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
@@ -84,7 +85,8 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_yaw2_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw (the default)
     walk_yaw1_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}") ;;                            # turning A/B: the first yaw term
     walk_yawmid_rough) TASK=casbot_teacher; SETS=("${YAWMID[@]}") ;;                        # mjlab's kernel at weight 1.0
-    walk_heading_rough) TASK=casbot_teacher; SETS=("${ROUGHWALK[@]}") ;;                    # heading commands + commanded promotion
+    walk_heading_rough) TASK=casbot_teacher; SETS=("${HEADING[@]}") ;;                      # heading commands (Isaac Lab)
+    walk_headpromo_rough) TASK=casbot_teacher; SETS=("${ROUGHWALK[@]}") ;;                  # + the commanded promotion
     walk_air_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
     walk_slide_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
     walk_biped_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${BIPED[@]}" "${PAPERTER[@]}") ;;                          # + air time + foot slide
