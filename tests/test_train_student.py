@@ -451,6 +451,27 @@ def test_learn_for_stops_at_the_time_limit_with_a_checkpoint(tmp_path, teacher_e
     assert len(list(tmp_path.glob("events.out.tfevents*"))) == 1
 
 
+def test_learn_for_under_a_time_limit_times_one_iteration_before_a_chunk(tmp_path, teacher_env):
+    """A run resumed at iteration 3 with checkpoints every 50: without a limit the first chunk runs
+    to 50 (47 iterations); under a limit that one iteration spends, only that iteration runs,
+    checkpointed at 3. With time to spare the chunks after it still end at the multiples (3, then
+    4-5 at an interval of 5, then the last, 6)."""
+    from cfg.agents import teacher_runner_cfg
+    from tmp_rsl.runners import AtomicOnPolicyRunner
+
+    cfg = teacher_runner_cfg().to_dict()
+    cfg.update(save_interval=50, num_steps_per_env=2, eval_interval=0)
+    runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=str(tmp_path / "a"), device="cpu")
+    runner.current_learning_iteration = 3
+    assert runner.learn_for(50, time_limit_s=1e-3) == 1
+    assert [p.name for p in (tmp_path / "a").glob("model_*.pt")] == ["model_3.pt"]
+    cfg["save_interval"] = 5
+    runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=str(tmp_path / "b"), device="cpu")
+    runner.current_learning_iteration = 3
+    assert runner.learn_for(4, time_limit_s=1e6) == 4 and runner.current_learning_iteration == 7
+    assert sorted(p.name for p in (tmp_path / "b").glob("model_*.pt")) == ["model_3.pt", "model_5.pt", "model_6.pt"]
+
+
 def test_checkpoints_carry_the_curriculum_and_resume_restores_it(tmp_path):
     """Terrain levels and command ranges are saved with the model; ``restore_env`` puts every
     world back on its saved block (and only then); another env count resamples the saved levels."""
