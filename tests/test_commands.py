@@ -211,7 +211,7 @@ def test_curriculum_oracle_moves_kinematic_trackers_as_computed_by_hand():
     promoted. At 0.3 of the speed it ends within 3 + 0.71 m (< 4 m: not promoted) and walked 3 m of
     the 10 (< half): all demoted under ``commanded_path``. Standing draws (standing share 1) never
     move nor demote. Under the ``"commanded"`` promotion at 0.85 of the speed (8.5 m, >= 0.8 of the
-    path along it) every robot goes up, also with the half block doubled out of reach."""
+    path along it) every robot goes up, also with the half block (20 m) out of reach."""
     from tests.conftest import load_script
 
     oracle = load_script("docs/scripts/curriculum_oracle.py")

@@ -453,9 +453,10 @@ def test_learn_for_stops_at_the_time_limit_with_a_checkpoint(tmp_path, teacher_e
 
 def test_learn_for_under_a_time_limit_times_one_iteration_before_a_chunk(tmp_path, teacher_env):
     """A run resumed at iteration 3 with checkpoints every 50: without a limit the first chunk runs
-    to 50 (47 iterations); under a limit that one iteration spends, only that iteration runs,
-    checkpointed at 3. With time to spare the chunks after it still end at the multiples (3, then
-    4-5 at an interval of 5, then the last, 6)."""
+    to 50 (48 iterations); under a limit that one iteration spends, only that iteration runs, and
+    the call leaves its checkpoint at 3. With time to spare the lone first iteration writes none
+    and the chunks after it end at the save iterations as without a limit (at an interval of 5:
+    4-5, then 6, the last)."""
     from cfg.agents import teacher_runner_cfg
     from tmp_rsl.runners import AtomicOnPolicyRunner
 
@@ -463,13 +464,14 @@ def test_learn_for_under_a_time_limit_times_one_iteration_before_a_chunk(tmp_pat
     cfg.update(save_interval=50, num_steps_per_env=2, eval_interval=0)
     runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=str(tmp_path / "a"), device="cpu")
     runner.current_learning_iteration = 3
-    assert runner.learn_for(50, time_limit_s=1e-3) == 1
+    assert runner.learn_for(50, time_limit_s=1e-3) == 1 and runner.current_learning_iteration == 4
     assert [p.name for p in (tmp_path / "a").glob("model_*.pt")] == ["model_3.pt"]
+    assert torch.load(tmp_path / "a" / "model_3.pt", weights_only=False)["iter"] == 3
     cfg["save_interval"] = 5
     runner = AtomicOnPolicyRunner(teacher_env, cfg, log_dir=str(tmp_path / "b"), device="cpu")
     runner.current_learning_iteration = 3
     assert runner.learn_for(4, time_limit_s=1e6) == 4 and runner.current_learning_iteration == 7
-    assert sorted(p.name for p in (tmp_path / "b").glob("model_*.pt")) == ["model_3.pt", "model_5.pt", "model_6.pt"]
+    assert sorted(p.name for p in (tmp_path / "b").glob("model_*.pt")) == ["model_5.pt", "model_6.pt"]
 
 
 def test_checkpoints_carry_the_curriculum_and_resume_restores_it(tmp_path):

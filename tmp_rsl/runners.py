@@ -294,41 +294,57 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
 
         Checkpoints as rsl-rl's ``learn`` over the whole span would write them: at the iterations
         that are multiples of ``save_interval`` and at the last one, each once. Under a time limit
-        the first iteration runs alone and is checkpointed too (on a fresh run it is iteration 0, a
-        multiple; a run resumed between two multiples rewrites the checkpoint it resumed from), so
-        that no chunk starts before one iteration's time is known: a call overruns its limit by
-        at most about one iteration."""
+        the first iteration runs alone (checkpointed only if the call stops after it), so that no
+        chunk starts before one iteration's time is known: a call overruns its limit by about one
+        iteration at most. Later chunks are timed by the iterations after the first, which can
+        hold a new process's compilation; a first iteration slower than the rest can cut the
+        next chunk short of its save iteration, and that chunk is checkpointed where it ends."""
         t0 = time.monotonic()
         interval = max(1, int(self.cfg["save_interval"]))
         done = 0
+        first_s = 0.0  # the first iteration's seconds (under a time limit, where it ran alone)
+        unsaved = False  # the last chunk was that lone first iteration, not checkpointed
         # the last finished iteration's block of eval_interval: a run resumed at a multiple still evaluates there
         evaluated = max(self.current_learning_iteration - 1, 0) // self.eval_interval if self.eval_interval else 0
         while done < iterations:
             it = self.current_learning_iteration
             n = min(-it % interval + 1, iterations - done)  # up to and including the next save iteration
-            if time_limit_s is not None and done == 0:
-                n = 1  # one iteration first: its time sizes every chunk after it to the limit
-            elif time_limit_s is not None:
-                per_it = (time.monotonic() - t0) / done
-                if (time.monotonic() - t0) + per_it * n > time_limit_s:
-                    n = max(0, int((time_limit_s - (time.monotonic() - t0)) / per_it))
+            alone = time_limit_s is not None and done == 0 and n > 1
+            if alone:
+                n = 1  # one iteration first: its time sizes the chunks after it to the limit
+            elif time_limit_s is not None and done > 0:
+                spent = time.monotonic() - t0
+                per_it = (spent - first_s) / (done - 1) if done > 1 and first_s else spent / done
+                if spent + per_it * n > time_limit_s:
+                    n = max(0, int((time_limit_s - spent) / per_it))
             if self.is_distributed:  # every rank must run the same number of iterations (collectives)
                 t = torch.tensor([n], device=self.device)
                 torch.distributed.broadcast(t, src=0)
                 n = int(t)
             if n < 1:
                 break
-            self._chunk_end, self._chunk_saved = it + n - 1, False
+            # the lone first iteration is never a save iteration (n would be 1 there): no checkpoint yet
+            self._chunk_end, self._chunk_saved = (-1 if alone else it + n - 1), False
             try:
                 self.learn(num_learning_iterations=n, init_at_random_ep_len=init_at_random_ep_len and done == 0)
             finally:
                 self._chunk_end = None
             self.current_learning_iteration += 1  # learn() leaves it at the last finished iteration
             done += n
+            unsaved = alone
+            if alone:
+                first_s = time.monotonic() - t0
             if self.eval_interval and (self.current_learning_iteration - 1) // self.eval_interval > evaluated:
                 evaluated = (self.current_learning_iteration - 1) // self.eval_interval
                 if self._eval_fits(t0, done, time_limit_s):
                     self._evaluate_and_log()
+        if unsaved and self.logger.writer is not None:  # the call stopped after its lone first iteration
+            last = self.current_learning_iteration - 1
+            self.current_learning_iteration = last  # as inside learn(): the finished iteration
+            try:
+                self.save(str(Path(self.logger.log_dir) / f"model_{last}.pt"))
+            finally:
+                self.current_learning_iteration = last + 1
         return done
 
     def _eval_fits(self, t0: float, done: int, time_limit_s: float | None) -> bool:

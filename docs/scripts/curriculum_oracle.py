@@ -8,8 +8,9 @@ env's own rules (``envs.mdp.curriculum.TerrainCurriculum.moves``: ``terrain.prom
 ``terrain.demotion``); each robot spawns at its block centre plus the env's random offset, at a
 random heading. Prints, per forward range and tracking quality, the share of episodes promoted
 and demoted, the net move per episode (promoted minus demoted: where a policy's net is 0 the mean
-terrain level of training stays) and the mean commanded displacement (a perfect tracker's end point
-from its spawn).
+terrain level of training stays) and the mean commanded displacement (the commands integrated
+along the robot's own heading, as the env's demotion rule reads them: at ``--turn 1`` a perfect
+tracker's end point from its spawn, below 1 the straighter path of the robot's own turns).
 
 ``--forward`` sets the forward command range (the command curriculum's ``forward_range``; under
 ``commands.curriculum_axes="all"`` also the backward and lateral range); the yaw-rate range stays the
@@ -25,6 +26,7 @@ policy that under-turns: its paths run straighter than commanded.
 from __future__ import annotations
 
 import argparse
+import math
 from types import SimpleNamespace
 
 import torch
@@ -51,7 +53,7 @@ def episode(cfg: EnvCfg, forward: float, speed: float, turn: float, n: int) -> d
     yaw = (torch.rand(n) * 2 - 1) * torch.pi
     everyone = torch.ones(n, dtype=torch.bool)
     cur.start_episodes(everyone, xy)
-    steps = int(round(cfg.episode_length_s / dt))
+    steps = math.ceil(cfg.episode_length_s / dt)  # the env's max_episode_length
     for k in range(steps):
         if k == 0:
             cmds.resample(everyone)
@@ -60,8 +62,8 @@ def episode(cfg: EnvCfg, forward: float, speed: float, turn: float, n: int) -> d
         if cfg.commands.heading_command:
             cmds.update_heading(yaw)
         c = cmds.commands
-        xy = xy + dt * speed * rotate_xy_by_yaw(c[:, None, :2], yaw)[:, 0]
         yaw = yaw + dt * turn * c[:, 2]
+        xy = xy + dt * speed * rotate_xy_by_yaw(c[:, None, :2], yaw)[:, 0]
         cur.integrate(c, yaw, dt)  # as the env: the step's command along the heading after the step
     up, down = cur.moves(xy, cmds.commands)
     return {

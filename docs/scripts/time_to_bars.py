@@ -61,7 +61,7 @@ def report(run_dir: Path, bars: list[tuple[str, float]], within: int) -> list[st
     if not secs:
         return [f"{run_dir}: no {PERF[0]} / {PERF[1]} scalars"]
     its = sorted(secs)
-    starts = [s for s in file_starts(run_dir) if s in secs]
+    starts = sorted({s for s in file_starts(run_dir) if s in secs})  # two files may start at one iteration
 
     def upto(it: int) -> tuple[float, float]:
         """Iteration time to ``it`` and the part of it in event files' first iterations."""
