@@ -84,16 +84,29 @@ def scalar_curve(run_dir: Path, tag: str) -> tuple[list[int], list[float]]:
 
 def scalar_curves(run_dir: Path, tags: list[str]) -> dict[str, tuple[list[int], list[float]]]:
     """:func:`scalar_curve` of each tag, reading every event file once (a file takes seconds to parse)."""
+    return merge_curves(scalar_points_by_file(run_dir, tags), tags)
+
+
+def scalar_points_by_file(run_dir: Path, tags: list[str]) -> list[dict[str, dict[int, float]]]:
+    """``[{tag: {iteration: value}}]``, one entry per event file of ``run_dir`` (one per process),
+    oldest first; a tag a file lacks maps to ``{}``."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    points: dict[str, dict[int, float]] = {t: {} for t in tags}
+    files = []
     for f in sorted(run_dir.glob("events.out.tfevents.*"), key=lambda p: p.stat().st_mtime):
         acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
         acc.Reload()
         have = set(acc.Tags().get("scalars", []))
-        for tag in tags:
-            if tag in have:
-                points[tag].update({e.step: float(e.value) for e in acc.Scalars(tag)})
+        files.append({t: {e.step: float(e.value) for e in acc.Scalars(t)} if t in have else {} for t in tags})
+    return files
+
+
+def merge_curves(files: list[dict[str, dict[int, float]]], tags: list[str]) -> dict[str, tuple[list[int], list[float]]]:
+    """The files of :func:`scalar_points_by_file` as one curve per tag; later files win where iterations repeat."""
+    points: dict[str, dict[int, float]] = {t: {} for t in tags}
+    for f in files:
+        for t in tags:
+            points[t].update(f[t])
     return {t: (sorted(p), [p[k] for k in sorted(p)]) for t, p in points.items()}
 
 

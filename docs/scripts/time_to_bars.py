@@ -20,25 +20,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from runs.report import scalar_curves
+from runs.report import merge_curves, scalar_points_by_file
 
 PERF = ("Perf/collection_time", "Perf/learning_time")
 BARS = ("/commands/forward_range=1.0", "/terrain/level=8")
-
-
-def file_starts(run_dir: Path) -> list[int]:
-    """The first iteration each event file of ``run_dir`` logged ``Perf/collection_time`` at (one per process)."""
-    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-
-    starts = []
-    for f in sorted(run_dir.glob("events.out.tfevents.*"), key=lambda p: p.stat().st_mtime):
-        acc = EventAccumulator(str(f), size_guidance={"scalars": 0})
-        acc.Reload()
-        if PERF[0] in acc.Tags().get("scalars", []):
-            events = acc.Scalars(PERF[0])
-            if events:
-                starts.append(min(e.step for e in events))
-    return starts
 
 
 def iteration_seconds(curves: dict[str, tuple[list[int], list[float]]]) -> dict[int, float]:
@@ -56,12 +41,15 @@ def iteration_seconds(curves: dict[str, tuple[list[int], list[float]]]) -> dict[
 
 def report(run_dir: Path, bars: list[tuple[str, float]], within: int) -> list[str]:
     """The lines :func:`main` prints for ``run_dir`` and ``bars`` (``[(tag, threshold)]``)."""
-    curves = scalar_curves(run_dir, [*PERF, *(t for t, _ in bars)])
+    tags = [*PERF, *(t for t, _ in bars)]
+    files = scalar_points_by_file(run_dir, tags)  # each event file read once
+    curves = merge_curves(files, tags)
     secs = iteration_seconds(curves)
     if not secs:
         return [f"{run_dir}: no {PERF[0]} / {PERF[1]} scalars"]
     its = sorted(secs)
-    starts = sorted({s for s in file_starts(run_dir) if s in secs})  # two files may start at one iteration
+    # the first iteration each process logged (two files may start at one iteration)
+    starts = sorted({min(f[PERF[0]]) for f in files if f[PERF[0]]} & secs.keys())
 
     def upto(it: int) -> tuple[float, float]:
         """Iteration time to ``it`` and the part of it in event files' first iterations."""
