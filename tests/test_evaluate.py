@@ -282,6 +282,26 @@ def test_time_to_bars_sums_iteration_time_to_the_first_iteration_at_each_bar(tmp
     assert "expected TAG=NUMBER" in capsys.readouterr().err
 
 
+def test_bench_curves_shifts_and_cuts_iterations(tmp_path, capsys):
+    """``docs/scripts/bench_curves.load_runs``: ``@OFFSET`` moves a run's iterations, ``until``
+    keeps those <= N (a tag with no point left is dropped); a bad spec or key is one clear error."""
+    import json
+
+    from tests.conftest import load_script
+
+    curves = load_script("docs/scripts/bench_curves.py")
+    path = tmp_path / "t.json"
+    path.write_text(json.dumps({"card": "x", "a": {"x": [[0, 1.0], [10, 2.0], [20, 3.0]], "y": [[30, 9.0]]}}))
+    runs = curves.load_runs([f"A={path}:a", f"B={path}:a@5"], ["x", "y", "z"], until=15)
+    assert runs == {"A": {"x": [(0, 1.0), (10, 2.0)]}, "B": {"x": [(5, 1.0), (15, 2.0)]}}
+    assert curves.load_runs([f"A={path}:a"], ["y"]) == {"A": {"y": [(30, 9.0)]}}
+    with pytest.raises(ValueError, match="has no run 'b'; it has a"):
+        curves.load_runs([f"A={path}:b"], ["x"])
+    with pytest.raises(SystemExit):
+        curves.main([f"A{path}:a", "--out", str(tmp_path / "o.png")])
+    assert "expected LABEL=FILE:KEY[@OFFSET]" in capsys.readouterr().err
+
+
 def test_seed_expansion():
     specs = ["tmp=logs/casbot_student/s{seed}", "roa=logs/casbot_roa/fixed"]
     assert expand_seeds(specs, ["0", "1"]) == [

@@ -37,6 +37,9 @@ YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_a
 YAW1=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=4.0)
 # between the two: mjlab's kernel at half the planar term's weight (the default cost planar speed on every axis)
 YAWMID=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
+# the default's yaw term on the yaw rate's 0.25 s moving average: the gait's yaw wobble (0.3-0.8 rad/s rms, half
+# its power above 5 Hz) costs the raw kernel 0.12-0.19 of its pay at 0.5-1.0 m/s, a tax on walking that standing avoids
+YAWFILT=(--set env.rewards.tracking_ang_vel.params.filter_s=0.25)
 # the paper's terrain: 5 cm steps, obstacles and rough noise from level 0 on (the default: a flat level 0,
 # each growing from 0 to the paper's top). The specs of runs measured on the paper's terrain carry it.
 PAPERTER=(--set 'env.terrain.stair_height=[0.05,0.2495]' --set 'env.terrain.obstacle_height=[0.05,0.24]'
@@ -85,6 +88,8 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_yaw2_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw (the default)
     walk_yaw1_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}") ;;                            # turning A/B: the first yaw term
     walk_yawmid_rough) TASK=casbot_teacher; SETS=("${YAWMID[@]}") ;;                        # mjlab's kernel at weight 1.0
+    walk_yawfilt_rough) TASK=casbot_teacher; SETS=("${YAWFILT[@]}") ;;                      # the default on a filtered yaw rate
+    walk_yawmidfilt_rough) TASK=casbot_teacher; SETS=("${YAWMID[@]}" "${YAWFILT[@]}") ;;    # weight 1.0 on a filtered yaw rate
     walk_heading_rough) TASK=casbot_teacher; SETS=("${HEADING[@]}") ;;                      # heading commands (Isaac Lab)
     walk_headpromo_rough) TASK=casbot_teacher; SETS=("${ROUGHWALK[@]}") ;;                  # + the commanded promotion
     walk_air_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
