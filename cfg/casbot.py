@@ -63,10 +63,10 @@ def commanded_walking(cfg: EnvCfg) -> EnvCfg:
     against 0.24 at ~2200 iterations; with the command shares and the forward-axis curriculum
     against the same rewards without them, at ~1400 iterations: forward range 1.1 against 0.5 m/s,
     held 1.0 m/s followed at 0.85 against 0.62. On the full curriculum (one H200, 2048 envs each,
-    ``docs/results.md``, "A flat level 0"): a flat level 0 without rough noise against the
+    ``docs/ab_outcomes.md``, "A flat level 0"): a flat level 0 without rough noise against the
     paper's terrain, at 1000 iterations, the mean action's speed / command 0.65 against 0.34,
     forward range 1.1 against 0.5 m/s, terrain level 2.4 against 0.06. The yaw term as mjlab weighs
-    it against ``exp(-4 e^2)`` at 1.0 (one H100, 2048 envs each, ``docs/results.md``, "Turning"), at
+    it against ``exp(-4 e^2)`` at 1.0 (one H100, 2048 envs each, ``docs/ab_outcomes.md``, "Turning"), at
     ~1100 iterations: a held 0.5 rad/s turn in place followed at 0.50 / 0.48 (left / right) against
     0.24 / 0.02, walking at 0.5 m/s and turning at 0.93 / 0.98 against 0.64 / 0.33; its forward
     speed and the terrain lag (0.56 against 0.64 of the command at 1000 iterations, level 1.4

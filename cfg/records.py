@@ -247,7 +247,7 @@ ENV_UPGRADES: dict[tuple[str, ...], Callable[[Any], Any]] = {("terrain", "rough_
 ENV_RETIRED: dict[tuple[str, ...], Any] = {("commands", "turning_share"): 0.0}
 """Path in the ``env`` section of a field removed from the code -> its value that meant "off" (a
 record holding that value reads as without the field). ``commands.turning_share`` lost its A/B
-(``docs/results.md``, "Turning")."""
+(``docs/ab_outcomes.md``, "Turning")."""
 
 
 def _parent(record: dict, path: tuple[str, ...]) -> dict | None:

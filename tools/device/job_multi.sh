@@ -32,7 +32,7 @@ ALLAXES=(--set env.commands.curriculum_axes=all)
 HEADING=(--set env.commands.heading_command=true)
 ROUGHWALK=("${HEADING[@]}" --set env.terrain.promotion=commanded)
 # yaw tracking as mjlab's G1 velocity task weighs it: exp(-e^2 / 0.5) at weight 2.0 (the default), and the
-# recipe's first yaw term, exp(-4 e^2) at 1.0: the specs of the rows above docs/results.md "Turning" carry YAW1
+# recipe's first yaw term, exp(-4 e^2) at 1.0: the specs of the rows above docs/ab_outcomes.md "Turning" carry YAW1
 YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
 YAW1=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=4.0)
 # between the two: mjlab's kernel at half the planar term's weight (the default cost planar speed on every axis)
