@@ -97,8 +97,7 @@ class TerrainCfg:
     num_obstacles: int = 20
     """Obstacles per discrete block."""
     demotion: str = "commanded_path"
-    """Who the curriculum demotes on reset (promotion is legged_gym's for both: a robot that walked
-    out of its block, more than ``block_size / 2`` from the block centre, goes one level up).
+    """Who the curriculum demotes on reset (who it promotes: ``promotion``).
     ``"commanded_path"``: robots that fell, and robots that ended the episode less than half as
     far from their spawn point as their commands asked for (the commanded planar velocity
     integrated along the robot's own heading over the episode), so a perfect tracker is never
@@ -106,7 +105,10 @@ class TerrainCfg:
     episode_length_s / 2`` for the last command (legged_gym, Isaac Lab); with yaw-rate commands
     resampled every 10 s it demotes 41 % of perfect trackers at the initial 0.5 m/s range
     (``python docs/scripts/curriculum_oracle.py --task casbot_teacher_paper --set
-    env.terrain.demotion=legged_gym``; docs/paper_mapping.md, "Terrain curriculum")."""
+    env.terrain.demotion=legged_gym``; docs/paper_mapping.md, "Terrain curriculum"). ``"fell"``:
+    only robots whose episode ended in a fall (unitree_rl_lab PR #60: no demotion on time-outs,
+    which kept its flat levels stuck), so a robot stays on every level it survives and the
+    terrain, not the tracking, decides where it trains."""
     promotion: str = "block"
     """Who the curriculum promotes on reset. ``"block"`` (legged_gym): robots that walked out of
     their block, more than ``block_size / 2`` from the block centre. ``"commanded"``: those, and

@@ -165,6 +165,35 @@ def test_commanded_promotion_scales_with_the_commanded_path():
         _curriculum(promotion="faster")
 
 
+def test_fell_demotion_demotes_only_falls():
+    """``demotion="fell"``: down only where the episode ended in a fall and the robot did not leave
+    its block; a time-out stays however little of its path it walked (``commanded_path`` demotes it).
+    Worlds at level 1 (spawned at their block centres, paths along x):
+    0: walked 4.5 m out of the block, then fell: up | 1: path 3 m, walked 0.5 m, timed out: stays
+    2: path 3 m, walked 1 m, fell: down | 3: commanded to stand, did not move: stays
+    4: path 3 m, walked 2 m: stays."""
+    walked = torch.tensor([4.5, 0.5, 1.0, 0.0, 2.0])
+    fell = torch.tensor([True, False, True, False, False])
+    verdicts = {}
+    for rule in ("fell", "commanded_path"):
+        tc = _curriculum(demotion=rule)
+        tc.levels[:] = 1
+        tc.assign_blocks(torch.ones(5, dtype=torch.bool))
+        tc.start_episodes(torch.ones(5, dtype=torch.bool), tc.origins[:, :2])
+        tc.cmd_path[:, 0] = torch.tensor([6.0, 3.0, 3.0, 0.0, 3.0])
+        xy = tc.origins[:, :2] + torch.stack([walked, torch.zeros(5)], dim=-1)
+        commands = torch.zeros(5, 3)
+        verdicts[rule] = [m.tolist() for m in tc.moves(xy, commands, fell)]
+        if rule == "fell":
+            assert not tc.moves(xy, commands)[1].any()  # no falls given: nobody is demoted
+            tc.update(torch.ones(5, dtype=torch.bool), xy, commands, fell)
+            assert tc.levels.tolist() == [2, 1, 0, 1, 1]
+    assert verdicts["fell"] == [[True, False, False, False, False], [False, False, True, False, False]]
+    assert verdicts["commanded_path"][1] == [False, True, True, False, False]
+    with pytest.raises(ValueError, match="terrain.demotion must be one of"):
+        _curriculum(demotion="never")
+
+
 def test_flat_task_widens_its_commands_without_a_terrain_curriculum():
     """``casbot_teacher_flat`` has no terrain curriculum; its command curriculum still runs."""
     from cfg import flat_env_cfg

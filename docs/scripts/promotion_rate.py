@@ -68,6 +68,7 @@ def main() -> None:
     p.set_defaults(num_envs=64, seed=0)
     a = p.parse_args()
     env, policy = load_held(a, None)
+    env.terrain_curriculum.tracks_path = True  # the walked / commanded ratio under every demotion rule
     obs = env.get_observations()
     reset = torch.zeros(env.num_envs, dtype=torch.bool, device=env.device)
     causes, fell_moves = watch_terminations(env, reset)

@@ -19,7 +19,7 @@ if TYPE_CHECKING:
     from envs.terrain import TerrainCfg, TorchTerrain
 
 PROMOTIONS = ("block", "commanded")
-DEMOTIONS = ("commanded_path", "legged_gym")
+DEMOTIONS = ("commanded_path", "legged_gym", "fell")
 
 
 def check_terrain_curriculum_cfg(t: TerrainCfg) -> None:
@@ -64,11 +64,10 @@ class TerrainCurriculum:
         self.cmd_path = torch.zeros(n, 2, device=device)
         """``(N, 2)`` the commanded planar velocity integrated along the robot's heading since its
         reset [m] (world frame)."""
-
-    @property
-    def tracks_path(self) -> bool:
-        """Whether a rule reads the commanded path (``integrate`` has work to do)."""
-        return self.cfg.demotion == "commanded_path" or self.cfg.promotion == "commanded"
+        self.tracks_path = cfg.demotion == "commanded_path" or cfg.promotion == "commanded"
+        """Whether the env integrates ``cmd_path`` each step: a rule reads it; a diagnostic that reads
+        it under the other rules switches it on before the first step (a captured step keeps the
+        choice it was recorded with)."""
 
     def integrate(self, commands: torch.Tensor, yaw: torch.Tensor, dt: float) -> None:
         """Add one step of the commands ``(N, 3)``, turned by the robots' yaw ``(N,)``, to the path."""
@@ -96,6 +95,8 @@ class TerrainCurriculum:
         if t.demotion == "legged_gym":
             commanded = torch.linalg.vector_norm(commands[:, :2], dim=1) * self.episode_length_s * 0.5
             down = (dist < commanded) & ~up
+        elif t.demotion == "fell":  # a time-out is never demoted, however far it walked
+            down = (torch.zeros_like(up) if fell is None else fell) & ~up
         else:
             short = walked < 0.5 * path
             down = (short if fell is None else short | fell) & ~up

@@ -40,6 +40,9 @@ YAWMID=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking
 # the default's yaw term on the yaw rate's 0.25 s moving average: the gait's yaw wobble (0.3-0.8 rad/s rms, half
 # its power above 5 Hz) costs the raw kernel 0.12-0.19 of its pay at 0.5-1.0 m/s, a tax on walking that standing avoids
 YAWFILT=(--set env.rewards.tracking_ang_vel.params.filter_s=0.25)
+# demote only falls (unitree_rl_lab PR #60): the default's teacher walks ~0.57 of its commanded path, and the
+# commanded-path rule demotes a third of its time-outs, so its level slides back to 0
+FELL=(--set env.terrain.demotion=fell)
 # the paper's terrain: 5 cm steps, obstacles and rough noise from level 0 on (the default: a flat level 0,
 # each growing from 0 to the paper's top). The specs of runs measured on the paper's terrain carry it.
 PAPERTER=(--set 'env.terrain.stair_height=[0.05,0.2495]' --set 'env.terrain.obstacle_height=[0.05,0.24]'
@@ -91,6 +94,8 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_yawfilt_rough) TASK=casbot_teacher; SETS=("${YAWFILT[@]}") ;;                      # the default on a filtered yaw rate
     walk_yawmidfilt_rough) TASK=casbot_teacher; SETS=("${YAWMID[@]}" "${YAWFILT[@]}") ;;    # weight 1.0 on a filtered yaw rate
     walk_heading_rough) TASK=casbot_teacher; SETS=("${HEADING[@]}") ;;                      # heading commands (Isaac Lab)
+    walk_fell_rough) TASK=casbot_teacher; SETS=("${FELL[@]}") ;;                            # demote only falls
+    walk_yawfiltfell_rough) TASK=casbot_teacher; SETS=("${YAWFILT[@]}" "${FELL[@]}") ;;      # both
     walk_headpromo_rough) TASK=casbot_teacher; SETS=("${ROUGHWALK[@]}") ;;                  # + the commanded promotion
     walk_air_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
     walk_slide_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
