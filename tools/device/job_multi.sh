@@ -37,8 +37,9 @@ YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_a
 YAW1=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=4.0)
 # between the two: mjlab's kernel at half the planar term's weight (the default cost planar speed on every axis)
 YAWMID=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
-# the default's yaw term on the yaw rate's 0.25 s moving average: the gait's yaw wobble (0.3-0.8 rad/s rms, half
-# its power above 5 Hz) costs the raw kernel 0.12-0.19 of its pay at 0.5-1.0 m/s, a tax on walking that standing avoids
+# the default's yaw term on the yaw rate's exponential moving average (time constant 0.25 s): the gait's yaw wobble
+# (0.31 / 0.51 rad/s rms under a held 0.5 / 1.0 m/s) costs the raw kernel 0.15 / 0.28 of its pay, a tax on walking
+# that standing avoids (docs/ab_outcomes.md, "Heading commands, the commanded promotion and the yaw weight")
 YAWFILT=(--set env.rewards.tracking_ang_vel.params.filter_s=0.25)
 # demote only falls (unitree_rl_lab PR #60): the default's teacher walks ~0.57 of its commanded path, and the
 # commanded-path rule demotes a third of its time-outs, so its level slides back to 0
