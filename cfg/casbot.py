@@ -54,7 +54,9 @@ def commanded_walking(cfg: EnvCfg) -> EnvCfg:
     mismatch, contact pattern, foot clearance, the source codebases' speed terms), a lighter
     default-pose term (0.3). Of the commands, a tenth stand and a fifth walk straight ahead
     (mjlab's shares), and the command curriculum widens the forward range alone (legged_gym's
-    rule). Level 0 of the terrain curriculum is flat: step and obstacle heights and the rough
+    rule) until it reaches 1.5 m/s, then the backward, lateral and yaw ranges up to the paper's
+    (which its evaluation commands: vx and vy up to 1.5 m/s; no run has reached that phase yet).
+    Level 0 of the terrain curriculum is flat: step and obstacle heights and the rough
     slopes' noise grow from 0 at level 0 to the paper's 24.95 / 24 / 5 cm at the top (the paper:
     5 cm steps, obstacles and noise from level 0 on).
 
@@ -92,7 +94,7 @@ def commanded_walking(cfg: EnvCfg) -> EnvCfg:
     r.termination.weight = -200.0
     c = cfg.commands
     c.standing_share, c.forward_share = 0.1, 0.2
-    c.curriculum_axes = "forward"
+    c.curriculum_axes = "forward_first"  # the forward range first (legged_gym), then the paper's other ranges
     t = cfg.terrain  # a flat level 0: steps, obstacles and rough noise grow from 0 to the paper's top
     t.stair_height = (0.0, t.stair_height[1])
     t.obstacle_height = (0.0, t.obstacle_height[1])

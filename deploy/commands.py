@@ -111,10 +111,11 @@ class CommandRange:
     def from_training_env(cls, env: dict) -> CommandRange | None:
         """The range of a recorded env config (``policy.json`` ``training.env``): the widest
         commands training draws, the command curriculum's limits (``lin_vel_limit``,
-        ``yaw_limit``; the initial ranges where wider) on the axes it widens (all of them, or the
-        forward speed alone under ``curriculum_axes = "forward"``) and the initial ranges
-        elsewhere. (The exported record is the rollout env's, with the curriculum switched off, so
-        the limits are read whatever its ``curriculum``.) None where the record does not say."""
+        ``yaw_limit``; the initial ranges where wider) on the axes it widens (all of them under
+        ``"all"`` and ``"forward_first"``, the forward speed alone under ``curriculum_axes =
+        "forward"``) and the initial ranges elsewhere. (The exported record is the rollout env's,
+        with the curriculum switched off, so the limits are read whatever its ``curriculum``.) None
+        where the record does not say."""
         c = env.get("commands") if isinstance(env, dict) else None
         if not isinstance(c, dict):
             return None

@@ -237,7 +237,9 @@ class CommandsCfg:
     curriculum_axes: str = "all"
     """What the command curriculum widens. ``"all"``: |vx|, |vy| and the yaw rate together.
     ``"forward"``: the forward range (vx > 0) alone, as legged_gym's rule; backward, lateral
-    and yaw-rate commands keep their initial ranges."""
+    and yaw-rate commands keep their initial ranges. ``"forward_first"``: the forward range alone
+    until it reaches ``lin_vel_limit``, then the backward and lateral range and the yaw rate
+    together, up to the paper's training ranges (the same widenings as ``"forward"`` until then)."""
     curriculum_term: str = "tracking_lin_vel"
     """The reward term whose per-second episode mean gates the command curriculum."""
 

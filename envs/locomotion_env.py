@@ -450,7 +450,7 @@ class CasbotLocomotionEnv(VecEnv):
     @property
     def cmd_lin_range(self) -> torch.Tensor:
         """The command curriculum's |vy| and backward range [m/s] (0-d; also the forward range
-        unless ``commands.curriculum_axes == "forward"``)."""
+        under ``commands.curriculum_axes == "all"``)."""
         return self.command_manager.lin_range
 
     @property

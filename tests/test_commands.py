@@ -84,6 +84,34 @@ def test_forward_axis_curriculum_widens_the_forward_range_alone():
     assert float(va.lin_range) == pytest.approx(0.6) and float(va.yaw_range) == pytest.approx(0.6)
 
 
+def test_forward_first_curriculum_widens_the_other_axes_after_the_forward_limit():
+    """``curriculum_axes="forward_first"``: good windows widen the forward range alone, 0.5 -> 1.5 in
+    ten steps of 0.1, exactly as ``"forward"``; the next good windows widen backward / lateral and
+    the yaw rate together (0.5 -> 0.6 -> 0.7) while the forward range stays at its limit; a bad
+    window widens nothing; the yaw rate stops at ``yaw_limit`` (1.0)."""
+    vc = _commands(100, curriculum_axes="forward_first", curriculum_interval_s=0.0)
+    ref = _commands(100, curriculum_axes="forward", curriculum_interval_s=0.0)
+    timed_out = torch.ones(100, dtype=torch.bool)
+    good, bad, max_per_s = torch.full((100,), 1.7), torch.full((100,), 1.5), 2.0  # 0.85 / 0.75 of the maximum
+    for _ in range(10):
+        vc.update_curriculum(timed_out, good, max_per_s)
+        ref.update_curriculum(timed_out, good, max_per_s)
+        assert torch.equal(vc.forward_range, ref.forward_range) and float(vc.lin_range) == 0.5
+        assert float(vc.yaw_range) == 0.5
+    assert float(vc.forward_range) == pytest.approx(1.5)
+    for expect in (0.6, 0.7):
+        vc.update_curriculum(timed_out, good, max_per_s)
+        assert float(vc.lin_range) == pytest.approx(expect) and float(vc.yaw_range) == pytest.approx(expect)
+        assert float(vc.forward_range) == pytest.approx(1.5)
+    vc.update_curriculum(timed_out, bad, max_per_s)
+    assert float(vc.lin_range) == pytest.approx(0.7) and float(vc.yaw_range) == pytest.approx(0.7)
+    for _ in range(10):
+        vc.update_curriculum(timed_out, good, max_per_s)
+    assert float(vc.lin_range) == pytest.approx(1.5) and float(vc.yaw_range) == pytest.approx(1.0)
+    vc.resample(timed_out)
+    assert vc.commands[:, 0].min() < -1.2 and vc.commands[:, 1].abs().max() > 1.2  # backward and lateral drawn
+
+
 def test_curriculum_state_round_trips_and_reads_older_checkpoints():
     vc = _commands(4, curriculum_axes="forward")
     vc.forward_range.fill_(1.2)
@@ -226,6 +254,7 @@ def test_default_recipe_env_logs_both_command_ranges():
     _, _, _, extras = env.step(torch.zeros(64, 12))
     log = extras["log"]
     assert float(log["/commands/forward_range"]) == 0.5 and float(log["/commands/lin_vel_range"]) == 0.5
+    assert float(log["/commands/yaw_range"]) == 0.5
     k = env.command_manager.kind
     assert (k == STANDING).any() and (k == FORWARD).any()
     assert env.commands[k == STANDING].abs().max() == 0 and env.commands[k == FORWARD][:, 1:].abs().max() == 0

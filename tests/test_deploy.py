@@ -250,23 +250,18 @@ def test_sim2sim_warns_of_a_command_outside_the_trained_range(exported, capsys):
     assert len(warn) == 1 and "outside the range the policy was trained on" in warn[0] and "vx 99" in warn[0], warn
     assert sim2sim.main([str(out), "--command", "1.0", "0", "0.5", "--seconds", "0.5", "--no_compare"]) == 0
     assert "warning:" not in capsys.readouterr().err
-    # the default recipe's curriculum widens the forward speed alone: backward, sideways and yaw keep
-    # their initial ranges (0.5 m/s, 0.5 rad/s)
+    # a curriculum that widens the forward speed alone: backward, sideways and yaw keep their initial
+    # ranges (0.5 m/s, 0.5 rad/s); the default recipe's "forward_first" goes on to every limit
     from deploy.commands import CommandRange
 
-    rng = CommandRange.from_training_env(
-        {
-            "commands": {
-                "init_lin_vel": 0.5,
-                "init_yaw": 0.5,
-                "lin_vel_limit": 1.5,
-                "yaw_limit": 1.0,
-                "curriculum_axes": "forward",
-            }
-        }
-    )
+    def trained(axes: str) -> CommandRange | None:
+        c = {"init_lin_vel": 0.5, "init_yaw": 0.5, "lin_vel_limit": 1.5, "yaw_limit": 1.0, "curriculum_axes": axes}
+        return CommandRange.from_training_env({"commands": c})
+
+    rng = trained("forward")
     assert rng == CommandRange(1.5, 0.5, 0.5, 0.5)
     assert rng.outside((1.2, 0.0, 0.0)) == [] and len(rng.outside((-1.0, 0.8, 0.7))) == 3
+    assert trained("forward_first") == CommandRange(1.5, 1.5, 1.5, 1.0)
 
 
 def test_sim2sim_reports_the_spread_over_start_headings(exported, capsys):

@@ -11,8 +11,8 @@ one CUDA graph. The env calls it at three points of a step:
   per-second episode means (``CommandsCfg.curriculum_term``).
 
 Ranges (scalars, 0-d tensors): ``lin_range`` bounds |vy| and the backward speed, ``forward_range``
-the forward speed (equal to ``lin_range`` unless ``curriculum_axes == "forward"``), ``yaw_range``
-the yaw rate.
+the forward speed (equal to ``lin_range`` under ``curriculum_axes == "all"``), ``yaw_range`` the
+yaw rate.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import torch
 
 from envs.config import CommandsCfg
 
-CURRICULUM_AXES = ("all", "forward")
+CURRICULUM_AXES = ("all", "forward", "forward_first")
 
 UNIFORM, STANDING, FORWARD = 0, 1, 2
 """What a world's current command is (``VelocityCommands.kind``): drawn uniformly from the ranges,
@@ -158,13 +158,25 @@ class VelocityCommands:
         self.window_sum.masked_fill_(decide, 0.0)
         self.window_count.masked_fill_(decide, 0.0)
         self.widen_age.masked_fill_(decide, 0)
+        # "forward_first": the other axes widen once the forward range stood at its limit before this window
+        rest = good & (self.forward_range >= cc.lin_vel_limit - 1e-6) if cc.curriculum_axes == "forward_first" else None
         self.forward_range.copy_(
             torch.where(good, (self.forward_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.forward_range)
         )
         if cc.curriculum_axes == "all":  # lin_range is forward_range
-            self.yaw_range.copy_(
-                torch.where(good, (self.yaw_range + cc.curriculum_step).clamp(max=cc.yaw_limit), self.yaw_range)
+            self._widen_yaw(good)
+        elif rest is not None:
+            self.lin_range.copy_(
+                torch.where(rest, (self.lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.lin_range)
             )
+            self._widen_yaw(rest)
+
+    def _widen_yaw(self, good: torch.Tensor) -> None:
+        """Widen the yaw-rate range by ``curriculum_step`` (up to ``yaw_limit``) where ``good`` (0-d bool)."""
+        cc = self.cfg
+        self.yaw_range.copy_(
+            torch.where(good, (self.yaw_range + cc.curriculum_step).clamp(max=cc.yaw_limit), self.yaw_range)
+        )
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, torch.Tensor]:

@@ -113,6 +113,7 @@ LOG_SCALARS: tuple[tuple[str, Callable[[CasbotLocomotionEnv], torch.Tensor]], ..
     ("/terrain/level", lambda env: env.terrain_levels.float().mean()),
     ("/commands/lin_vel_range", lambda env: env.cmd_lin_range.float()),
     ("/commands/forward_range", lambda env: env.cmd_forward_range.float()),
+    ("/commands/yaw_range", lambda env: env.cmd_yaw_range.float()),
     ("/faults/count", lambda env: env.faults.count.float()),
     ("/faults/overflow", lambda env: env.faults.overflows.float()),
     ("/faults/non_finite_actions", lambda env: env.faults.non_finite_actions.float()),

@@ -29,6 +29,8 @@ FULLCMD=(--set env.commands.curriculum=false --set env.commands.init_lin_vel=1.5
 # forward-axis curriculum; on the full curriculum with heading commands and the commanded promotion
 UNIFORM=(--set env.commands.standing_share=0.0 --set env.commands.forward_share=0.0)
 ALLAXES=(--set env.commands.curriculum_axes=all)
+# the forward range alone and no other axis after it: the rule the plane's run trained under (it reached 1.5 m/s)
+FWDONLY=(--set env.commands.curriculum_axes=forward)
 HEADING=(--set env.commands.heading_command=true)
 ROUGHWALK=("${HEADING[@]}" --set env.terrain.promotion=commanded)
 # yaw tracking as mjlab's G1 velocity task weighs it: exp(-e^2 / 0.5) at weight 2.0 (the default), and the
@@ -87,7 +89,7 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_noent_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${NOENT[@]}" "${PAPERTER[@]}") ;;                  # the default - entropy, bound
     walk_rough|walk_rough_[0-9]*) TASK=casbot_teacher; SETS=() ;;  # the default, full curriculum (walk_rough_2k: another run)
     walk_paperterrain_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERTER[@]}") ;;  # the default on the paper's terrain
-    walk_plane) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${FLAT[@]}") ;;                                 # the default on a plane
+    walk_plane) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${FWDONLY[@]}" "${FLAT[@]}") ;;                                 # the default on a plane
     walk_hfflat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${HFFLAT[@]}") ;;                              # the default without rough noise
     walk_yaw2_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw (the default)
     walk_yaw1_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}") ;;                            # turning A/B: the first yaw term
