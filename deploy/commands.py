@@ -108,6 +108,30 @@ class CommandRange:
     yaw: float
 
     @classmethod
+    def from_env_state(cls, state: dict | None) -> CommandRange | None:
+        """The ranges a checkpoint's command curriculum had reached (its ``env_state``:
+        ``cmd_forward_range``, ``cmd_lin_range`` for backward and lateral, ``cmd_yaw_range``; 0-d
+        tensors or numbers, rounded to 0.1 mm/s), None where the state does not hold them."""
+        try:
+            fwd, lin, yaw = (round(float(state[k]), 4) for k in ("cmd_forward_range", "cmd_lin_range", "cmd_yaw_range"))
+        except (KeyError, TypeError, ValueError):
+            return None
+        return cls(fwd, lin, lin, yaw)
+
+    @classmethod
+    def from_training(cls, training: dict) -> CommandRange | None:
+        """The range of ``policy.json``'s ``training`` section: the checkpoint's reached ranges
+        (``command_ranges``, written by the export) where recorded, else :meth:`from_training_env`
+        of its env config (the widest the curriculum could reach)."""
+        rec = training.get("command_ranges") if isinstance(training, dict) else None
+        if isinstance(rec, dict):
+            try:
+                return cls(*(float(rec[k]) for k in ("forward", "backward", "lateral", "yaw")))
+            except (KeyError, TypeError, ValueError):
+                pass
+        return cls.from_training_env(training.get("env", {}) if isinstance(training, dict) else {})
+
+    @classmethod
     def from_training_env(cls, env: dict) -> CommandRange | None:
         """The range of a recorded env config (``policy.json`` ``training.env``): the widest
         commands training draws, the command curriculum's limits (``lin_vel_limit``,

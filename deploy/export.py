@@ -10,10 +10,12 @@ in-memory policy on random inputs.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Any
 
 from deploy.bundle import bundle_robot
+from deploy.commands import CommandRange
 from deploy.spec import DeployError, layout_from_env, write_spec
 
 
@@ -63,7 +65,9 @@ def export(runner: Any, run_dir: Path, out_dir: Path | None = None, training: di
     the proprio history, its leading group) and are compared against the in-memory policy in eval
     mode on the same 64 random observations. ``policy.json`` holds the observation layout, the
     control and the actuator table of ``runner.env``; ``training`` (task, run, checkpoint) goes
-    into it too, and its ``robot.mjcf`` names the copy of the robot under ``out_dir/robot/``. It
+    into it too, with the command ranges the checkpoint's curriculum had reached
+    (``command_ranges``, where its ``env_state`` holds them), and its ``robot.mjcf`` names the copy
+    of the robot under ``out_dir/robot/``. It
     is left out for an input that no deployment builds (``policy_json`` in the result says why).
     Files go into ``out_dir`` (default ``run_dir``).
     """
@@ -91,6 +95,9 @@ def export(runner: Any, run_dir: Path, out_dir: Path | None = None, training: di
     onnx_out, out["onnx_checked_with"] = _onnx_actions(out_dir / "policy.onnx", x_in)
     out["onnx_max_abs_diff"] = float(abs(torch.as_tensor(onnx_out) - ref).max())
     runner.alg.get_policy().to(runner.device)
+    reached = CommandRange.from_env_state(getattr(runner, "loaded_env_state", None))
+    if reached is not None:  # the command ranges this checkpoint trained on (sim2sim warns beyond them)
+        training = {**(training or {}), "command_ranges": dataclasses.asdict(reached)}
     try:
         layout = layout_from_env(runner.env, list(actor.obs_groups), deploy_dim, training)
     except ValueError as e:  # an input no deployment builds (the oracle's full state): no layout file

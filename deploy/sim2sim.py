@@ -249,7 +249,7 @@ def main(argv=None) -> int:
             raise DeployError(f"--warmup_s must be >= 0, got {a.warmup_s}")
         if a.headings is not None and a.headings < 1:
             raise DeployError(f"--headings must be >= 1, got {a.headings}")
-        for line in range_warnings(schedule, CommandRange.from_training_env(spec.training.get("env", {}))):
+        for line in range_warnings(schedule, CommandRange.from_training(spec.training)):
             print(line, file=sys.stderr)
 
         from deploy.scene import SceneCfg, SimRobot, build_model

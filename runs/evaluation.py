@@ -176,7 +176,7 @@ def evaluate_rollout(
     from envs.mdp.metrics import RolloutMetrics
 
     env.cmd_lin_range.fill_(command_range)
-    env.cmd_forward_range.fill_(command_range)  # the same tensor unless commands.curriculum_axes is "forward"
+    env.cmd_forward_range.fill_(command_range)  # the same tensor under commands.curriculum_axes "all"
     env.cmd_yaw_range.fill_(0.0)
     lv, cols, group, names = eval_placement(env, levels, groups)
     env.place_envs(lv, cols)

@@ -262,6 +262,15 @@ def test_sim2sim_warns_of_a_command_outside_the_trained_range(exported, capsys):
     assert rng == CommandRange(1.5, 0.5, 0.5, 0.5)
     assert rng.outside((1.2, 0.0, 0.0)) == [] and len(rng.outside((-1.0, 0.8, 0.7))) == 3
     assert trained("forward_first") == CommandRange(1.5, 1.5, 1.5, 1.0)
+    # an export records what the checkpoint's curriculum had reached, and that comes first
+    state = {"cmd_forward_range": torch.tensor(1.2), "cmd_lin_range": torch.tensor(0.6), "cmd_yaw_range": 0.7}
+    assert CommandRange.from_env_state(state) == CommandRange(1.2, 0.6, 0.6, 0.7)
+    assert CommandRange.from_env_state(None) is None and CommandRange.from_env_state({"cmd_lin_range": 1}) is None
+    env = {"commands": {"init_lin_vel": 0.5, "init_yaw": 0.5, "lin_vel_limit": 1.5, "yaw_limit": 1.0}}
+    ranges = {"forward": 1.2, "backward": 0.6, "lateral": 0.6, "yaw": 0.7}
+    assert CommandRange.from_training({"command_ranges": ranges, "env": env}) == CommandRange(1.2, 0.6, 0.6, 0.7)
+    assert CommandRange.from_training({"env": env}) == CommandRange(1.5, 1.5, 1.5, 1.0)  # older files
+    assert len(CommandRange.from_training({"command_ranges": ranges}).outside((1.0, 1.0, 0.0))) == 1
 
 
 def test_sim2sim_reports_the_spread_over_start_headings(exported, capsys):

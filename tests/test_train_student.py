@@ -240,6 +240,12 @@ def test_student_end_to_end_and_export(teacher_run, capsys):
     diffs = json.loads(out.strip().splitlines()[-1])
     assert diffs["torchscript_max_abs_diff"] < 1e-5 and diffs["onnx_max_abs_diff"] < 1e-4
     assert (run / "policy.pt").is_file() and (run / "policy.onnx").is_file()
+    # policy.json records the command ranges of the exported checkpoint's curriculum
+    last = max(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    state = torch.load(last, weights_only=False)["env_state"]
+    ranges = json.loads((run / "policy.json").read_text())["training"]["command_ranges"]
+    want = [float(state[k]) for k in ("cmd_forward_range", "cmd_lin_range", "cmd_lin_range", "cmd_yaw_range")]
+    assert [ranges[k] for k in ("forward", "backward", "lateral", "yaw")] == pytest.approx(want)
     # rollout on a chosen terrain with a fixed command
     play_base = ["--task", "casbot_student", "--load_run", "s", "--log_root", str(root), "--device", "cpu"]
     rollout = ["--steps", "5", "--terrain", "stairs_up", "--level", "1", "--command", "0.5", "0", "0"]
@@ -737,7 +743,11 @@ def test_packed_teacher_float32_and_half_act_like_the_run(teacher_run, student_e
     assert sd16["mlp.0.weight"].dtype == torch.float16 and sd16["obs_normalizer._mean"].dtype == torch.float32
     assert torch.equal(sd16["obs_normalizer._std"], full_sd["obs_normalizer._std"])
     assert f16.stat().st_size < 0.6 * f32.stat().st_size
-    assert "critic_state_dict" not in torch.load(f32, weights_only=False)
+    packed = torch.load(f32, weights_only=False)
+    assert "critic_state_dict" not in packed
+    # the curricula's state travels with the pack (an export reads its command ranges)
+    state = torch.load(max(run.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1])), weights_only=False)
+    assert torch.equal(packed["env_state"]["terrain_levels"], state["env_state"]["terrain_levels"])
     # the half-precision pack starts a student run
     rc = train.main(
         ["--task", "casbot_student", "--teacher", str(tmp_path / "f16"), "--max_iterations", "1"]
@@ -773,6 +783,7 @@ def test_packed_student_plays_without_its_teachers_checkpoint(teacher_run, tmp_p
         "actor_state_dict",
         "iter",
         "infos",
+        "env_state",
     }
     ref = load_run(None, student, device="cpu", num_envs=2)
     obs = ref.env.get_observations()

@@ -135,7 +135,10 @@ def pack_actor(run_dir: Path, out_dir: Path, checkpoint: str | None = None, half
     actor = data["actor_state_dict"]
     if half:
         actor = half_weights(actor)
+    # env_state (terrain levels, command ranges): what the policy trained on, for an export's policy.json
     slim = {"actor_state_dict": actor, "iter": data.get("iter"), "infos": data.get("infos")}
+    if data.get("env_state") is not None:
+        slim["env_state"] = data["env_state"]
     dst = out_dir / ckpt.name
     atomic_torch_save(slim, dst)
     write_record(out_dir, record)

@@ -374,6 +374,8 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
 
         ``restore_env`` (resuming training) also hands the checkpoint's ``env_state`` to the env's
         ``load_curriculum_state`` when both exist, so terrain levels and command ranges carry on.
+        Either way the checkpoint's ``env_state`` is kept as ``loaded_env_state`` (None without one):
+        an export records the command ranges the policy trained on from it.
         The loaded std is projected into the actor's ``std_range`` (:func:`std_projection`).
         """
         loaded = load_checkpoint(path, map_location=map_location)  # read once; CheckpointError if unsafe
@@ -388,6 +390,7 @@ class AtomicOnPolicyRunner(OnPolicyRunner):
             self.current_learning_iteration = loaded["iter"]
         if self._project_std is not None:  # a loaded std outside the range would be frozen there
             self._project_std()
+        self.loaded_env_state = loaded.get("env_state")
         restore = getattr(self.env, "load_curriculum_state", None)
         if restore_env and loaded.get("env_state") is not None and restore is not None:
             restore(loaded["env_state"])

@@ -81,6 +81,9 @@ class VelocityCommands:
         # one tensor when the curriculum widens every axis: an edit of one range is an edit of both
         self.forward_range = self.lin_range if cfg.curriculum_axes == "all" else self.lin_range.clone()
         self.yaw_range = torch.tensor(cfg.init_yaw, device=device)
+        # the curriculum's tops: the limits, or the initial ranges where wider (never narrowed)
+        self._lin_top = max(cfg.lin_vel_limit, cfg.init_lin_vel)
+        self._yaw_top = max(cfg.yaw_limit, cfg.init_yaw)
         self._widen_every = int(round(cfg.curriculum_interval_s / dt))
         self.widen_age = torch.tensor(0, dtype=torch.long, device=device)
         """Env steps since the curriculum last decided, a scalar."""
@@ -159,23 +162,22 @@ class VelocityCommands:
         self.window_count.masked_fill_(decide, 0.0)
         self.widen_age.masked_fill_(decide, 0)
         # "forward_first": the other axes widen once the forward range stood at its limit before this window
-        rest = good & (self.forward_range >= cc.lin_vel_limit - 1e-6) if cc.curriculum_axes == "forward_first" else None
+        rest = good & (self.forward_range >= self._lin_top - 1e-6) if cc.curriculum_axes == "forward_first" else None
         self.forward_range.copy_(
-            torch.where(good, (self.forward_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.forward_range)
+            torch.where(good, (self.forward_range + cc.curriculum_step).clamp(max=self._lin_top), self.forward_range)
         )
         if cc.curriculum_axes == "all":  # lin_range is forward_range
             self._widen_yaw(good)
         elif rest is not None:
             self.lin_range.copy_(
-                torch.where(rest, (self.lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.lin_range)
+                torch.where(rest, (self.lin_range + cc.curriculum_step).clamp(max=self._lin_top), self.lin_range)
             )
             self._widen_yaw(rest)
 
     def _widen_yaw(self, good: torch.Tensor) -> None:
         """Widen the yaw-rate range by ``curriculum_step`` (up to ``yaw_limit``) where ``good`` (0-d bool)."""
-        cc = self.cfg
         self.yaw_range.copy_(
-            torch.where(good, (self.yaw_range + cc.curriculum_step).clamp(max=cc.yaw_limit), self.yaw_range)
+            torch.where(good, (self.yaw_range + self.cfg.curriculum_step).clamp(max=self._yaw_top), self.yaw_range)
         )
 
     # ------------------------------------------------------------------ checkpoints

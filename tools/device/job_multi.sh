@@ -99,6 +99,7 @@ spec_for() {  # sets TASK and SETS for a new run
     walk_heading_rough) TASK=casbot_teacher; SETS=("${HEADING[@]}") ;;                      # heading commands (Isaac Lab)
     walk_fell_rough) TASK=casbot_teacher; SETS=("${FELL[@]}") ;;                            # demote only falls
     walk_yawfiltfell_rough) TASK=casbot_teacher; SETS=("${YAWFILT[@]}" "${FELL[@]}") ;;      # both
+    walk_bf16_rough) TASK=casbot_teacher; SETS=(--set agent.algorithm.use_mixed_precision=true) ;;  # bfloat16 update
     walk_headpromo_rough) TASK=casbot_teacher; SETS=("${ROUGHWALK[@]}") ;;                  # + the commanded promotion
     walk_air_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
     walk_slide_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide

@@ -17,6 +17,7 @@ TAGS = [
     "/terrain/level",
     "/commands/lin_vel_range",
     "/commands/forward_range",
+    "/commands/yaw_range",
     "/rew/clipped_fraction",
     "/rew/clipped_by_contact_forces",
     "/health/torque_at_limit",
