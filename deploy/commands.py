@@ -111,10 +111,13 @@ class CommandRange:
     def from_env_state(cls, state: dict | None) -> CommandRange | None:
         """The ranges a checkpoint's command curriculum had reached (its ``env_state``:
         ``cmd_forward_range``, ``cmd_lin_range`` for backward and lateral, ``cmd_yaw_range``; 0-d
-        tensors or numbers, rounded to 0.1 mm/s), None where the state does not hold them."""
+        tensors or numbers, rounded to 0.1 mm/s; a state of the ``"all"`` rule without
+        ``cmd_forward_range`` has its forward range in ``cmd_lin_range``), None where the state does
+        not hold them."""
         try:
-            fwd, lin, yaw = (round(float(state[k]), 4) for k in ("cmd_forward_range", "cmd_lin_range", "cmd_yaw_range"))
-        except (KeyError, TypeError, ValueError):
+            lin, yaw = round(float(state["cmd_lin_range"]), 4), round(float(state["cmd_yaw_range"]), 4)
+            fwd = round(float(state.get("cmd_forward_range", state["cmd_lin_range"])), 4)
+        except (AttributeError, KeyError, TypeError, ValueError):
             return None
         return cls(fwd, lin, lin, yaw)
 

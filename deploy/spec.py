@@ -24,8 +24,9 @@ Sections:
   the assets it reads into ``robot/`` there, ``deploy.bundle``), base body, IMU site, standing
   keyframe and touch sensors.
 - ``simulation``: nominal contact friction and the fall criteria (sim2sim and the report).
-- ``training``: the task, the run and checkpoint, and the resolved env config (the training-env
-  side of ``deploy.sim2sim``).
+- ``training``: the task, the run and checkpoint, the resolved env config (the training-env side
+  of ``deploy.sim2sim``) and ``command_ranges``, the command ranges the checkpoint trained on
+  (``deploy.commands.CommandRange.from_training``).
 """
 
 from __future__ import annotations

@@ -110,12 +110,12 @@ def test_forward_first_curriculum_widens_the_other_axes_after_the_forward_limit(
     assert float(vc.lin_range) == pytest.approx(1.5) and float(vc.yaw_range) == pytest.approx(1.0)
     vc.resample(timed_out)
     assert vc.commands[:, 0].min() < -1.2 and vc.commands[:, 1].abs().max() > 1.2  # backward and lateral drawn
-    # initial ranges wider than the limits are the tops: a good window narrows nothing
-    for axes in ("forward", "forward_first", "all"):
-        wide = _commands(10, curriculum_axes=axes, curriculum_interval_s=0.0, init_lin_vel=2.0, init_yaw=1.2)
-        wide.update_curriculum(torch.ones(10, dtype=torch.bool), torch.full((10,), 1.7), max_per_s)
-        assert float(wide.forward_range) == 2.0 and float(wide.lin_range) == 2.0
-        assert float(wide.yaw_range) == pytest.approx(1.2)
+    # an initial range above its limit would start the curriculum above its top: refused while it runs
+    with pytest.raises(ValueError, match="init_lin_vel .2.0. is above commands.lin_vel_limit"):
+        _commands(10, curriculum_axes="forward_first", init_lin_vel=2.0)
+    with pytest.raises(ValueError, match="init_yaw .1.2. is above commands.yaw_limit"):
+        _commands(10, init_yaw=1.2)
+    assert float(_commands(10, curriculum=False, init_lin_vel=2.0).lin_range) == 2.0  # no curriculum: as given
 
 
 def test_curriculum_state_round_trips_and_reads_older_checkpoints():

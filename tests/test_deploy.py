@@ -266,6 +266,8 @@ def test_sim2sim_warns_of_a_command_outside_the_trained_range(exported, capsys):
     state = {"cmd_forward_range": torch.tensor(1.2), "cmd_lin_range": torch.tensor(0.6), "cmd_yaw_range": 0.7}
     assert CommandRange.from_env_state(state) == CommandRange(1.2, 0.6, 0.6, 0.7)
     assert CommandRange.from_env_state(None) is None and CommandRange.from_env_state({"cmd_lin_range": 1}) is None
+    old = {"cmd_lin_range": torch.tensor(0.9), "cmd_yaw_range": torch.tensor(0.9)}  # the "all" rule's state
+    assert CommandRange.from_env_state(old) == CommandRange(0.9, 0.9, 0.9, 0.9)
     env = {"commands": {"init_lin_vel": 0.5, "init_yaw": 0.5, "lin_vel_limit": 1.5, "yaw_limit": 1.0}}
     ranges = {"forward": 1.2, "backward": 0.6, "lateral": 0.6, "yaw": 0.7}
     assert CommandRange.from_training({"command_ranges": ranges, "env": env}) == CommandRange(1.2, 0.6, 0.6, 0.7)

@@ -529,7 +529,9 @@ def test_resume_floors_the_saved_command_ranges_at_the_configs():
 
     assert restored() == pytest.approx((1.1, 0.7))  # defaults 0.5 / 0.5: the saved ranges are wider
     assert restored(init_lin_vel=1.5, init_yaw=0.6) == pytest.approx((1.5, 0.7))
-    assert restored(init_lin_vel=2.0, init_yaw=3.0) == pytest.approx((1.5, 1.0))  # never past the limits
+    assert restored(init_lin_vel=1.5, init_yaw=1.0) == pytest.approx((1.5, 1.0))  # the limits themselves
+    with pytest.raises(ValueError, match="above commands.lin_vel_limit"):  # past them: refused
+        restored(init_lin_vel=2.0)
     assert restored(curriculum=False, init_lin_vel=0.8, init_yaw=0.4) == pytest.approx((0.8, 0.4))
 
 

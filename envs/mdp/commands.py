@@ -56,6 +56,13 @@ def check_commands_cfg(cc: CommandsCfg) -> None:
         raise ValueError(
             f"commands.standing_share + forward_share must be <= 1, got {cc.standing_share} + {cc.forward_share}"
         )
+    if cc.curriculum:  # the curriculum widens from the initial ranges up to the limits
+        for init, top in (("init_lin_vel", "lin_vel_limit"), ("init_yaw", "yaw_limit")):
+            if getattr(cc, init) > getattr(cc, top):
+                raise ValueError(
+                    f"commands.{init} ({getattr(cc, init)}) is above commands.{top} ({getattr(cc, top)}): "
+                    f"the curriculum widens up to {top} (raise it, or set commands.curriculum=false)"
+                )
     if not cc.heading_stiffness > 0:
         raise ValueError(f"commands.heading_stiffness must be > 0, got {cc.heading_stiffness}")
 
@@ -81,9 +88,8 @@ class VelocityCommands:
         # one tensor when the curriculum widens every axis: an edit of one range is an edit of both
         self.forward_range = self.lin_range if cfg.curriculum_axes == "all" else self.lin_range.clone()
         self.yaw_range = torch.tensor(cfg.init_yaw, device=device)
-        # the curriculum's tops: the limits, or the initial ranges where wider (never narrowed)
-        self._lin_top = max(cfg.lin_vel_limit, cfg.init_lin_vel)
-        self._yaw_top = max(cfg.yaw_limit, cfg.init_yaw)
+        self._lin_top, self._yaw_top = cfg.lin_vel_limit, cfg.yaw_limit
+        """The curriculum's tops (``check_commands_cfg``: at or above the initial ranges)."""
         self._widen_every = int(round(cfg.curriculum_interval_s / dt))
         self.widen_age = torch.tensor(0, dtype=torch.long, device=device)
         """Env steps since the curriculum last decided, a scalar."""
@@ -193,7 +199,7 @@ class VelocityCommands:
     def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
         """Restore :meth:`state_dict`. The config's initial ranges are a floor (a resume given wider
         ones trains at them) and a curriculum that had widened further keeps its range, up to the
-        limits (``lin_vel_limit``, ``yaw_limit``; the initial ranges where wider); with
+        limits (``lin_vel_limit``, ``yaw_limit``); with
         ``curriculum`` off the config's ranges are taken as they are. A state without
         ``cmd_forward_range`` (a checkpoint of the ``"all"`` rule) takes ``cmd_lin_range``."""
         cc = self.cfg
@@ -202,12 +208,10 @@ class VelocityCommands:
             self.forward_range.fill_(cc.init_lin_vel)
             self.yaw_range.fill_(cc.init_yaw)
             return
-        floor_lin, top_lin = min(cc.init_lin_vel, cc.lin_vel_limit), max(cc.init_lin_vel, cc.lin_vel_limit)
-        lin = state["cmd_lin_range"].to(self.device).clamp(floor_lin, top_lin)
-        fwd = state.get("cmd_forward_range", state["cmd_lin_range"]).to(self.device).clamp(floor_lin, top_lin)
-        yaw = (
-            state["cmd_yaw_range"].to(self.device).clamp(min(cc.init_yaw, cc.yaw_limit), max(cc.init_yaw, cc.yaw_limit))
-        )
+        saved_fwd = state.get("cmd_forward_range", state["cmd_lin_range"])
+        lin = state["cmd_lin_range"].to(self.device).clamp(cc.init_lin_vel, self._lin_top)
+        fwd = saved_fwd.to(self.device).clamp(cc.init_lin_vel, self._lin_top)
+        yaw = state["cmd_yaw_range"].to(self.device).clamp(cc.init_yaw, self._yaw_top)
         if cc.curriculum_axes == "all":  # one tensor
             fwd = torch.maximum(lin, fwd)
         self.lin_range.copy_(lin)
