@@ -331,3 +331,34 @@ def test_every_device_job_spec_applies_to_its_task():
     gait, other = out.strip().splitlines()
     assert gait.split("|")[:3] == ["walk_gait_rough_s2", "casbot_teacher", "2"] and "still_command=0.1" in gait
     assert other.split("|")[:3] == ["walk_rough_2k", "casbot_teacher", "0"]
+
+
+def test_device_carry_keeps_the_newest_files_of_each_run_and_parks_them(tmp_path):
+    """``tools/device/carry.sh keep FILES_AT``: each run's ``<run>_run.tar.xz`` and its highest-iteration
+    ``<run>__model_N.pt`` (numerically: 1000 > 900) replace the run's older files in the carry folder;
+    a run named as a prefix of another keeps apart; ``park`` moves them all out; a missing run is one
+    error line and exit code 2."""
+    import subprocess
+
+    from tests.conftest import ROOT
+
+    got, carry, park = tmp_path / "files", tmp_path / "carry", tmp_path / "park"
+    got.mkdir()
+    carry.mkdir()
+    for name in ("a_run.tar.xz", "a__model_900.pt", "a__model_1000.pt", "a_s1_run.tar.xz", "a_s1__model_50.pt"):
+        (got / name).write_text(name)
+    (carry / "a__model_500.pt").write_text("old")
+    env = {"PATH": "/usr/bin:/bin", "CARRY_DIR": str(carry), "PARK_DIR": str(park)}
+    script = str(ROOT / "tools" / "device" / "carry.sh")
+    r = subprocess.run(["bash", script, "keep", str(got)], env=env, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert sorted(p.name for p in carry.iterdir()) == [
+        "a__model_1000.pt",
+        "a_run.tar.xz",
+        "a_s1__model_50.pt",
+        "a_s1_run.tar.xz",
+    ]
+    r = subprocess.run(["bash", script, "keep", str(got), "b"], env=env, capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip() == f"error: {got} has no b_run.tar.xz"
+    r = subprocess.run(["bash", script, "park"], env=env, capture_output=True, text=True)
+    assert r.returncode == 0 and not list(carry.iterdir()) and len(list(park.iterdir())) == 4

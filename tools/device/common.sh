@@ -8,9 +8,10 @@
 # Needs T0 (epoch seconds at the call's start) and BUDGET (seconds this call may use).
 # A run to resume on a later machine: tools/device/carry/ (tracked while it is needed) holds its newest
 # <run>__model_N.pt and <run>_run.tar.xz. With them the tree no longer fits a call beside a bundle
-# part, so park them first (mkdir -p logs/carry0 && mv tools/device/carry/* logs/carry0/), send
-# p1, then carry ["logs/carry0"] with: mkdir -p /tmp/carry0 && cp logs/carry0/* /tmp/carry0/
-# then send p2 with the job; afterwards put the newest files back into tools/device/carry/.
+# part, so park them first (bash tools/device/carry.sh park: into logs/carry0/), send p1, then carry
+# ["logs/carry0"] with: mkdir -p /tmp/carry0 && cp logs/carry0/* /tmp/carry0/
+# then send p2 with the job; afterwards `bash tools/device/carry.sh keep FILES_AT` puts each run's
+# newest files back into tools/device/carry/ (commit them at once).
 set -u
 export PYTHONPATH=/tmp/site:.  # the carried packages, and this checkout's (not installed there)
 export PYTHONUNBUFFERED=1
