@@ -441,11 +441,13 @@ class CasbotLocomotionEnv(VecEnv):
         self._compute_state()
         self.obs = self._compute_observations(all_envs)
 
-    def terrain_moves(self, fell: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def terrain_moves(
+        self, fell: torch.Tensor | None = None, demotion: str | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """The terrain curriculum's verdict on every world's episode so far, ``(up, down)``, both
         ``(N,)`` bool (``envs.mdp.curriculum.TerrainCurriculum.moves``); ``fell (N,)``: episodes
-        that ended in a termination."""
-        return self.terrain_curriculum.moves(self.sim.qpos[:, :2], self.commands, fell)
+        that ended in a termination; ``demotion``: another rule than the config's."""
+        return self.terrain_curriculum.moves(self.sim.qpos[:, :2], self.commands, fell, demotion)
 
     @property
     def cmd_lin_range(self) -> torch.Tensor:

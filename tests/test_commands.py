@@ -218,12 +218,19 @@ def test_fell_demotion_demotes_only_falls():
         xy = tc.origins[:, :2] + torch.stack([walked, torch.zeros(5)], dim=-1)
         commands = torch.zeros(5, 3)
         verdicts[rule] = [m.tolist() for m in tc.moves(xy, commands, fell)]
+        other = "fell" if rule == "commanded_path" else "commanded_path"
+        verdicts[f"{other} asked of {rule}"] = [m.tolist() for m in tc.moves(xy, commands, fell, demotion=other)]
         if rule == "fell":
             assert not tc.moves(xy, commands)[1].any()  # no falls given: nobody is demoted
             tc.update(torch.ones(5, dtype=torch.bool), xy, commands, fell)
             assert tc.levels.tolist() == [2, 1, 0, 1, 1]
     assert verdicts["fell"] == [[True, False, False, False, False], [False, False, True, False, False]]
     assert verdicts["commanded_path"][1] == [False, True, True, False, False]
+    # another rule asked of a curriculum (a diagnostic's what-if) gives that rule's verdict
+    assert verdicts["fell asked of commanded_path"] == verdicts["fell"]
+    assert verdicts["commanded_path asked of fell"][1] == verdicts["commanded_path"][1]
+    with pytest.raises(ValueError, match="demotion must be one of"):
+        tc.moves(xy, commands, fell, demotion="never")
     with pytest.raises(ValueError, match="terrain.demotion must be one of"):
         _curriculum(demotion="never")
 

@@ -18,7 +18,9 @@ reward per second as a share of its maximum (the command curriculum's measure: t
 when the finished episodes' mean exceeds ``commands.curriculum_threshold``). Last, over all robots,
 the shares whose first episode goes up and down, and their difference, the net move per episode:
 for an episode that ended in a fall, the verdict is the env's at that step (it demotes a fall
-unless the robot ended out of its block).
+unless the robot ended out of its block). Then the same episodes under each demotion rule
+(``envs.mdp.curriculum.DEMOTIONS``: ``commanded_path``, ``legged_gym``, ``fell``), so one rollout
+compares them.
 A level is stable where up and down balance; the mean terrain level of training sits where they do.
 The terminations of the whole rollout are counted by cause (base too low, tilt, pelvis contact).
 
@@ -26,6 +28,7 @@ The terminations of the whole rollout are counted by cause (base too low, tilt, 
     python docs/scripts/promotion_rate.py resources/teachers/casbot_teacher --set env.commands.heading_command=true
 """
 
+from envs.mdp.curriculum import DEMOTIONS
 from runs.diagnostics import held_parser, load_held
 
 
@@ -37,13 +40,14 @@ def watch_terminations(env, ended):
     ``ended (N,)`` bool: robots whose first episode has ended, updated in place by the caller after
     each step. Returns ``causes (3,)`` long (low base / tilt / pelvis contact; one fall may count
     under several; the three tests restate ``_check_termination``'s, which the env does not keep) and
-    ``fell_moves (2,)`` long (first episodes that ended in a fall and go up /
-    down: the env demotes a fall unless the robot ended out of its block)."""
+    ``fell_moves (R, 2)`` long (first episodes that ended in a fall and go up / down, under each
+    demotion rule of ``DEMOTIONS``: all but ``legged_gym`` demote a fall unless the robot ended out
+    of its block)."""
     import torch
 
     tc = env.cfg.termination
     causes = torch.zeros(3, dtype=torch.long, device=env.device)
-    fell_moves = torch.zeros(2, dtype=torch.long, device=env.device)
+    fell_moves = torch.zeros(len(DEMOTIONS), 2, dtype=torch.long, device=env.device)
     check = env._check_termination
 
     def wrapped():
@@ -52,9 +56,10 @@ def watch_terminations(env, ended):
         tilt = (env.euler[:, :2].abs() > tc.max_tilt).any(dim=1)
         contact = env.base_contact_force > tc.base_contact_force
         causes.add_((torch.stack([low, tilt, contact]) & terminated).sum(dim=1))
-        up, down = env.terrain_moves(terminated)
         first = terminated & ~ended
-        fell_moves.add_(torch.stack([first & up, first & down]).sum(dim=1))
+        for i, rule in enumerate(DEMOTIONS):
+            up, down = env.terrain_moves(terminated, rule)
+            fell_moves[i].add_(torch.stack([first & up, first & down]).sum(dim=1))
         return terminated, time_outs, faults
 
     env._check_termination = wrapped
@@ -89,11 +94,15 @@ def main() -> None:
     # of its maximum (the ranges widen when it exceeds commands.curriculum_threshold)
     secs = (env.episode_length_buf.float() * env.dt).clamp(min=env.dt)
     tracking = float((env.episode_sums["tracking_lin_vel"] / secs)[ok].mean() / env.curriculum_max_per_s)
+
     # every robot's first episode, with the env's verdict on those that ended in a fall (taken at the
     # fall): where up and down balance, the mean level of training stays
-    fell_up, fell_down = fell_moves.tolist()
-    all_up = (int((up & ok).sum()) + fell_up) / env.num_envs
-    all_down = (int((down & ok).sum()) + fell_down) / env.num_envs
+    def shares(rule: str) -> tuple[int, int, float, float]:
+        u, d = env.terrain_moves(None, rule)
+        f_up, f_down = fell_moves[DEMOTIONS.index(rule)].tolist()
+        return f_up, f_down, (int((u & ok).sum()) + f_up) / env.num_envs, (int((d & ok).sum()) + f_down) / env.num_envs
+
+    fell_up, fell_down, all_up, all_down = shares(env.cfg.terrain.demotion)
     print(
         f"level {a.level}: {n} of {env.num_envs} robots ran the full episode ({int(reset.sum())} fell or reset); "
         f"of those: promoted {float(up[ok].float().mean()):.2f}, demoted {float(down[ok].float().mean()):.2f}; "
@@ -104,6 +113,14 @@ def main() -> None:
         f"falls' verdicts at the fall ({fell_up} up, {fell_down} down): up {all_up:.2f}, down {all_down:.2f}, "
         f"net {all_up - all_down:+.2f} levels per episode"
     )
+    for rule in DEMOTIONS:  # the same episodes under each demotion rule
+        u, d = env.terrain_moves(None, rule)
+        _, _, r_up, r_down = shares(rule)
+        print(
+            f"  demotion {rule!r}: full episodes promoted {float(u[ok].float().mean()):.2f}, demoted "
+            f"{float(d[ok].float().mean()):.2f}; of all robots up {r_up:.2f}, down {r_down:.2f}, "
+            f"net {r_up - r_down:+.2f}"
+        )
     c = causes.tolist()
     print(f"terminations by cause (one may count under several): base low {c[0]}, tilt {c[1]}, pelvis contact {c[2]}")
 

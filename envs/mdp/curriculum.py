@@ -74,16 +74,20 @@ class TerrainCurriculum:
         self.cmd_path += dt * rotate_xy_by_yaw(commands[:, None, :2], yaw)[:, 0]
 
     def moves(
-        self, xy: torch.Tensor, commands: torch.Tensor, fell: torch.Tensor | None = None
+        self, xy: torch.Tensor, commands: torch.Tensor, fell: torch.Tensor | None = None, demotion: str | None = None
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """The verdict on every world's episode so far, ``(up, down)``, both ``(N,)`` bool.
 
         ``xy (N, 2)``: the robots' positions; ``commands (N, 3)``: their last commands (the
         ``legged_gym`` demotion reads them); ``fell (N,)``: episodes that ended in a termination.
-        Up by ``TerrainCfg.promotion``, down by ``TerrainCfg.demotion`` (never both); the
-        ``"commanded"`` promotion measures the displacement from the spawn point along the
-        commanded path."""
+        Up by ``TerrainCfg.promotion``, down by ``TerrainCfg.demotion`` (never both), or by the rule
+        ``demotion`` names (a diagnostic's what-if; ``"commanded_path"`` reads ``cmd_path``, which
+        only ``tracks_path`` keeps); the ``"commanded"`` promotion measures the displacement from the
+        spawn point along the commanded path."""
         t = self.cfg
+        rule = t.demotion if demotion is None else demotion
+        if rule not in DEMOTIONS:
+            raise ValueError(f"demotion must be one of {DEMOTIONS}, got {rule!r}")
         dist = torch.linalg.vector_norm(xy - self.origins[:, :2], dim=1)
         up = dist > t.block_size / 2
         walked = torch.linalg.vector_norm(xy - self.spawn_xy, dim=1)
@@ -92,10 +96,10 @@ class TerrainCurriculum:
             along = ((xy - self.spawn_xy) * self.cmd_path).sum(dim=1) / path.clamp(min=1e-6)
             covered = (path >= t.promotion_min_path) & (along >= t.promotion_fraction * path)
             up = up | (covered if fell is None else covered & ~fell)
-        if t.demotion == "legged_gym":
+        if rule == "legged_gym":
             commanded = torch.linalg.vector_norm(commands[:, :2], dim=1) * self.episode_length_s * 0.5
             down = (dist < commanded) & ~up
-        elif t.demotion == "fell":  # a time-out is never demoted, however far it walked
+        elif rule == "fell":  # a time-out is never demoted, however far it walked
             down = (torch.zeros_like(up) if fell is None else fell) & ~up
         else:
             short = walked < 0.5 * path
