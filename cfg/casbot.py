@@ -55,7 +55,7 @@ def commanded_walking(cfg: EnvCfg) -> EnvCfg:
     default-pose term (0.3). Of the commands, a tenth stand and a fifth walk straight ahead
     (mjlab's shares), and the command curriculum widens the forward range alone (legged_gym's
     rule) until it reaches 1.5 m/s, then the backward, lateral and yaw ranges up to the paper's
-    (which its evaluation commands: vx and vy up to 1.5 m/s; no run has reached that phase yet).
+    (which its evaluation also commands: vx and vy up to 1.5 m/s; no run has reached that phase yet).
     Level 0 of the terrain curriculum is flat: step and obstacle heights and the rough
     slopes' noise grow from 0 at level 0 to the paper's 24.95 / 24 / 5 cm at the top (the paper:
     5 cm steps, obstacles and noise from level 0 on).
