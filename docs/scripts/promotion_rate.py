@@ -82,7 +82,6 @@ def main() -> None:
         with torch.inference_mode():
             obs, _, dones, _ = env.step(policy(obs))
         reset |= dones.bool()
-    up, down = env.terrain_moves()
     xy = env.base_pos[:, :2]
     dist = torch.linalg.vector_norm(xy - env.env_origins[:, :2], dim=1)
     walked = torch.linalg.vector_norm(xy - env.spawn_xy, dim=1)
@@ -95,14 +94,15 @@ def main() -> None:
     secs = (env.episode_length_buf.float() * env.dt).clamp(min=env.dt)
     tracking = float((env.episode_sums["tracking_lin_vel"] / secs)[ok].mean() / env.curriculum_max_per_s)
 
-    # every robot's first episode, with the env's verdict on those that ended in a fall (taken at the
-    # fall): where up and down balance, the mean level of training stays
-    def shares(rule: str) -> tuple[int, int, float, float]:
+    # every robot's first episode, with the verdict on those that ended in a fall taken at the fall,
+    # under each demotion rule: where up and down balance, the mean level of training stays
+    rows = {}
+    for i, rule in enumerate(DEMOTIONS):
         u, d = env.terrain_moves(None, rule)
-        f_up, f_down = fell_moves[DEMOTIONS.index(rule)].tolist()
-        return f_up, f_down, (int((u & ok).sum()) + f_up) / env.num_envs, (int((d & ok).sum()) + f_down) / env.num_envs
-
-    fell_up, fell_down, all_up, all_down = shares(env.cfg.terrain.demotion)
+        f_up, f_down = fell_moves[i].tolist()
+        share_up, share_down = ((int((m & ok).sum()) + f) / env.num_envs for m, f in ((u, f_up), (d, f_down)))
+        rows[rule] = (u, d, f_up, f_down, share_up, share_down)
+    up, down, fell_up, fell_down, all_up, all_down = rows[env.cfg.terrain.demotion]  # the env's own rule
     print(
         f"level {a.level}: {n} of {env.num_envs} robots ran the full episode ({int(reset.sum())} fell or reset); "
         f"of those: promoted {float(up[ok].float().mean()):.2f}, demoted {float(down[ok].float().mean()):.2f}; "
@@ -113,9 +113,7 @@ def main() -> None:
         f"falls' verdicts at the fall ({fell_up} up, {fell_down} down): up {all_up:.2f}, down {all_down:.2f}, "
         f"net {all_up - all_down:+.2f} levels per episode"
     )
-    for rule in DEMOTIONS:  # the same episodes under each demotion rule
-        u, d = env.terrain_moves(None, rule)
-        _, _, r_up, r_down = shares(rule)
+    for rule, (u, d, _, _, r_up, r_down) in rows.items():  # the same episodes under each demotion rule
         print(
             f"  demotion {rule!r}: full episodes promoted {float(u[ok].float().mean()):.2f}, demoted "
             f"{float(d[ok].float().mean()):.2f}; of all robots up {r_up:.2f}, down {r_down:.2f}, "
