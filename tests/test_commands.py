@@ -300,3 +300,13 @@ def test_curriculum_oracle_moves_kinematic_trackers_as_computed_by_hand():
     c.standing_share, c.forward_share = 1.0, 0.0
     r = oracle.episode(cfg, 0.5, 1.0, 1.0, 64)
     assert r["up"] == 0.0 and r["down"] == 0.0 and r["path"] == 0.0
+    # uniform draws with no backward, lateral or yaw range: vx uniform in [0, 0.5] half the time
+    # (0 the other half), zeroed below 0.1 m/s, for two 10 s windows along one heading: the mean
+    # commanded displacement is 2 x 10 s x 0.5 x (0.5^2 - 0.1^2) / (2 x 0.5) m/s = 2.4 m
+    c.standing_share = 0.0
+    torch.manual_seed(0)
+    r = oracle.episode(cfg, 0.5, 1.0, 1.0, 20000, lateral=0.0, yaw=0.0)
+    assert r["path"] == pytest.approx(2.4, rel=0.03)
+    c.curriculum_axes = "all"  # one range for every axis: another lateral range is refused
+    with pytest.raises(ValueError, match="is the forward range"):
+        oracle.episode(cfg, 0.5, 1.0, 1.0, 8, lateral=0.0)
