@@ -88,8 +88,6 @@ class VelocityCommands:
         # one tensor when the curriculum widens every axis: an edit of one range is an edit of both
         self.forward_range = self.lin_range if cfg.curriculum_axes == "all" else self.lin_range.clone()
         self.yaw_range = torch.tensor(cfg.init_yaw, device=device)
-        self._lin_top, self._yaw_top = cfg.lin_vel_limit, cfg.yaw_limit
-        """The curriculum's tops (``check_commands_cfg``: at or above the initial ranges)."""
         self._widen_every = int(round(cfg.curriculum_interval_s / dt))
         self.widen_age = torch.tensor(0, dtype=torch.long, device=device)
         """Env steps since the curriculum last decided, a scalar."""
@@ -168,22 +166,22 @@ class VelocityCommands:
         self.window_count.masked_fill_(decide, 0.0)
         self.widen_age.masked_fill_(decide, 0)
         # "forward_first": the other axes widen once the forward range stood at its limit before this window
-        rest = good & (self.forward_range >= self._lin_top - 1e-6) if cc.curriculum_axes == "forward_first" else None
+        rest = good & (self.forward_range >= cc.lin_vel_limit - 1e-6) if cc.curriculum_axes == "forward_first" else None
         self.forward_range.copy_(
-            torch.where(good, (self.forward_range + cc.curriculum_step).clamp(max=self._lin_top), self.forward_range)
+            torch.where(good, (self.forward_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.forward_range)
         )
         if cc.curriculum_axes == "all":  # lin_range is forward_range
             self._widen_yaw(good)
         elif rest is not None:
             self.lin_range.copy_(
-                torch.where(rest, (self.lin_range + cc.curriculum_step).clamp(max=self._lin_top), self.lin_range)
+                torch.where(rest, (self.lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.lin_range)
             )
             self._widen_yaw(rest)
 
     def _widen_yaw(self, good: torch.Tensor) -> None:
         """Widen the yaw-rate range by ``curriculum_step`` (up to ``yaw_limit``) where ``good`` (0-d bool)."""
         self.yaw_range.copy_(
-            torch.where(good, (self.yaw_range + self.cfg.curriculum_step).clamp(max=self._yaw_top), self.yaw_range)
+            torch.where(good, (self.yaw_range + self.cfg.curriculum_step).clamp(max=self.cfg.yaw_limit), self.yaw_range)
         )
 
     # ------------------------------------------------------------------ checkpoints
@@ -209,9 +207,9 @@ class VelocityCommands:
             self.yaw_range.fill_(cc.init_yaw)
             return
         saved_fwd = state.get("cmd_forward_range", state["cmd_lin_range"])
-        lin = state["cmd_lin_range"].to(self.device).clamp(cc.init_lin_vel, self._lin_top)
-        fwd = saved_fwd.to(self.device).clamp(cc.init_lin_vel, self._lin_top)
-        yaw = state["cmd_yaw_range"].to(self.device).clamp(cc.init_yaw, self._yaw_top)
+        lin = state["cmd_lin_range"].to(self.device).clamp(cc.init_lin_vel, cc.lin_vel_limit)
+        fwd = saved_fwd.to(self.device).clamp(cc.init_lin_vel, cc.lin_vel_limit)
+        yaw = state["cmd_yaw_range"].to(self.device).clamp(cc.init_yaw, cc.yaw_limit)
         if cc.curriculum_axes == "all":  # one tensor
             fwd = torch.maximum(lin, fwd)
         self.lin_range.copy_(lin)
