@@ -108,7 +108,8 @@ class TerrainCfg:
     env.terrain.demotion=legged_gym``; docs/paper_mapping.md, "Terrain curriculum"). ``"fell"``:
     only robots whose episode ended in a fall (unitree_rl_lab PR #60: no demotion on time-outs,
     which kept its flat levels stuck), so a robot stays on every level it survives and the
-    terrain, not the tracking, decides where it trains."""
+    terrain, not the tracking, decides where it trains; the default recipe's rule
+    (``cfg.casbot.commanded_walking``; the paper's table keeps ``"commanded_path"``)."""
     promotion: str = "block"
     """Who the curriculum promotes on reset. ``"block"`` (legged_gym): robots that walked out of
     their block, more than ``block_size / 2`` from the block centre. ``"commanded"``: those, and

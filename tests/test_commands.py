@@ -235,6 +235,22 @@ def test_fell_demotion_demotes_only_falls():
         _curriculum(demotion="never")
 
 
+def test_the_default_recipe_demotes_only_falls_and_tracks_the_filtered_yaw_rate():
+    """The teacher task (``cfg.casbot.commanded_walking``) demotes by ``"fell"`` and pays its yaw term
+    on the yaw rate's 0.25 s moving average (its reward manager asks the env for it); the paper's
+    preset keeps the commanded-path demotion and the raw yaw rate."""
+    from cfg import paper_teacher_env_cfg
+    from envs.mdp.reward_manager import RewardManager
+
+    default, paper = teacher_env_cfg(), paper_teacher_env_cfg()
+    assert default.terrain.demotion == "fell" and paper.terrain.demotion == "commanded_path"
+    assert default.rewards.tracking_ang_vel.params == {"w": 2.0, "yaw_only": True, "filter_s": 0.25}
+    assert paper.rewards.tracking_ang_vel.params["filter_s"] == 0.0
+    dofs = [f"j{i}" for i in range(4)]
+    assert RewardManager(default.rewards, dofs, DT, 4, torch.device("cpu")).yaw_filter_s() == 0.25
+    assert RewardManager(paper.rewards, dofs, DT, 4, torch.device("cpu")).yaw_filter_s() == 0.0
+
+
 def test_flat_task_widens_its_commands_without_a_terrain_curriculum():
     """``casbot_teacher_flat`` has no terrain curriculum; its command curriculum still runs."""
     from cfg import flat_env_cfg
@@ -280,9 +296,10 @@ def test_curriculum_oracle_moves_kinematic_trackers_as_computed_by_hand():
     share 1, ``forward_min`` = the range) for 20 s is a commanded displacement of 10 m. A tracker at
     full speed ends >= 10 - 0.71 m from its block centre (spawn offset <= 0.5 m per axis): all
     promoted. At 0.3 of the speed it ends within 3 + 0.71 m (< 4 m: not promoted) and walked 3 m of
-    the 10 (< half): all demoted under ``commanded_path``. Standing draws (standing share 1) never
-    move nor demote. Under the ``"commanded"`` promotion at 0.85 of the speed (8.5 m, >= 0.8 of the
-    path along it) every robot goes up, also with the half block (20 m) out of reach."""
+    the 10 (< half): all demoted under ``commanded_path``, none under the default's ``fell``.
+    Standing draws (standing share 1) never move nor demote. Under the ``"commanded"`` promotion
+    at 0.85 of the speed (8.5 m, >= 0.8 of the path along it) every robot goes up, also with the
+    half block (20 m) out of reach."""
     from tests.conftest import load_script
 
     oracle = load_script("docs/scripts/curriculum_oracle.py")
@@ -292,6 +309,9 @@ def test_curriculum_oracle_moves_kinematic_trackers_as_computed_by_hand():
     torch.manual_seed(0)
     r = oracle.episode(cfg, 0.5, 1.0, 1.0, 64)
     assert r["up"] == 1.0 and r["down"] == 0.0 and r["path"] == pytest.approx(10.0, rel=1e-3)
+    r = oracle.episode(cfg, 0.5, 0.3, 1.0, 64)
+    assert r["up"] == 0.0 and r["down"] == 0.0  # the default's "fell" rule: kinematic trackers never fall
+    cfg.terrain.demotion = "commanded_path"
     r = oracle.episode(cfg, 0.5, 0.3, 1.0, 64)
     assert r["up"] == 0.0 and r["down"] == 1.0
     cfg.terrain.promotion, cfg.terrain.block_size = "commanded", 40.0

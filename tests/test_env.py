@@ -319,9 +319,11 @@ def test_command_curriculum_sees_the_tracking_of_episodes_that_end_in_a_step():
 
 
 def test_commanded_path_demotion_against_hand_computation():
-    """Default rule: up when out of the block (> 4 m from its centre); down when the robot fell, or
-    when it is less than half as far from its spawn point as its integrated commands asked for."""
+    """The paper preset's rule: up when out of the block (> 4 m from its centre); down when the robot
+    fell, or when it is less than half as far from its spawn point as its integrated commands asked
+    for. The default recipe's ``"fell"`` rule demotes the falls alone."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=5, levels=3))
+    cfg.terrain.demotion = "commanded_path"
     env = CasbotLocomotionEnv(cfg, "cpu")
     env.terrain_levels[:] = 1
     env.env_origins.copy_(env.tterrain.origins[env.terrain_levels, env.terrain_cols])
@@ -334,6 +336,9 @@ def test_commanded_path_demotion_against_hand_computation():
     fell = torch.tensor([False, False, False, True, True])
     _move_terrain(env, torch.ones(5, dtype=torch.bool), fell)
     assert env.terrain_levels.tolist() == [2, 1, 0, 0, 2]
+    env.terrain_levels[:] = 1  # the same episodes under "fell": world 2's short walk keeps its level
+    up, down = env.terrain_moves(fell, demotion="fell")
+    assert up.tolist() == [True, False, False, False, True] and down.tolist() == [False, False, False, True, False]
     # the comparison is with the commanded displacement, not the last command's speed: the same 2 m
     # with a 3 m commanded path (e.g. a turn, or a resampled command) is enough to stay
     env.terrain_levels[:] = 1
@@ -387,8 +392,9 @@ def test_assigning_lengths_mid_episode_restarts_the_term_sums_with_the_count():
 
 def test_commanded_path_integrates_the_commands_along_the_robots_heading():
     """``cmd_path`` after k steps = sum_t dt * R(yaw_t) cmd_xy (hand computation from the recorded
-    yaws); a reset starts it at 0 and records the new spawn point."""
+    yaws); a reset starts it at 0 and records the new spawn point (under a rule that reads it)."""
     cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    cfg.terrain.demotion = "commanded_path"
     env = CasbotLocomotionEnv(cfg, "cpu")
     cmd = torch.tensor([[0.5, 0.2, 0.0], [-0.3, 0.0, 0.4]])
     env.commands.copy_(cmd)
@@ -422,6 +428,8 @@ def test_filtered_yaw_rate_is_the_moving_average_of_the_body_yaw_rate():
     env._reset(torch.tensor([True, False]), curriculum=False)
     assert env.yaw_rate_filtered[0] == 0 and torch.allclose(env.yaw_rate_filtered[1], expect[1])
     cfg = quiet(small(teacher_env_cfg(), num_envs=2, levels=2))
+    assert cfg.rewards.tracking_ang_vel.params["filter_s"] == 0.25  # the default recipe's
+    cfg.rewards.tracking_ang_vel.params["filter_s"] = 0.0
     off = CasbotLocomotionEnv(cfg, "cpu")
     off.step(actions[0])
     assert off.yaw_rate_filtered.abs().max() == 0

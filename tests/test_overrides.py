@@ -50,7 +50,7 @@ def test_values_land_typed_in_the_dataclass_tree_and_dict_entries():
     assert env.terrain.num_levels == 5
     assert env.randomization.friction == (0.3, 1.0)
     assert env.randomization.lag_step_s == 0.005
-    assert env.rewards.tracking_ang_vel.params == {"w": 2.0, "yaw_only": True, "filter_s": 0.0}
+    assert env.rewards.tracking_ang_vel.params == {"w": 2.0, "yaw_only": True, "filter_s": 0.25}
     assert agent.algorithm.learning_rate == 5e-4
     assert agent.actor["hidden_dims"] == [256, 128]
     assert agent.experiment_name == "ablation"

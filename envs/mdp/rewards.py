@@ -88,7 +88,7 @@ def tracking_ang_vel(env, w: float = 5.0, yaw_only: bool = False, filter_s: floa
     pitch rates then enter only through ``velocity_mismatch``). With the table's formula the
     roll/pitch wobble of a stepping robot scales the whole term down, yaw signal included.
 
-    ``filter_s > 0`` (a shaping switch outside the paper, off by default): the yaw rate in the error
+    ``filter_s > 0`` (outside the paper's table; the default recipe's 0.25 s): the yaw rate in the error
     is ``env.yaw_rate_filtered`` ``(N,)``, the env's exponential moving average of the body yaw rate
     with that time constant [s] (roll and pitch rates stay raw). A heading that wobbles by a yaw-rate
     RMS sigma scales the kernel by about 1 / sqrt(1 + 2 w sigma^2) whatever the mean yaw rate, so

@@ -39,13 +39,12 @@ YAW2=(--set env.rewards.tracking_ang_vel.weight=2.0 --set env.rewards.tracking_a
 YAW1=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=4.0)
 # between the two: mjlab's kernel at half the planar term's weight (the default cost planar speed on every axis)
 YAWMID=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking_ang_vel.params.w=2.0)
-# the default's yaw term on the yaw rate's exponential moving average (time constant 0.25 s): the gait's yaw wobble
-# (0.31 / 0.51 rad/s rms under a held 0.5 / 1.0 m/s) costs the raw kernel 0.15 / 0.28 of its pay, a tax on walking
-# that standing avoids (docs/ab_outcomes.md, "Heading commands, the commanded promotion and the yaw weight")
-YAWFILT=(--set env.rewards.tracking_ang_vel.params.filter_s=0.25)
-# demote only falls (unitree_rl_lab PR #60): the default's teacher walks ~0.57 of its commanded path, and the
-# commanded-path rule demotes a third of its time-outs, so its level slides back to 0
-FELL=(--set env.terrain.demotion=fell)
+# the yaw term on the raw yaw rate and the commanded-path demotion: the default before the filtered yaw rate
+# and the fall-only demotion (docs/ab_outcomes.md, "The filtered yaw rate and the fall-only demotion"). The
+# specs of runs measured before that section carry OLD (walk_yaw2_rough: that default, walk_yaw2_rough_s1 its seed 1)
+RAWYAW=(--set env.rewards.tracking_ang_vel.params.filter_s=0.0)
+CMDPATH=(--set env.terrain.demotion=commanded_path)
+OLD=("${RAWYAW[@]}" "${CMDPATH[@]}")
 # the paper's terrain: 5 cm steps, obstacles and rough noise from level 0 on (the default: a flat level 0,
 # each growing from 0 to the paper's top). The specs of runs measured on the paper's terrain carry it.
 PAPERTER=(--set 'env.terrain.stair_height=[0.05,0.2495]' --set 'env.terrain.obstacle_height=[0.05,0.24]'
@@ -78,33 +77,33 @@ ENT=("${PAPERPPO[@]}" --set agent.algorithm.entropy_coef=0.01 --set 'agent.actor
 NOENT=(--set agent.algorithm.entropy_coef=0.001 --set 'agent.actor.distribution_cfg.std_range=[1e-6,1e6]')
 spec_for() {  # sets TASK and SETS for a new run
   case $1 in
-    walk_flat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
-    walk_mix_flat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;              # + shares
-    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${FLAT[@]}") ;;            # + forward curriculum
-    walk_mix_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${ALLAXES[@]}" "${ROUGHWALK[@]}" "${PAPERTER[@]}") ;;  # + heading
-    walk_paperppo_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${PAPERTER[@]}") ;;            # full curriculum, paper's update
-    walk_ramp_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${RAMP[@]}") ;;           # + level 0 flatter
-    walk_hfflat_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERPPO[@]}" "${HFFLAT[@]}") ;;       # + level 0 all flat
-    walk_ent_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${ENT[@]}" "${PAPERTER[@]}") ;;                      # + entropy 0.01, std <= 1
-    walk_noent_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${NOENT[@]}" "${PAPERTER[@]}") ;;                  # the default - entropy, bound
+    walk_flat) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${PAPERPPO[@]}" "${UNIFORM[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;  # rewards only
+    walk_mix_flat) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${PAPERPPO[@]}" "${ALLAXES[@]}" "${FLAT[@]}") ;;              # + shares
+    walk_mixfwd_flat) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${PAPERPPO[@]}" "${FLAT[@]}") ;;            # + forward curriculum
+    walk_mix_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${PAPERPPO[@]}" "${ALLAXES[@]}" "${ROUGHWALK[@]}" "${PAPERTER[@]}") ;;  # + heading
+    walk_paperppo_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${PAPERPPO[@]}" "${PAPERTER[@]}") ;;            # full curriculum, paper's update
+    walk_ramp_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${PAPERPPO[@]}" "${RAMP[@]}") ;;           # + level 0 flatter
+    walk_hfflat_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${PAPERPPO[@]}" "${HFFLAT[@]}") ;;       # + level 0 all flat
+    walk_ent_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${ENT[@]}" "${PAPERTER[@]}") ;;                      # + entropy 0.01, std <= 1
+    walk_noent_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${NOENT[@]}" "${PAPERTER[@]}") ;;                  # the default - entropy, bound
     walk_rough|walk_rough_[0-9]*) TASK=casbot_teacher; SETS=() ;;  # the default, full curriculum (walk_rough_2k: another run)
-    walk_paperterrain_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${PAPERTER[@]}") ;;  # the default on the paper's terrain
-    walk_plane) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${FWDONLY[@]}" "${FLAT[@]}") ;;                                 # the default on a plane
-    walk_hfflat) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${HFFLAT[@]}") ;;                              # the default without rough noise
-    walk_yaw2_rough) TASK=casbot_teacher; SETS=("${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw (the default)
-    walk_yaw1_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}") ;;                            # turning A/B: the first yaw term
-    walk_yawmid_rough) TASK=casbot_teacher; SETS=("${YAWMID[@]}") ;;                        # mjlab's kernel at weight 1.0
-    walk_yawfilt_rough) TASK=casbot_teacher; SETS=("${YAWFILT[@]}") ;;                      # the default on a filtered yaw rate
-    walk_yawmidfilt_rough) TASK=casbot_teacher; SETS=("${YAWMID[@]}" "${YAWFILT[@]}") ;;    # weight 1.0 on a filtered yaw rate
-    walk_heading_rough) TASK=casbot_teacher; SETS=("${HEADING[@]}") ;;                      # heading commands (Isaac Lab)
-    walk_fell_rough) TASK=casbot_teacher; SETS=("${FELL[@]}") ;;                            # demote only falls
-    walk_yawfiltfell_rough) TASK=casbot_teacher; SETS=("${YAWFILT[@]}" "${FELL[@]}") ;;      # both
+    walk_paperterrain_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${PAPERTER[@]}") ;;  # the default on the paper's terrain
+    walk_plane) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${FWDONLY[@]}" "${FLAT[@]}") ;;                                 # the default on a plane
+    walk_hfflat) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${HFFLAT[@]}") ;;                              # the default without rough noise
+    walk_yaw2_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW2[@]}") ;;                            # turning A/B: mjlab's yaw (the default then)
+    walk_yaw1_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}") ;;                            # turning A/B: the first yaw term
+    walk_yawmid_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAWMID[@]}") ;;                        # mjlab's kernel at weight 1.0
+    walk_yawfilt_rough) TASK=casbot_teacher; SETS=("${CMDPATH[@]}") ;;                      # the filtered yaw rate alone
+    walk_yawmidfilt_rough) TASK=casbot_teacher; SETS=("${YAWMID[@]}" "${CMDPATH[@]}") ;;    # weight 1.0 on a filtered yaw rate
+    walk_heading_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${HEADING[@]}") ;;                      # heading commands (Isaac Lab)
+    walk_fell_rough) TASK=casbot_teacher; SETS=("${RAWYAW[@]}") ;;                          # the fall-only demotion alone
+    walk_yawfiltfell_rough) TASK=casbot_teacher; SETS=() ;;                                 # both: the default
     walk_bf16_rough) TASK=casbot_teacher; SETS=(--set agent.algorithm.use_mixed_precision=true) ;;  # bfloat16 update
-    walk_headpromo_rough) TASK=casbot_teacher; SETS=("${ROUGHWALK[@]}") ;;                  # + the commanded promotion
-    walk_air_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
-    walk_slide_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
-    walk_biped_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${BIPED[@]}" "${PAPERTER[@]}") ;;                          # + air time + foot slide
-    walk_gait_rough) TASK=casbot_teacher; SETS=("${YAW1[@]}" "${GAIT[@]}" "${PAPERTER[@]}") ;;                            # + gated gait clock
+    walk_headpromo_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${ROUGHWALK[@]}") ;;                  # + the commanded promotion
+    walk_air_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${AIR[@]}" "${PAPERTER[@]}") ;;                              # the default + air time
+    walk_slide_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${SLIDE[@]}" "${PAPERTER[@]}") ;;                          # the default + foot slide
+    walk_biped_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${BIPED[@]}" "${PAPERTER[@]}") ;;                          # + air time + foot slide
+    walk_gait_rough) TASK=casbot_teacher; SETS=("${OLD[@]}" "${YAW1[@]}" "${GAIT[@]}" "${PAPERTER[@]}") ;;                            # + gated gait clock
     # the actuator A/B under the paper's reward table (task casbot_teacher_paper: the table + source terms)
     ab_stiff_flat) TASK=casbot_teacher_paper; SETS=("${STIFF[@]}" "${TABLE[@]}" "${FLAT[@]}") ;;  # stiff servos, table
     ab_table_flat) TASK=casbot_teacher_paper; SETS=("${TABLE[@]}" "${FLAT[@]}") ;;                # derived servos, table
