@@ -4,7 +4,8 @@ A key is a dotted path from a root (``env``: the task's ``EnvCfg``; ``agent``: i
 through dataclass fields and dict entries; the value is JSON (``true``, ``5e-4``, ``[512, 256]``,
 ``"text"``), or a bare string where it is not valid JSON. The new value must have the type of the
 one it replaces: a bool for a bool, a number for a float (ints are widened), an int for an int, a
-list for a list or tuple (tuples keep their length), a string for a string; ``None`` fields take
+list for a list or tuple (tuples keep their length, but a ``tuple[X, ...]`` field takes any
+length, each entry of type X), a string for a string; ``None`` fields take
 anything JSON gives. Functions (a reward term's ``func``) cannot be set. Errors name the key and,
 for a misspelt field, the closest existing names.
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import json
+import typing
 from typing import Any
 
 
@@ -93,6 +95,29 @@ def _coerce(key: str, old: Any, new: Any) -> Any:
     raise OverrideError(f"--set {key}: expected a value like {json.dumps(old, default=str)}, got {json.dumps(new)}")
 
 
+def _variable_tuple_hint(node: Any, name: str) -> Any:
+    """The type hint of dataclass field ``name`` of ``node`` where it is ``tuple[X, ...]`` (any
+    length, e.g. ``commands.curriculum_stages``), else None."""
+    if not dataclasses.is_dataclass(node):
+        return None
+    try:
+        hint = typing.get_type_hints(type(node)).get(name)
+    except (NameError, TypeError):
+        return None
+    args = typing.get_args(hint)
+    return hint if typing.get_origin(hint) is tuple and args and args[-1] is Ellipsis else None
+
+
+def _read_hinted(key: str, hint: Any, value: Any) -> Any:
+    """``value`` as the type ``hint`` (the run record's reader), or an ``OverrideError``."""
+    from cfg.records import RecordError, read_typed
+
+    try:
+        return read_typed(key, hint, value)
+    except RecordError as e:
+        raise OverrideError(f"--set {e}") from None
+
+
 def apply_overrides(roots: dict[str, Any], items: list[str]) -> list[str]:
     """Apply ``KEY=VALUE`` items in order to the config objects in ``roots`` (in place).
 
@@ -110,7 +135,9 @@ def apply_overrides(roots: dict[str, Any], items: list[str]) -> list[str]:
         for part in parts[1:-1]:
             node = _get(node, part, key)
         last = parts[-1]
-        new = _coerce(key, _get(node, last, key), value)
+        old = _get(node, last, key)
+        hint = _variable_tuple_hint(node, last)
+        new = _read_hinted(key, hint, value) if hint is not None else _coerce(key, old, value)
         if isinstance(node, dict):
             node[last] = new
         else:

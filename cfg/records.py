@@ -162,6 +162,12 @@ def _read(key: str, hint: Any, value: Any, default: Any, report: _Report) -> Any
     return copy.deepcopy(value)  # a type this reader does not know: as recorded
 
 
+def read_typed(key: str, hint: Any, value: Any) -> Any:
+    """``value`` (JSON) read as a value of type ``hint`` by the rules above (``RecordError`` naming
+    ``key`` otherwise): ``--set`` reads a variable-length tuple field (``tuple[X, ...]``) with it."""
+    return _read(key, hint, value, None, _Report())
+
+
 def _dict(key: str, value: dict, default: dict | None, kind: Any, report: _Report) -> dict:
     """A dict field read key by key: the default's keys, each missing one filled in from it."""
     if default is None:

@@ -242,6 +242,14 @@ class CommandsCfg:
     together, up to the paper's training ranges (the same widenings as ``"forward"`` until then)."""
     curriculum_term: str = "tracking_lin_vel"
     """The reward term whose per-second episode mean gates the command curriculum."""
+    curriculum_stages: tuple[tuple[int, float, float, float], ...] = ()
+    """Command ranges by training time, beside the tracking gate (mjlab's velocity task opens its
+    ranges at fixed step counts). Each ``(steps, forward, lin, yaw)``: once the env has taken
+    ``steps`` steps (``num_steps_per_env`` = 24 per PPO iteration), the forward range, the backward
+    and lateral range and the yaw-rate range are at least these [m/s, m/s, rad/s]; the gate widens
+    on from there. Under ``curriculum_axes == "all"`` forward and lin are one range (the larger of
+    the two holds). Steps increase from stage to stage; ranges are at most the limits. A
+    ``curriculum_threshold`` above 1 turns the gate off: the stages alone. Empty: the gate alone."""
 
 
 @dataclass

@@ -498,9 +498,10 @@ class CasbotLocomotionEnv(VecEnv):
     def curriculum_state(self) -> dict[str, torch.Tensor]:
         """The training state a checkpoint must carry to resume the curricula (CPU copies).
 
-        ``terrain_levels`` ``(N,)`` and the command ranges ``cmd_lin_range``, ``cmd_forward_range``,
-        ``cmd_yaw_range`` (scalars). Columns are not saved (fixed by env index and
-        ``env_id_offset``), nor is the physics state: resumed worlds restart at their block origins.
+        ``terrain_levels`` ``(N,)``, the command ranges ``cmd_lin_range``, ``cmd_forward_range``,
+        ``cmd_yaw_range`` and the command curriculum's step count ``cmd_steps`` (scalars). Columns
+        are not saved (fixed by env index and ``env_id_offset``), nor is the physics state: resumed
+        worlds restart at their block origins.
         """
         return {**self.terrain_curriculum.state_dict(), **self.command_manager.state_dict()}
 

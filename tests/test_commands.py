@@ -118,6 +118,55 @@ def test_forward_first_curriculum_widens_the_other_axes_after_the_forward_limit(
     assert float(_commands(10, curriculum=False, init_lin_vel=2.0).lin_range) == 2.0  # no curriculum: as given
 
 
+def test_curriculum_stages_open_the_ranges_by_step_count_beside_the_gate():
+    """``curriculum_stages``: at step 3 the forward range is at least 1.0 (lin, yaw stay 0.5), at step
+    6 forward 1.5, lin 1.0, yaw 0.8; bad windows widen nothing in between, good ones widen on top
+    (stage 1 then gate: 1.0 + 0.1); a checkpoint carries the step count, so a resumed run reaches
+    the next stage on time; under ``"all"`` the larger of forward and lin holds."""
+    stages = ((3, 1.0, 0.5, 0.5), (6, 1.5, 1.0, 0.8))
+    vc = _commands(10, curriculum_axes="forward_first", curriculum_interval_s=0.0, curriculum_stages=stages)
+    timed_out = torch.ones(10, dtype=torch.bool)
+    good, bad, max_per_s = torch.full((10,), 1.7), torch.full((10,), 1.5), 2.0
+    seen = []
+    for _ in range(3):
+        vc.update_curriculum(timed_out, bad, max_per_s)
+        seen.append(round(float(vc.forward_range), 4))
+    assert seen == [0.5, 0.5, 1.0] and int(vc.steps) == 3
+    assert float(vc.lin_range) == 0.5 and float(vc.yaw_range) == 0.5
+    vc.update_curriculum(timed_out, good, max_per_s)  # the gate widens past the stage's floor
+    assert float(vc.forward_range) == pytest.approx(1.1)
+    state = vc.state_dict()
+    assert int(state["cmd_steps"]) == 4
+    again = _commands(10, curriculum_axes="forward_first", curriculum_interval_s=0.0, curriculum_stages=stages)
+    again.load_state_dict(state)
+    assert int(again.steps) == 4 and float(again.forward_range) == pytest.approx(1.1)
+    for _ in range(2):
+        again.update_curriculum(timed_out, bad, max_per_s)
+    ranges = [float(again.forward_range), float(again.lin_range), float(again.yaw_range)]
+    assert ranges == pytest.approx([1.5, 1.0, 0.8])
+    va = _commands(10, curriculum_interval_s=0.0, curriculum_stages=((1, 0.7, 0.9, 0.5),))
+    va.update_curriculum(timed_out, bad, max_per_s)
+    assert float(va.forward_range) == pytest.approx(0.9) and va.forward_range is va.lin_range
+    vb = _commands(10, curriculum_interval_s=0.0)  # no stages: the step count runs, the ranges stay
+    vb.update_curriculum(timed_out, bad, max_per_s)
+    assert int(vb.steps) == 1 and float(vb.forward_range) == 0.5
+
+
+@pytest.mark.parametrize(
+    ("stages", "extra", "message"),
+    [
+        (((10, 1.0, 0.5, 0.5), (5, 1.5, 0.5, 0.5)), {}, "steps must increase"),
+        (((10, 2.0, 0.5, 0.5),), {}, "forward range 2.0 at 10 steps is outside"),
+        (((10, 1.0, 0.5, 1.2),), {}, "yaw range 1.2 at 10 steps is outside"),
+        (((10, 1.0, 0.5),), {}, "each stage is"),
+        (((10, 1.0, 0.5, 0.5),), {"curriculum": False}, "need commands.curriculum=true"),
+    ],
+)
+def test_bad_curriculum_stages_are_refused(stages, extra, message):
+    with pytest.raises(ValueError, match=message):
+        _commands(2, curriculum_stages=stages, **extra)
+
+
 def test_curriculum_state_round_trips_and_reads_older_checkpoints():
     vc = _commands(4, curriculum_axes="forward")
     vc.forward_range.fill_(1.2)
@@ -288,7 +337,22 @@ def test_default_recipe_env_logs_both_command_ranges():
     assert (k == STANDING).any() and (k == FORWARD).any()
     assert env.commands[k == STANDING].abs().max() == 0 and env.commands[k == FORWARD][:, 1:].abs().max() == 0
     state = env.curriculum_state()
-    assert set(state) == {"terrain_levels", "cmd_lin_range", "cmd_forward_range", "cmd_yaw_range"}
+    assert set(state) == {"terrain_levels", "cmd_lin_range", "cmd_forward_range", "cmd_yaw_range", "cmd_steps"}
+    assert int(state["cmd_steps"]) == 1
+
+
+def test_env_opens_the_command_stages_inside_its_step():
+    """The env counts its steps in the command curriculum: with a stage at step 2 the forward range
+    is the initial 0.5 after one step and 0.8 (logged) after two; the count travels in the curriculum
+    state."""
+    cfg = quiet(small(teacher_env_cfg(), num_envs=4))
+    cfg.commands.curriculum_stages = ((2, 0.8, 0.5, 0.5),)
+    env = CasbotLocomotionEnv(cfg, "cpu")
+    _, _, _, extras = env.step(torch.zeros(4, 12))
+    assert float(extras["log"]["/commands/forward_range"]) == 0.5
+    _, _, _, extras = env.step(torch.zeros(4, 12))
+    assert float(extras["log"]["/commands/forward_range"]) == pytest.approx(0.8)
+    assert int(env.curriculum_state()["cmd_steps"]) == 2
 
 
 def test_curriculum_oracle_moves_kinematic_trackers_as_computed_by_hand():

@@ -84,6 +84,23 @@ def test_bad_items_name_the_key_and_what_was_expected(item, message):
         apply_overrides(roots(), [item])
 
 
+def test_a_variable_length_tuple_field_takes_any_length_typed_by_its_hint():
+    """``commands.curriculum_stages`` (``tuple[tuple[int, float, float, float], ...]``, empty by
+    default) takes two stages, ints widened to floats where the hint says float; the canonical form
+    applies again to the same value; a float step or a short stage is refused naming the entry."""
+    r = roots()
+    done = apply_overrides(r, ["env.commands.curriculum_stages=[[12000, 1, 0.5, 0.5], [24000, 1.5, 1.0, 1.0]]"])
+    assert r["env"].commands.curriculum_stages == ((12000, 1.0, 0.5, 0.5), (24000, 1.5, 1.0, 1.0))
+    assert isinstance(r["env"].commands.curriculum_stages[0][1], float)
+    again = roots()
+    apply_overrides(again, done)
+    assert again["env"].commands.curriculum_stages == r["env"].commands.curriculum_stages
+    with pytest.raises(OverrideError, match=r"curriculum_stages\[0\]\[0\]: expected an int"):
+        apply_overrides(roots(), ["env.commands.curriculum_stages=[[1.5, 1.0, 0.5, 0.5]]"])
+    with pytest.raises(OverrideError, match=r"curriculum_stages\[0\]: expected 4 values"):
+        apply_overrides(roots(), ["env.commands.curriculum_stages=[[10, 1.0, 0.5]]"])
+
+
 def test_parse_item_reads_json_and_falls_back_to_text():
     assert parse_item("a.b=[1, 2]") == ("a.b", [1, 2])
     assert parse_item("a.b=null") == ("a.b", None)

@@ -65,6 +65,22 @@ def check_commands_cfg(cc: CommandsCfg) -> None:
                 )
     if not cc.heading_stiffness > 0:
         raise ValueError(f"commands.heading_stiffness must be > 0, got {cc.heading_stiffness}")
+    last = -1
+    for stage in cc.curriculum_stages:
+        if not cc.curriculum:
+            raise ValueError("commands.curriculum_stages need commands.curriculum=true")
+        if len(stage) != 4:
+            raise ValueError(f"commands.curriculum_stages: each stage is [steps, forward, lin, yaw], got {list(stage)}")
+        steps, fwd, lin, yaw = stage
+        if not steps > last:
+            raise ValueError(
+                f"commands.curriculum_stages: steps must increase from stage to stage, got {steps} after {last}"
+            )
+        last = steps
+        tops = (("forward", fwd, cc.lin_vel_limit), ("lin", lin, cc.lin_vel_limit), ("yaw", yaw, cc.yaw_limit))
+        for name, v, top in tops:
+            if not 0.0 <= v <= top:
+                raise ValueError(f"commands.curriculum_stages: {name} range {v} at {steps} steps is outside [0, {top}]")
 
 
 class VelocityCommands:
@@ -96,6 +112,10 @@ class VelocityCommands:
         self.window_count = torch.zeros((), device=device)
         """How many time-outs that sum holds."""
         self._mixed = cfg.standing_share > 0 or cfg.forward_share > 0
+        self.steps = torch.tensor(0, dtype=torch.long, device=device)
+        """Env steps taken under the curriculum, a scalar (``curriculum_stages`` read it; a checkpoint
+        carries it)."""
+        self._stages = [(int(s), float(f), float(lin), float(y)) for s, f, lin, y in cfg.curriculum_stages]
 
     # ------------------------------------------------------------------ sampling
     def due(self, episode_length_buf: torch.Tensor) -> torch.Tensor:
@@ -177,6 +197,18 @@ class VelocityCommands:
                 torch.where(rest, (self.lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.lin_range)
             )
             self._widen_yaw(rest)
+        self.steps.add_(1)
+        if self._stages:
+            self._apply_stages()
+
+    def _apply_stages(self) -> None:
+        """Raise each range to the floor of every stage that ``steps`` reached (``curriculum_stages``)."""
+        for steps, fwd, lin, yaw in self._stages:
+            on = self.steps >= steps
+            if self.cfg.curriculum_axes == "all":  # one tensor for both
+                fwd = lin = max(fwd, lin)
+            for rng, floor in ((self.forward_range, fwd), (self.lin_range, lin), (self.yaw_range, yaw)):
+                rng.copy_(torch.where(on, rng.clamp(min=floor), rng))
 
     def _widen_yaw(self, good: torch.Tensor) -> None:
         """Widen the yaw-rate range by ``curriculum_step`` (up to ``yaw_limit``) where ``good`` (0-d bool)."""
@@ -186,12 +218,13 @@ class VelocityCommands:
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, torch.Tensor]:
-        """The ranges a checkpoint carries (CPU copies): ``cmd_lin_range``, ``cmd_forward_range``,
-        ``cmd_yaw_range``."""
+        """What a checkpoint carries (CPU copies): the ranges ``cmd_lin_range``, ``cmd_forward_range``,
+        ``cmd_yaw_range`` and the curriculum's step count ``cmd_steps``."""
         return {
             "cmd_lin_range": self.lin_range.cpu().clone(),
             "cmd_forward_range": self.forward_range.cpu().clone(),
             "cmd_yaw_range": self.yaw_range.cpu().clone(),
+            "cmd_steps": self.steps.cpu().clone(),
         }
 
     def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
@@ -199,7 +232,8 @@ class VelocityCommands:
         ones trains at them) and a curriculum that had widened further keeps its range, up to the
         limits (``lin_vel_limit``, ``yaw_limit``); with
         ``curriculum`` off the config's ranges are taken as they are. A state without
-        ``cmd_forward_range`` (a checkpoint of the ``"all"`` rule) takes ``cmd_lin_range``."""
+        ``cmd_forward_range`` (a checkpoint of the ``"all"`` rule) takes ``cmd_lin_range``; one
+        without ``cmd_steps`` counts the stages from 0."""
         cc = self.cfg
         if not cc.curriculum:
             self.lin_range.fill_(cc.init_lin_vel)
@@ -215,3 +249,4 @@ class VelocityCommands:
         self.lin_range.copy_(lin)
         self.forward_range.copy_(fwd)
         self.yaw_range.copy_(yaw)
+        self.steps.fill_(int(state.get("cmd_steps", 0)))
