@@ -245,10 +245,12 @@ class CommandsCfg:
     curriculum_stages: tuple[tuple[int, float, float, float], ...] = ()
     """Command ranges by training time, beside the tracking gate (mjlab's velocity task opens its
     ranges at fixed step counts). Each ``(steps, forward, lin, yaw)``: once the env has taken
-    ``steps`` steps (``num_steps_per_env`` = 24 per PPO iteration), the forward range, the backward
-    and lateral range and the yaw-rate range are at least these [m/s, m/s, rad/s]; the gate widens
-    on from there. Under ``curriculum_axes == "all"`` forward and lin are one range (the larger of
-    the two holds). Steps increase from stage to stage; ranges are at most the limits. A
+    ``steps`` steps, the forward range, the backward and lateral range and the yaw-rate range are at
+    least these [m/s, m/s, rad/s]; the gate widens on from there. The env's steps are the clock:
+    ``num_steps_per_env`` (24) per PPO iteration plus the in-training evaluation's ``eval_steps``
+    (100 every 100 iterations by default), about 25 per iteration. Under ``curriculum_axes == "all"``
+    forward and lin are one range (the larger of the two holds). Steps increase from stage to
+    stage; ranges are at most the limits; ignored while ``curriculum`` is off. A
     ``curriculum_threshold`` above 1 turns the gate off: the stages alone. Empty: the gate alone."""
 
 

@@ -85,12 +85,13 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
     """The captured step graphs (``env``, ``split``) give the same trajectory as the eager path.
 
     Randomization, noise and pushes off, every state the env keeps only on request switched on (the
-    reward terms' ``needs``: feet air time, foot slide, the filtered yaw rate; the gait clock that
-    stops for standing commands), the same small action sequence on every env; also after
-    ``place_envs`` (eager work between replays). Returns ``{phase: {scope: max abs differences}}``
-    against the eager path; ``eager_twin`` is a second eager env against the same reference: MuJoCo-
-    Warp on a GPU is not bitwise repeatable (contact sums in atomics), so that row is the noise
-    floor the graph rows are to be read against (it grows with ``steps``: contact dynamics amplify).
+    reward terms' ``needs``: feet air time, foot slide, the filtered yaw rate; the commanded path of
+    the ``commanded_path`` demotion; the gait clock that stops for standing commands), the same
+    small action sequence on every env; also after ``place_envs`` (eager work between replays).
+    Returns ``{phase: {scope: max abs differences}}`` against the eager path; ``eager_twin`` is a
+    second eager env against the same reference: MuJoCo-Warp on a GPU is not bitwise repeatable
+    (contact sums in atomics), so that row is the noise floor the graph rows are to be read against
+    (it grows with ``steps``: contact dynamics amplify).
     """
     task = task_named("casbot_teacher")
     scopes = ("env", "split", "eager_twin", "physics")  # physics = eager torch work, the reference
@@ -103,6 +104,7 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
         cfg.rewards.feet_air_time.weight = 0.5
         cfg.rewards.feet_slide.weight = -0.5
         cfg.rewards.tracking_ang_vel.params["filter_s"] = 0.25
+        cfg.terrain.demotion = "commanded_path"  # the commanded path integrated every step
         cfg.gait.still_command = 0.1  # the stopped gait clock of the worlds commanded to stand
         cfg.rewards.contact_pattern.weight = 0.5
         cfg.sim.graph_scope = "physics" if scope == "eager_twin" else scope

@@ -4,6 +4,7 @@ commanded-distance promotion, checked against hand-computed values."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
@@ -153,18 +154,40 @@ def test_curriculum_stages_open_the_ranges_by_step_count_beside_the_gate():
 
 
 @pytest.mark.parametrize(
-    ("stages", "extra", "message"),
+    ("stages", "message"),
     [
-        (((10, 1.0, 0.5, 0.5), (5, 1.5, 0.5, 0.5)), {}, "steps must increase"),
-        (((10, 2.0, 0.5, 0.5),), {}, "forward range 2.0 at 10 steps is outside"),
-        (((10, 1.0, 0.5, 1.2),), {}, "yaw range 1.2 at 10 steps is outside"),
-        (((10, 1.0, 0.5),), {}, "each stage is"),
-        (((10, 1.0, 0.5, 0.5),), {"curriculum": False}, "need commands.curriculum=true"),
+        (((10, 1.0, 0.5, 0.5), (5, 1.5, 0.5, 0.5)), "steps must increase"),
+        (((-5, 1.0, 0.5, 0.5),), "steps must be an int >= 0"),
+        (((10.5, 1.0, 0.5, 0.5),), "steps must be an int >= 0"),
+        (((10, 2.0, 0.5, 0.5),), "forward range 2.0 at 10 steps is outside"),
+        (((10, 1.0, 0.5, 1.2),), "yaw range 1.2 at 10 steps is outside"),
+        (((10, 1.0, 0.5),), "each stage is"),
     ],
 )
-def test_bad_curriculum_stages_are_refused(stages, extra, message):
+def test_bad_curriculum_stages_are_refused(stages, message):
     with pytest.raises(ValueError, match=message):
-        _commands(2, curriculum_stages=stages, **extra)
+        _commands(2, curriculum_stages=stages)
+
+
+def test_a_rollout_of_a_run_with_stages_keeps_its_ranges_and_a_resume_opens_them_at_once(tmp_path):
+    """A rollout switches the curriculum off (``runs.loading.rollout_env_cfg``): the recorded stages
+    are then ignored and the ranges stay where the rollout starts. A state loaded under stages
+    applies the floors its step count reached before the first draw."""
+    from cfg import get_task
+    from cfg.overrides import jsonable
+    from runs.loading import rollout_env_cfg
+
+    cfg = teacher_env_cfg()
+    cfg.commands.curriculum_stages = ((3, 1.0, 0.5, 0.5),)
+    record = {"env": jsonable(dataclasses.asdict(cfg))}
+    rollout = rollout_env_cfg(get_task("casbot_teacher"), tmp_path, record, [], 4, 0, hold_command=True)
+    assert rollout.commands.curriculum is False and rollout.commands.curriculum_stages == ((3, 1.0, 0.5, 0.5),)
+    vc = VelocityCommands(rollout.commands, 4, DT, torch.device("cpu"))
+    vc.update_curriculum(torch.ones(4, dtype=torch.bool), torch.full((4,), 2.0), 2.0)
+    assert float(vc.forward_range) == 0.5 and int(vc.steps) == 0
+    live = _commands(4, curriculum_axes="forward_first", curriculum_stages=((3, 1.0, 0.5, 0.5),))
+    live.load_state_dict({**live.state_dict(), "cmd_steps": torch.tensor(5)})
+    assert float(live.forward_range) == pytest.approx(1.0)
 
 
 def test_curriculum_state_round_trips_and_reads_older_checkpoints():

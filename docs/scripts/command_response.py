@@ -12,7 +12,8 @@ target moves by ``action_scale`` times that every step). Last, the yaw-tracking 
 ``exp(-w (omega_z - cmd_yaw)^2)`` averaged as played, and with each robot's mean yaw rate moved onto
 the command while its wobble is kept: their difference is what turning as commanded would earn.
 The same pair on the yaw rate's exponential moving average (time constant ``--yaw_filter_s``,
-0.25 s) shows what the reward's ``tracking_ang_vel.params.filter_s`` switch would pay.
+0.25 s, the default recipe's ``tracking_ang_vel.params.filter_s``) shows what a filtered yaw term
+pays.
 
     python docs/scripts/command_response.py resources/teachers/casbot_teacher
     python docs/scripts/command_response.py RUN --set env.randomization.lag_step_s=0.005   # lags as 5 ms steps

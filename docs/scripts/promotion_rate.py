@@ -6,9 +6,9 @@ env's own command sampling (uniform in the current ranges, resampled every 10 s)
 curriculum's rules at the step before the time-out to every robot that neither fell nor reset:
 
 - promoted: ended more than half a block (4 m) from its block's centre;
-- demoted (by ``TerrainCfg.demotion``; the default ``"commanded_path"``): not promoted, and ended
-  less than half as far from its spawn point as its commands, integrated along its own heading,
-  asked for.
+- demoted (by ``TerrainCfg.demotion``; the default recipe's ``"fell"``: it fell; the paper
+  preset's ``"commanded_path"``: it fell, or it ended less than half as far from its spawn point as
+  its commands, integrated along its own heading, asked for).
 
 Both come from the env's own rule (``CasbotLocomotionEnv.terrain_moves``).
 

@@ -65,14 +65,14 @@ def check_commands_cfg(cc: CommandsCfg) -> None:
                 )
     if not cc.heading_stiffness > 0:
         raise ValueError(f"commands.heading_stiffness must be > 0, got {cc.heading_stiffness}")
-    last = -1
-    for stage in cc.curriculum_stages:
-        if not cc.curriculum:
-            raise ValueError("commands.curriculum_stages need commands.curriculum=true")
+    last = None
+    for stage in cc.curriculum_stages:  # read only while the curriculum runs (rollouts switch it off)
         if len(stage) != 4:
             raise ValueError(f"commands.curriculum_stages: each stage is [steps, forward, lin, yaw], got {list(stage)}")
         steps, fwd, lin, yaw = stage
-        if not steps > last:
+        if not (isinstance(steps, int) and not isinstance(steps, bool) and steps >= 0):
+            raise ValueError(f"commands.curriculum_stages: steps must be an int >= 0, got {steps!r}")
+        if last is not None and not steps > last:
             raise ValueError(
                 f"commands.curriculum_stages: steps must increase from stage to stage, got {steps} after {last}"
             )
@@ -250,3 +250,5 @@ class VelocityCommands:
         self.forward_range.copy_(fwd)
         self.yaw_range.copy_(yaw)
         self.steps.fill_(int(state.get("cmd_steps", 0)))
+        if self._stages:  # the restored count's floors hold from the first draw on
+            self._apply_stages()

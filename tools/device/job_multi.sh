@@ -45,10 +45,11 @@ YAWMID=(--set env.rewards.tracking_ang_vel.weight=1.0 --set env.rewards.tracking
 RAWYAW=(--set env.rewards.tracking_ang_vel.params.filter_s=0.0)
 CMDPATH=(--set env.terrain.demotion=commanded_path)
 OLD=("${RAWYAW[@]}" "${CMDPATH[@]}")
-# the command ranges by step count beside the tracking gate (mjlab): forward 1.0 m/s at iteration 600, 1.5 at
-# 1200, then backward / lateral 1.0 and yaw 1.0 rad/s at 1800, backward / lateral 1.5 at 2400 (24 steps per
-# iteration); the gate stalls at 0.9-1.0 m/s once the terrain climbs (docs/paper_mapping.md, "Command curriculum")
-STAGES=(--set 'env.commands.curriculum_stages=[[14400,1.0,0.5,0.5],[28800,1.5,0.5,0.5],[43200,1.5,1.0,1.0],[57600,1.5,1.5,1.0]]')
+# the command ranges by step count beside the tracking gate (mjlab): forward 1.0 m/s at iteration ~600, 1.5 at
+# ~1200, then backward / lateral 1.0 and yaw 1.0 rad/s at ~1800, backward / lateral 1.5 at ~2400 (~25 env steps
+# per iteration, the evaluation's included); the gate stalls at 0.9-1.0 m/s once the terrain climbs
+# (docs/paper_mapping.md, "Command curriculum")
+STAGES=(--set 'env.commands.curriculum_stages=[[15000,1.0,0.5,0.5],[30000,1.5,0.5,0.5],[45000,1.5,1.0,1.0],[60000,1.5,1.5,1.0]]')
 # the paper's terrain: 5 cm steps, obstacles and rough noise from level 0 on (the default: a flat level 0,
 # each growing from 0 to the paper's top). The specs of runs measured on the paper's terrain carry it.
 PAPERTER=(--set 'env.terrain.stair_height=[0.05,0.2495]' --set 'env.terrain.obstacle_height=[0.05,0.24]'
