@@ -86,7 +86,7 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
 
     Randomization, noise and pushes off, every state the env keeps only on request switched on (the
     reward terms' ``needs``: feet air time, foot slide, the filtered yaw rate; the commanded path of
-    the ``commanded_path`` demotion; the gait clock that stops for standing commands), the same
+    the ``commanded_path`` demotion; a command stage; the gait clock that stops for standing commands), the same
     small action sequence on every env; also after ``place_envs`` (eager work between replays).
     Returns ``{phase: {scope: max abs differences}}`` against the eager path; ``eager_twin`` is a
     second eager env against the same reference: MuJoCo-Warp on a GPU is not bitwise repeatable
@@ -105,6 +105,7 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
         cfg.rewards.feet_slide.weight = -0.5
         cfg.rewards.tracking_ang_vel.params["filter_s"] = 0.25
         cfg.terrain.demotion = "commanded_path"  # the commanded path integrated every step
+        cfg.commands.curriculum_stages = ((5, 0.8, 0.6, 0.6),)  # the step count: a stage opens under replay
         cfg.gait.still_command = 0.1  # the stopped gait clock of the worlds commanded to stand
         cfg.rewards.contact_pattern.weight = 0.5
         cfg.sim.graph_scope = "physics" if scope == "eager_twin" else scope
@@ -125,10 +126,12 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
             for a in acts:
                 obs, rew, d, _ = e.step(a)
                 dones |= d
-            res.append((obs, rew, dones, e.base_lin_vel.clone(), e.sim.qpos.clone()))
-        o2, r2, d2, v2, q2 = res[-1]
+            cm = e.command_manager
+            ranges = torch.stack([cm.forward_range, cm.lin_range, cm.yaw_range, cm.steps.float()])
+            res.append((obs, rew, dones, e.base_lin_vel.clone(), e.sim.qpos.clone(), ranges))
+        o2, r2, d2, v2, q2, c2 = res[-1]
         out[phase] = {}
-        for scope, e, (o1, r1, d1, v1, q1) in zip(scopes[:-1], envs[:-1], res[:-1], strict=True):
+        for scope, e, (o1, r1, d1, v1, q1, c1) in zip(scopes[:-1], envs[:-1], res[:-1], strict=True):
             alive = ~(d1 | d2)
             out[phase][scope] = {
                 "graph_captured": e.step_graph.captured or scope == "eager_twin",
@@ -139,6 +142,8 @@ def check_graph(num_envs: int, device: str, levels: int, steps: int = 40) -> dic
                 "max_abs_base_lin_vel_attr": float((v1 - v2)[alive].abs().max()),
                 "max_abs_qpos": float((q1 - q2)[alive].abs().max()),
                 "qpos_moved": float((q1 - e.default_qpos).abs().mean()),
+                "max_abs_command_curriculum": float((c1 - c2).abs().max()),  # ranges and step count
+                "forward_range": float(c1[0]),
             }
     return out
 

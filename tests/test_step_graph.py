@@ -148,6 +148,8 @@ def test_whole_step_graph_matches_eager_path():
             assert r["qpos_moved"] > 1e-4, (phase, scope, r)  # the state really advanced under replay
             for k in ("max_abs_qpos", "max_abs_policy_obs", "max_abs_base_lin_vel_attr", "max_abs_reward"):
                 assert r[k] <= max(1e-3, 10.0 * floor[k]), (phase, scope, k, r[k], floor[k])
+            # the command stage opened under replay (step 5) and the step count runs in the graph
+            assert r["max_abs_command_curriculum"] == 0.0 and r["forward_range"] >= 0.8 - 1e-6, (phase, scope, r)
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="CUDA graphs need a GPU")

@@ -115,7 +115,14 @@ class VelocityCommands:
         self.steps = torch.tensor(0, dtype=torch.long, device=device)
         """Env steps taken under the curriculum, a scalar (``curriculum_stages`` read it; a checkpoint
         carries it)."""
-        self._stages = [(int(s), float(f), float(lin), float(y)) for s, f, lin, y in cfg.curriculum_stages]
+        stages = [
+            (s, f, lin, y) if cfg.curriculum_axes != "all" else (s, max(f, lin), max(f, lin), y)
+            for s, f, lin, y in cfg.curriculum_stages
+        ]  # "all": forward and lin are one range
+        self._stage_steps = torch.tensor([s[0] for s in stages], dtype=torch.long, device=device)
+        """``(S,)`` the step each stage opens at (``curriculum_stages``)."""
+        self._stage_floors = torch.tensor([s[1:] for s in stages], dtype=torch.float32, device=device).reshape(-1, 3)
+        """``(S, 3)`` each stage's forward, lin and yaw floors."""
 
     # ------------------------------------------------------------------ sampling
     def due(self, episode_length_buf: torch.Tensor) -> torch.Tensor:
@@ -198,17 +205,16 @@ class VelocityCommands:
             )
             self._widen_yaw(rest)
         self.steps.add_(1)
-        if self._stages:
+        if cc.curriculum_stages:
             self._apply_stages()
 
     def _apply_stages(self) -> None:
-        """Raise each range to the floor of every stage that ``steps`` reached (``curriculum_stages``)."""
-        for steps, fwd, lin, yaw in self._stages:
-            on = self.steps >= steps
-            if self.cfg.curriculum_axes == "all":  # one tensor for both
-                fwd = lin = max(fwd, lin)
-            for rng, floor in ((self.forward_range, fwd), (self.lin_range, lin), (self.yaw_range, yaw)):
-                rng.copy_(torch.where(on, rng.clamp(min=floor), rng))
+        """Raise each range to the highest floor among the stages that ``steps`` reached
+        (``curriculum_stages``): a few tensor ops whatever the number of stages."""
+        reached = (self.steps >= self._stage_steps).float()[:, None]
+        floor = (self._stage_floors * reached).amax(dim=0)  # (3,): 0 where no stage is reached
+        for i, rng in enumerate((self.forward_range, self.lin_range, self.yaw_range)):
+            rng.copy_(torch.maximum(rng, floor[i]))
 
     def _widen_yaw(self, good: torch.Tensor) -> None:
         """Widen the yaw-rate range by ``curriculum_step`` (up to ``yaw_limit``) where ``good`` (0-d bool)."""
@@ -250,5 +256,5 @@ class VelocityCommands:
         self.forward_range.copy_(fwd)
         self.yaw_range.copy_(yaw)
         self.steps.fill_(int(state.get("cmd_steps", 0)))
-        if self._stages:  # the restored count's floors hold from the first draw on
+        if cc.curriculum_stages:  # the restored count's floors hold from the first draw on
             self._apply_stages()
