@@ -277,6 +277,8 @@ def test_time_to_bars_sums_iteration_time_to_the_first_iteration_at_each_bar(tmp
     assert f"iterations 0-9, {total:.0f} s" in lines[0] and "14 s of it" in lines[0] and "2 event" in lines[0]
     assert "at iteration 7 (within 3000), 26 s (12 s without" in lines[1]
     assert "not reached; best 3.000 at iteration 9 (32 s" in lines[2]
+    solo = ttb.report(tmp_path, [("/commands/forward_range", 1.0)], 3000, solo_s_per_it=0.5)
+    assert solo[1].endswith("; alone at 0.5 s/it: 4 s)")  # iterations 0-7 alone: 8 x 0.5 s
     with pytest.raises(SystemExit):
         ttb.main([str(tmp_path), "--bar", "level8"])
     assert "expected TAG=NUMBER" in capsys.readouterr().err

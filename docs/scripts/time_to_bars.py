@@ -13,6 +13,11 @@ terrain level >= 8, within 3000 iterations.
 
     python docs/scripts/time_to_bars.py logs/casbot_teacher/RUN
     python docs/scripts/time_to_bars.py RUN --bar /commands/forward_range=1.2 --within 2000
+    python docs/scripts/time_to_bars.py RUN --solo_s_per_it 0.68   # a run that shared its card
+
+A run that trained beside others on one card took longer per iteration than it would alone:
+``--solo_s_per_it S`` (one iteration's time alone on that card, e.g. ``bench.py --iterations`` in
+the same call) adds each bar's iterations times S, the wall-clock time of a fresh run alone.
 """
 
 from __future__ import annotations
@@ -39,8 +44,13 @@ def iteration_seconds(curves: dict[str, tuple[list[int], list[float]]]) -> dict[
     return out
 
 
-def report(run_dir: Path, bars: list[tuple[str, float]], within: int) -> list[str]:
-    """The lines :func:`main` prints for ``run_dir`` and ``bars`` (``[(tag, threshold)]``)."""
+def report(run_dir: Path, bars: list[tuple[str, float]], within: int, solo_s_per_it: float | None = None) -> list[str]:
+    """The lines :func:`main` prints for ``run_dir`` and ``bars`` (``[(tag, threshold)]``);
+    ``solo_s_per_it``: also each bar's iterations (counted from 0) times that many seconds."""
+
+    def solo(it: int) -> str:
+        return "" if solo_s_per_it is None else f"; alone at {solo_s_per_it:g} s/it: {(it + 1) * solo_s_per_it:.0f} s"
+
     tags = [*PERF, *(t for t, _ in bars)]
     files = scalar_points_by_file(run_dir, tags)  # each event file read once
     curves = merge_curves(files, tags)
@@ -73,14 +83,14 @@ def report(run_dir: Path, bars: list[tuple[str, float]], within: int) -> list[st
             t, f = upto(steps[best])
             lines.append(
                 f"  {tag} >= {bar:g}: not reached; best {values[best]:.3f} at iteration {steps[best]} "
-                f"({t:.0f} s, {t - f:.0f} s without the first iterations)"
+                f"({t:.0f} s, {t - f:.0f} s without the first iterations{solo(steps[best])})"
             )
         else:
             t, f = upto(hit)
             verdict = "within" if hit <= within else "after"
             lines.append(
                 f"  {tag} >= {bar:g}: at iteration {hit} ({verdict} {within}), {t:.0f} s "
-                f"({t - f:.0f} s without the first iterations)"
+                f"({t - f:.0f} s without the first iterations{solo(hit)})"
             )
     return lines
 
@@ -90,6 +100,7 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("runs", nargs="+", help="run folders")
     ap.add_argument("--bar", action="append", default=None, metavar="TAG=VALUE", help=f"default: {' '.join(BARS)}")
     ap.add_argument("--within", type=int, default=3000, help="iterations the bars allow")
+    ap.add_argument("--solo_s_per_it", type=float, default=None, help="one iteration alone on the card [s]")
     a = ap.parse_args(argv)
     bars = []
     for item in a.bar or BARS:
@@ -103,7 +114,7 @@ def main(argv: list[str] | None = None) -> None:
     for run in a.runs:
         if not Path(run).is_dir():
             ap.error(f"{run}: no such run folder")
-        print("\n".join(report(Path(run), bars, a.within)))
+        print("\n".join(report(Path(run), bars, a.within, a.solo_s_per_it)))
 
 
 if __name__ == "__main__":
