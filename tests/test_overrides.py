@@ -257,23 +257,33 @@ def test_a_resumed_run_keeps_the_update_it_recorded_when_the_task_default_change
 
 def test_a_std_outside_its_range_is_projected_into_it_and_keeps_learning(tmp_path):
     """rsl-rl clamps the std parameter where it reads it, so an entry outside ``std_range`` has zero
-    gradient and stays frozen. The shipped teacher's std parameters (trained without a bound, 8 of
-    12 below 0.2, down to 0.10) loaded under ``std_range=[0.2, 1.0]`` are projected to the bound,
-    the four entries inside are kept, and one PPO iteration moves the entries at the bound."""
+    gradient and stays frozen. A copy of the shipped teacher whose std parameters are set as a run
+    without a bound leaves them (8 of 12 below 0.2, down to 0.10) loaded under
+    ``std_range=[0.2, 1.0]`` is projected to the bound, the four entries inside are kept, and one
+    PPO iteration moves the entries at the bound."""
+    import shutil
+
     import torch
 
     from tmp_rsl.runners import std_projection
 
-    pack = torch.load("resources/teachers/casbot_teacher/model_2434.pt", map_location="cpu", weights_only=False)
-    raw = pack["actor_state_dict"]["distribution.std_param"].float()
+    pack_dir = tmp_path / "pack"
+    shutil.copytree("resources/teachers/casbot_teacher", pack_dir)
+    ckpt = max(pack_dir.glob("model_*.pt"), key=lambda p: int(p.stem.split("_")[1]))
+    pack = torch.load(ckpt, map_location="cpu", weights_only=False)
+    key = "distribution.std_param"
+    raw = torch.tensor([0.10, 0.12, 0.15, 0.18, 0.19, 0.11, 0.14, 0.16, 0.3, 0.5, 0.8, 0.25])
+    pack["actor_state_dict"][key] = raw.to(pack["actor_state_dict"][key].dtype)
+    torch.save(pack, ckpt)
+    raw = pack["actor_state_dict"][key].float()
     low = raw < 0.2
-    assert int(low.sum()) == 8 and float(raw.min()) < 0.11  # the pack's unbounded std entries
+    assert int(low.sum()) == 8
     # the problem: rsl-rl's read-time clamp gives the entries below the bound no gradient
     param = torch.nn.Parameter(raw.clone())
     param.clamp(0.2, 1.0).sum().backward()
     assert torch.equal(param.grad != 0, ~low)
     sets = ["--set", "agent.actor.distribution_cfg.std_range=[0.2, 1.0]"]
-    init = ["--init_from", "resources/teachers/casbot_teacher"]
+    init = ["--init_from", str(pack_dir)]
     args = train.parse_args(
         ["--task", "casbot_teacher", "--run_name", "p", "--log_root", str(tmp_path)] + ARGS + sets + init
     )
