@@ -34,7 +34,6 @@ from tensordict import TensorDict
 
 from envs.config import EnvCfg
 from envs.mdp.layout import env_layout
-from envs.robots.casbot_se import casbot_se_cfg
 
 Map = tuple[list[int], list[float]]
 """A signed permutation ``(perm, sign)``: ``mirrored[i] = sign[i] * x[perm[i]]``."""
@@ -163,7 +162,10 @@ class Mirror:
 
 @functools.cache
 def default_mirror() -> Mirror:
-    """The mirror of the default config: the ``EnvCfg`` defaults on the CASBOT SE."""
+    """The mirror of the default config: the ``EnvCfg`` defaults on the CASBOT SE (imported here, so
+    that the module itself holds no robot)."""
+    from envs.robots.casbot_se import casbot_se_cfg
+
     return Mirror(EnvCfg(robot=casbot_se_cfg()))
 
 
