@@ -363,8 +363,8 @@ def test_every_device_job_spec_applies_to_its_task():
 def test_device_carry_keeps_the_newest_files_of_each_run_and_parks_them(tmp_path):
     """``tools/device/carry.sh keep FILES_AT``: each run's ``<run>_run.tar.xz`` and its highest-iteration
     ``<run>__model_N.pt`` (numerically: 1000 > 900) replace the run's older files in the carry folder;
-    a run named as a prefix of another keeps apart; ``park`` moves them all out; a missing run is one
-    error line and exit code 2."""
+    a run named as a prefix of another keeps apart; ``park`` moves them all out, and a run parked again
+    leaves only its newest model there; a missing run or checkpoint is one error line and exit code 2."""
     import subprocess
 
     from tests.conftest import ROOT
@@ -389,3 +389,18 @@ def test_device_carry_keeps_the_newest_files_of_each_run_and_parks_them(tmp_path
     assert r.returncode == 2 and r.stderr.strip() == f"error: {got} has no b_run.tar.xz"
     r = subprocess.run(["bash", script, "park"], env=env, capture_output=True, text=True)
     assert r.returncode == 0 and not list(carry.iterdir()) and len(list(park.iterdir())) == 4
+    # a later keep (FILES_AT relative to the caller's folder) and park: the parked run's older model gives way
+    (got / "a__model_1100.pt").write_text("newer")
+    r = subprocess.run(["bash", script, "keep", "files", "a"], env=env, capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run(["bash", script, "park"], env=env, capture_output=True, text=True)
+    assert r.returncode == 0 and sorted(p.name for p in park.iterdir()) == [
+        "a__model_1100.pt",
+        "a_run.tar.xz",
+        "a_s1__model_50.pt",
+        "a_s1_run.tar.xz",
+    ]
+    # a run brought back without its checkpoint: one error line, exit code 2
+    (got / "c_run.tar.xz").write_text("c")
+    r = subprocess.run(["bash", script, "keep", str(got), "c"], env=env, capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip() == f"error: {got} has no c__model_N.pt"

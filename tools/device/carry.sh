@@ -9,12 +9,14 @@
 # ["logs/carry0"] runs `mkdir -p /tmp/carry0 && cp logs/carry0/* /tmp/carry0/`, and job_multi.sh
 # restores each run from there (tools/device/common.sh, restore_run).
 set -euo pipefail
+# FILES_AT relative to the caller's folder (the script works from the repository root)
+[[ ${1:-} == keep && -n ${2:-} && -d $2 ]] && set -- "$1" "$(realpath "$2")" "${@:3}"
 cd "$(dirname "$0")/../.."
 CARRY=${CARRY_DIR:-tools/device/carry}  # (tests point both elsewhere)
 PARK=${PARK_DIR:-logs/carry0}
 
 newest_model() {  # DIR RUN: the path of the highest-iteration <run>__model_N.pt in DIR, or nothing
-  ls "$1/$2"__model_*.pt 2>/dev/null | sed 's/.*__model_\([0-9]*\)\.pt$/\1 &/' | sort -n | tail -1 | cut -d' ' -f2-
+  { ls "$1/$2"__model_*.pt 2>/dev/null || true; } | sed 's/.*__model_\([0-9]*\)\.pt$/\1 &/' | sort -n | tail -1 | cut -d' ' -f2-
 }
 
 case ${1:-} in
@@ -32,13 +34,19 @@ case ${1:-} in
       model=$(newest_model "$src" "$run")
       [[ -n $model ]] || { echo "error: $src has no ${run}__model_N.pt" >&2; exit 2; }
       rm -f "$CARRY/${run}"__model_*.pt
-      cp "$src/${run}_run.tar.xz" "$model" "$CARRY/"
+      cp -f "$src/${run}_run.tar.xz" "$model" "$CARRY/"
       echo "kept $run: $(basename "$model")"
     done
     ;;
   park)
     mkdir -p "$PARK"
-    if compgen -G "$CARRY/*" > /dev/null; then mv "$CARRY"/* "$PARK"/; fi
+    # a run parked earlier gives way: only its newest files travel (restore_run copies every model of a run)
+    for tar in "$CARRY"/*_run.tar.xz; do
+      [[ -f $tar ]] || continue
+      run=$(basename "$tar" _run.tar.xz)
+      rm -f "$PARK/${run}"__model_*.pt
+    done
+    if compgen -G "$CARRY/*" > /dev/null; then mv -f "$CARRY"/* "$PARK"/; fi
     ls "$PARK"
     ;;
   *)
