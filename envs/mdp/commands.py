@@ -193,17 +193,13 @@ class VelocityCommands:
         self.window_count.masked_fill_(decide, 0.0)
         self.widen_age.masked_fill_(decide, 0)
         # "forward_first": the other axes widen once the forward range stood at its limit before this window
-        rest = good & (self.forward_range >= cc.lin_vel_limit - 1e-6) if cc.curriculum_axes == "forward_first" else None
-        self.forward_range.copy_(
-            torch.where(good, (self.forward_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.forward_range)
-        )
+        at_top = self.forward_range >= cc.lin_vel_limit - 1e-6
+        self._widen(self.forward_range, good, cc.lin_vel_limit)
         if cc.curriculum_axes == "all":  # lin_range is forward_range
-            self._widen_yaw(good)
-        elif rest is not None:
-            self.lin_range.copy_(
-                torch.where(rest, (self.lin_range + cc.curriculum_step).clamp(max=cc.lin_vel_limit), self.lin_range)
-            )
-            self._widen_yaw(rest)
+            self._widen(self.yaw_range, good, cc.yaw_limit)
+        elif cc.curriculum_axes == "forward_first":
+            self._widen(self.lin_range, good & at_top, cc.lin_vel_limit)
+            self._widen(self.yaw_range, good & at_top, cc.yaw_limit)
         self.steps.add_(1)
         if cc.curriculum_stages:
             self._apply_stages()
@@ -216,11 +212,9 @@ class VelocityCommands:
         for i, rng in enumerate((self.forward_range, self.lin_range, self.yaw_range)):
             rng.copy_(torch.maximum(rng, floor[i]))
 
-    def _widen_yaw(self, good: torch.Tensor) -> None:
-        """Widen the yaw-rate range by ``curriculum_step`` (up to ``yaw_limit``) where ``good`` (0-d bool)."""
-        self.yaw_range.copy_(
-            torch.where(good, (self.yaw_range + self.cfg.curriculum_step).clamp(max=self.cfg.yaw_limit), self.yaw_range)
-        )
+    def _widen(self, rng: torch.Tensor, good: torch.Tensor, top: float) -> None:
+        """Widen the range ``rng`` (0-d, in place) by ``curriculum_step`` up to ``top`` where ``good`` (0-d bool)."""
+        rng.copy_(torch.where(good, (rng + self.cfg.curriculum_step).clamp(max=top), rng))
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, torch.Tensor]:
