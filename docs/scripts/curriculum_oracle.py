@@ -111,9 +111,13 @@ def main(argv: list[str] | None = None) -> None:
     c, t = cfg.commands, cfg.terrain
     mode = "heading" if c.heading_command else "yaw-rate"
     lateral = c.init_lin_vel if a.lateral is None else a.lateral
+    if c.curriculum_axes == "all":  # one range for every linear axis: each row's forward range
+        lateral = "= the forward range,"
+    else:
+        lateral = f"{lateral} m/s,"
     print(
         f"{a.task} {' '.join(a.overrides)}: {mode} commands, yaw range {c.init_yaw if a.yaw is None else a.yaw} "
-        f"rad/s, backward / lateral range {lateral} m/s, shares standing "
+        f"rad/s, backward / lateral range {lateral} shares standing "
         f"{c.standing_share} / forward {c.forward_share}; promotion {t.promotion!r}, demotion {t.demotion!r}"
     )
     print("| forward range | speed / command | yaw rate / command | up | down | net | commanded displacement |")
